@@ -1,0 +1,61 @@
+r"""Chi-square CUSUM attack detector: ``est d_k``, ``e003``, ``e003.1``, ``e003.2``.
+
+.. math::
+
+    \hat d_k &= y_k^G - C^G(A\hat x_{k-1} + Bu_{k-1}) \\
+    P_k^d &= C^G(AP_{k-1}A^\top + \Sigma_w)(C^G)^\top + \Sigma_G \\
+    S_k &= \delta S_{k-1} + \hat d_k^\top (P_k^d)^{-1}\hat d_k, \quad S_0 = 0 \\
+    \text{alarm}_k &= S_k > \chi^2_{df}(\alpha) / (1-\delta)
+
+``x_hat_{k-1}`` is the estimate that has **not** fused spoofed GPS (SPEC decision 3): while the
+alarm is up the estimator runs with ``K^G = 0``, so the innovation keeps measuring the bias instead
+of being absorbed by a GPS-fusing filter.
+
+=========  =============  ==========  =====
+symbol     code           shape       unit
+=========  =============  ==========  =====
+\hat d_k   ``d_hat``      (..., 2)    m
+P^d_k      ``P_d``        (..., 2, 2) m^2
+S_k        ``S``          (...)       -
+\delta     ``delta``      scalar      -
+\alpha     ``alpha``      scalar      -
+=========  =============  ==========  =====
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import stats
+
+from uavspoof_env.core.linalg import cmul, quad_inv, sandwich
+
+
+def chi2_value(alpha: float, df: int) -> float:
+    """``chi^2_df(alpha)``: upper-``alpha`` quantile of the chi-square law (the paper's table value)."""
+    return float(stats.chi2.isf(alpha, df))
+
+
+def cusum_threshold(alpha: float, delta: float, df: int = 2) -> float:
+    """``sum_i delta^i chi^2_df(alpha) = chi^2_df(alpha) / (1 - delta)`` (e003.2)."""
+    return chi2_value(alpha, df) / (1.0 - delta)
+
+
+def attack_estimate(y_G: np.ndarray, x_prior: np.ndarray, C_G: np.ndarray) -> np.ndarray:
+    """``d_hat_k = y^G_k - C^G (A x_hat_{k-1} + B u_{k-1})`` (est d_k); ``x_prior`` is the bracket."""
+    return y_G - cmul(x_prior, C_G.T)
+
+
+def attack_covariance(P_prev: np.ndarray, A: np.ndarray, C_G: np.ndarray, Sigma_w, Sigma_G) -> np.ndarray:
+    """``P^d_k = C^G (A P_{k-1} A' + Sigma_w) C^G' + Sigma_G``."""
+    CA = C_G @ A
+    return sandwich(CA, P_prev) + (C_G @ Sigma_w @ C_G.T + Sigma_G)
+
+
+def chi2_statistic(d_hat: np.ndarray, P_d: np.ndarray) -> np.ndarray:
+    """Normalised attack estimate ``d_hat' (P^d)^-1 d_hat`` (e003)."""
+    return quad_inv(d_hat, P_d)
+
+
+def cusum_update(S_prev: np.ndarray, statistic: np.ndarray, delta: float) -> np.ndarray:
+    """``S_k = delta S_{k-1} + statistic`` (e003.1)."""
+    return delta * S_prev + statistic

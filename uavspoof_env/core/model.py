@@ -1,0 +1,86 @@
+r"""Double-integrator UAV and its sensors, ``eq1 sys`` and Sec. "Single UAV Model".
+
+.. math::
+
+    x_{k+1} = A x_k + B u_k + w_k, \quad
+    y^G_k = C^G x_k + d_k + v^G_k, \quad
+    y^I_k = C^I (x_k - x_{k-1}) + v^I_k
+
+Notation
+
+======  =========  =========  ======
+symbol  code       shape      unit
+======  =========  =========  ======
+x_k     ``x``      (..., 4)   m, m/s  ([r^x, r^y, v^x, v^y])
+u_k     ``u``      (..., 2)   m/s^2
+y^G_k   ``y_G``    (..., 2)   m
+y^I_k   ``y_I``    (..., 2)   m/s (velocity difference over one step)
+A, B    ``A, B``   4x4, 4x2
+C^G     ``C_G``    2x4
+C^I     ``C_I``    2x4
+C       ``C``      4x4        stacked [C^G; C^I]
+D       ``D``      4x4        blockdiag(0, I) on the stacked measurement space
+======  =========  =========  ======
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavspoof_env.core.linalg import cmul
+
+N_STATE = 4
+N_INPUT = 2
+N_GPS = 2
+N_IMU = 2
+
+
+def system_matrices(dt: float) -> dict[str, np.ndarray]:
+    """Return ``A, B, C_G, C_I, C, D`` of the discretised double integrator (Sec. Simulation).
+
+    The paper prints them for ``dt = 0.1``; ``B`` has no ``dt^2/2`` position term, as printed.
+    """
+    A = np.eye(4)
+    A[0, 2] = A[1, 3] = dt
+    B = np.zeros((4, 2))
+    B[2, 0] = B[3, 1] = dt
+    C_G = np.hstack([np.eye(2), np.zeros((2, 2))])
+    C_I = np.hstack([np.zeros((2, 2)), np.eye(2)])
+    C = np.vstack([C_G, C_I])
+    D = np.zeros((4, 4))
+    D[2:, 2:] = np.eye(2)  # D = [[0, 0], [0, I]]: the IMU sees x_k - x_{k-1}
+    return {"A": A, "B": B, "C_G": C_G, "C_I": C_I, "C": C, "D": D}
+
+
+def clip_norm(v: np.ndarray, bound: float) -> np.ndarray:
+    """Scale each vector on the last axis into the disk ``||v|| <= bound`` (direction kept)."""
+    norm = np.sqrt(np.einsum("...i,...i->...", v, v))
+    scale = np.minimum(1.0, bound / np.maximum(norm, 1e-12))
+    return v * scale[..., None]
+
+
+def velocity_governor(v: np.ndarray, u: np.ndarray, dt: float, v_max: float, u_max: float) -> np.ndarray:
+    """Acceleration actually applied so that ``||v + dt u|| <= v_max`` and ``||u|| <= u_max``.
+
+    The paper states the bounds ``||v|| <= 5``, ``||u|| <= 2`` as constraints; on the plant they
+    are the flight controller's limits. Projecting ``v + dt u`` on the speed ball is
+    non-expansive, so the applied acceleration never exceeds the commanded one.
+    """
+    u = clip_norm(u, u_max)
+    v_next = clip_norm(v + dt * u, v_max)
+    return clip_norm((v_next - v) / dt, u_max)
+
+
+def plant_step(x: np.ndarray, u: np.ndarray, w: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``x_{k+1} = A x_k + B u_k + w_k`` (eq1 sys a)."""
+    return cmul(x, A.T) + cmul(u, B.T) + w
+
+
+def gps_measurement(x: np.ndarray, d: np.ndarray, v_G: np.ndarray, C_G: np.ndarray) -> np.ndarray:
+    """``y^G_k = C^G x_k + d_k + v^G_k`` (eq1 sys b)."""
+    return cmul(x, C_G.T) + d + v_G
+
+
+def imu_measurement(x: np.ndarray, x_prev: np.ndarray, v_I: np.ndarray, C_I: np.ndarray) -> np.ndarray:
+    """``y^I_k = C^I (x_k - x_{k-1}) + v^I_k`` (eq1 sys c)."""
+    return cmul(x - x_prev, C_I.T) + v_I
