@@ -14,6 +14,7 @@ from uavspoof_env.core.consensus import disagreement
 # (name, size, description); size "M" = num_agents - 1
 FIELDS: tuple[tuple[str, int | str, str], ...] = (
     ("x_hat", 4, "on-board estimate [r^x, r^y, v^x, v^y] (m, m/s), never the true state"),
+    ("x_hat_gps", 4, "estimate that always fuses GPS (the paper's Est. 1): what a GPS-trusting UAV believes"),
     ("target", 2, "virtual target g_i(s_i) (m)"),
     ("target_velocity", 2, "g_i'(s_i) z_{i,k-1} / dt (m/s)"),
     ("goal", 2, "end of the path g_i(1) (m)"),
@@ -59,6 +60,7 @@ def build(world) -> np.ndarray:
     detected = world.k_a >= 0
     known = world.attacker_known
     obs[..., lay["x_hat"]] = world.x_hat
+    obs[..., lay["x_hat_gps"]] = world.x_hat_gps
     obs[..., lay["target"]] = target
     obs[..., lay["target_velocity"]] = target_vel
     obs[..., lay["goal"]] = world.goal

@@ -46,6 +46,7 @@ class World:
             self.N, self.N - 1
         )
         self.neighbour_mask = self.adjacency[np.arange(self.N)[:, None], self.others]
+        self.K_gps = self._gps_gain_table()
         self.escape_table = escape.EscapeTimeTable(
             self.zeta, c.alpha, self.A, self.C, self.D, self.Sigma_w, self.Sigma_y, test=c.escape_test
         )
@@ -60,6 +61,19 @@ class World:
         self.max_steps = np.empty(E, dtype=np.int64)
         self.set_mission(c)
         self._allocate()
+
+    def _gps_gain_table(self, max_len: int = 5000) -> np.ndarray:
+        """Gains ``K_k`` of the always-GPS filter (the paper's Est. 1) from ``P0``: its covariance
+        does not depend on the data, so every UAV shares this table, indexed by steps since reset."""
+        P, gains = self.P0, []
+        for _ in range(max_len):
+            K = estimator.gain(P, np.array(True), self.A, self.C, self.D, self.Sigma_w, self.Sigma_y)
+            gains.append(K)
+            P_next = estimator.update_covariance(P, K, self.A, self.C, self.D, self.Sigma_w, self.Sigma_y)
+            if np.array_equal(P_next, P):
+                break
+            P = P_next
+        return np.array(gains)
 
     # mission data --------------------------------------------------------------------------------
     def set_mission(self, config: ScenarioConfig, env_ids=slice(None)) -> None:
@@ -80,6 +94,7 @@ class World:
         self.k = np.zeros(E, dtype=np.int64)
         self.x = np.zeros((E, N, 4))
         self.x_hat = np.zeros((E, N, 4))
+        self.x_hat_gps = np.zeros((E, N, 4))
         self.P = np.broadcast_to(self.P0, (E, N, 4, 4)).copy()
         self.u = np.zeros((E, N, 2))
         self.s = np.zeros((E, N))
@@ -110,6 +125,7 @@ class World:
         self.k[ids] = 0
         self.x[ids] = x0
         self.x_hat[ids] = x0 + self.rng.standard_normal((n, self.N, 4)) @ self.L_P0.T
+        self.x_hat_gps[ids] = self.x_hat[ids]
         self.P[ids] = self.P0
         for arr, value in (
             (self.u, 0.0), (self.s, 0.0), (self.z, 0.0), (self.S, 0.0), (self.d, 0.0), (self.d_hat, 0.0),
@@ -148,6 +164,8 @@ class World:
         K = estimator.gain(self.P, ~self.alarm, A, self.C, self.D, self.Sigma_w, self.Sigma_y)
         self.x_hat = estimator.update_estimate(self.x_hat, u, y_G, y_I, K, A, B, self.C_G, self.C_I)
         self.P = estimator.update_covariance(self.P, K, A, self.C, self.D, self.Sigma_w, self.Sigma_y)
+        K_G = self.K_gps[np.minimum(self.k - 1, len(self.K_gps) - 1)][:, None]
+        self.x_hat_gps = estimator.update_estimate(self.x_hat_gps, u, y_G, y_I, K_G, A, B, self.C_G, self.C_I)
         self.u = u
         if onset.any():
             self._detect(onset)

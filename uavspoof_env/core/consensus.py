@@ -68,20 +68,33 @@ def disagreement(s: np.ndarray, adjacency: np.ndarray) -> np.ndarray:
 
 
 def coordination_input(
-    s: np.ndarray,
     tracking_error: np.ndarray,
-    adjacency: np.ndarray,
+    disagreement: np.ndarray,
     attacked: np.ndarray,
-    rho: float,
+    rho: float | np.ndarray,
     k_e: float,
     k_s: float,
 ) -> np.ndarray:
-    """``z_{i,k}`` of ``eq rb control``; ``tracking_error = ||g_i(s_i) - x_i||``."""
+    """``z_{i,k}`` of ``eq rb control``.
+
+    ``tracking_error = ||g_i(s_i) - x_i||``; ``disagreement = sum_{j in N(i)} (s_i - s_j)`` (what
+    agent ``i`` computes from its neighbours' states, :func:`disagreement`).
+    """
     z_hat = k_e * tracking_error  # lets the target move on while the attacked UAV detours
-    raw = -k_e * tracking_error - k_s * disagreement(s, adjacency) + rho + np.where(attacked, z_hat, 0.0)
+    raw = -k_e * tracking_error - k_s * disagreement + rho + np.where(attacked, z_hat, 0.0)
     return np.maximum(raw, 0.0)
 
 
 def coordination_step(s: np.ndarray, z: np.ndarray) -> np.ndarray:
     """``s_{k+1} = s_k + z_k`` (eq consensus network), kept in ``[0, 1]``."""
     return np.minimum(s + z, 1.0)
+
+
+def attacked_indicator(
+    alarm: np.ndarray, attacker_known: np.ndarray, target: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray
+) -> np.ndarray:
+    """``1_attacked`` of ``eq rb control``: the alarm is up, or the UAV knows the zone and its
+    virtual target is inside it, so the UAV must detour and the target moves on (SPEC decision 7)."""
+    diff = target - x_a
+    target_in_zone = np.einsum("...i,...i->...", diff, diff) <= r_effect**2
+    return alarm | (attacker_known & target_in_zone)

@@ -1,0 +1,46 @@
+"""The policy interface every policy in the project shares (scripted and learned).
+
+``policy.reset(seed)``, then ``actions = policy.act(observations)`` with PettingZoo dicts. A policy
+reads only observations (what a real UAV has) and the environment's published settings
+(``env.config``: gains, limits, graph), never the infos.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavspoof_env.observation import layout
+
+
+class Policy:
+    """Base class: stacks the observation dict into ``(N, obs_dim)`` and back."""
+
+    name = "policy"
+
+    def __init__(self, env):
+        self.env = env
+        self.config = env.config
+        self.agents = list(env.possible_agents)
+        self.layout = layout(len(self.agents))
+
+    def reset(self, seed: int | None = None) -> None:
+        """Clear internal state at the start of an episode."""
+
+    def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        idx = [i for i, a in enumerate(self.agents) if a in observations]
+        obs = np.stack([observations[self.agents[i]] for i in idx]).astype(float)
+        full = np.zeros((len(self.agents), obs.shape[1]))
+        full[idx] = obs
+        acts = self.act_array(full)
+        return {self.agents[i]: acts[i].astype(np.float32) for i in idx}
+
+    def act_array(self, obs: np.ndarray) -> np.ndarray:
+        """Actions ``(N, action_dim)`` from observations ``(N, obs_dim)``."""
+        raise NotImplementedError
+
+    def field(self, obs: np.ndarray, name: str) -> np.ndarray:
+        return obs[..., self.layout[name]]
+
+    def stats(self) -> dict:
+        """Counters a policy wants reported (solver failures, solve times)."""
+        return {}

@@ -1,0 +1,76 @@
+"""Scripted policies built on the paper's two levels.
+
+- ``pd_only``: coordination law + PD on the estimate that always fuses GPS (trusts GPS; no
+  detection in the loop).
+- ``pd_detect``: coordination law with the attack term + PD on the resilient estimate (GPS
+  dropped on alarm), no ESC.
+- ``bilevel`` (:mod:`baselines.bilevel`): adds the escape controller and zone avoidance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from baselines.pd import K_D, K_P, pd_law
+from baselines.policy import Policy
+from uavspoof_env.actions import u_to_action, z_to_action
+from uavspoof_env.core import consensus
+
+
+class CoordinatedPD(Policy):
+    """Coordination level (``eq rb control``) + robust PD, on the estimate named ``estimate``."""
+
+    name = "pd_detect"
+    estimate = "x_hat"
+    use_attack_term = True
+
+    def __init__(self, env, k_p: float = K_P, k_d: float = K_D):
+        super().__init__(env)
+        self.k_p, self.k_d = k_p, k_d
+        self.adjacency = env.config.adjacency
+
+    # the two levels ---------------------------------------------------------------------------------
+    def coordination(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
+        """``z_i`` from the paper's law on the UAV's own estimate and its neighbours' ``s``."""
+        c = self.config
+        g = self.field(obs, "target")
+        err = np.linalg.norm(g - x_hat[:, :2], axis=-1)
+        attacked = np.zeros(len(obs), dtype=bool)
+        if self.use_attack_term:
+            attacked = consensus.attacked_indicator(
+                self.field(obs, "alarm")[:, 0] > 0.5,
+                self.field(obs, "attacker_known")[:, 0] > 0.5,
+                g,
+                self.field(obs, "attacker"),
+                self.field(obs, "r_effect")[:, 0],
+            )
+        return consensus.coordination_input(err, self.field(obs, "disagreement")[:, 0], attacked, c.rho, c.k_e, c.k_s)
+
+    def reference(self, obs: np.ndarray, x_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.field(obs, "target"), self.field(obs, "target_velocity")
+
+    def control(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
+        g, g_dot = self.reference(obs, x_hat)
+        return pd_law(g, g_dot, x_hat[:, :2], x_hat[:, 2:], self.k_p, self.k_d, self.config.u_max)
+
+    def act_array(self, obs: np.ndarray) -> np.ndarray:
+        x_hat = self.field(obs, self.estimate)
+        u = self.control(obs, x_hat)
+        cols = [u_to_action(u, self.config.u_max)]
+        if self.config.coordination == "policy":
+            cols.append(z_to_action(self.coordination(obs, x_hat), self.config.z_top)[:, None])
+        return np.concatenate(cols, axis=1)
+
+
+class PDOnly(CoordinatedPD):
+    """Trusts GPS: flies on the always-GPS estimate, ignores the detector."""
+
+    name = "pd_only"
+    estimate = "x_hat_gps"
+    use_attack_term = False
+
+
+class PDDetect(CoordinatedPD):
+    """Drops GPS on alarm (the env's resilient estimate), no escape controller."""
+
+    name = "pd_detect"

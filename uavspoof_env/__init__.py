@@ -1,0 +1,37 @@
+"""uavspoof-env: GPS-spoofing-resilient multi-UAV time coordination (Wan et al., arXiv:2005.07697).
+
+``import uavspoof_env`` registers the environments and loads neither casadi nor torch:
+
+- PettingZoo: ``uav_spoof_v0.parallel_env(...)``, ``uav_spoof_v0.env(...)``; registry id
+  ``uavspoof/UAVSpoof-v0`` (``pettingzoo.make("parallel", "uavspoof/UAVSpoof-v0")``).
+- Gymnasium: ``UAVSpoof-Centralized-v0`` (all UAVs as one agent) and ``UAVSpoof-SingleAgent-v0``
+  (one UAV learns, the others are flown by a given policy).
+"""
+
+from __future__ import annotations
+
+import gymnasium
+import pettingzoo
+
+from uavspoof_env import uav_spoof_v0
+from uavspoof_env.config import PRESETS, ScenarioConfig, make_scenario, random_scenario
+from uavspoof_env.world import World
+
+__version__ = "0.1.0"
+
+GYM_IDS = ("UAVSpoof-Centralized-v0", "UAVSpoof-SingleAgent-v0")
+PETTINGZOO_ID = "uavspoof/UAVSpoof-v0"
+
+
+def _register() -> None:
+    if GYM_IDS[0] not in gymnasium.registry:
+        gymnasium.register(GYM_IDS[0], entry_point="uavspoof_env.gym_envs:CentralizedEnv")
+        gymnasium.register(GYM_IDS[1], entry_point="uavspoof_env.gym_envs:SingleAgentEnv")
+    if PETTINGZOO_ID not in pettingzoo.parallel_registry:
+        pettingzoo.register("parallel", PETTINGZOO_ID, entry_point="uavspoof_env.uav_spoof_v0:parallel_env")
+        pettingzoo.register("aec", PETTINGZOO_ID, entry_point="uavspoof_env.uav_spoof_v0:env")
+
+
+_register()
+
+__all__ = ["GYM_IDS", "PETTINGZOO_ID", "PRESETS", "ScenarioConfig", "World", "make_scenario", "random_scenario", "uav_spoof_v0"]

@@ -1,0 +1,72 @@
+"""Actions: normalised policy outputs to the paper's physical inputs.
+
+Per agent, ``a = [a_x, a_y, a_z]`` in ``[-1, 1]`` (``a_z`` only with ``coordination="policy"``):
+
+- acceleration ``u = u_max * clip(a[:2], -1, 1)``, then scaled into the disk ``||u|| <= u_max``
+  (direction kept);
+- coordination input ``z = z_top (clip(a_z, -1, 1) + 1) / 2`` in ``[0, z_top]``, ``z_top = 3 rho``
+  by default. :func:`z_to_action` is the inverse, for scripted policies.
+
+With ``coordination="env"`` the action is ``[a_x, a_y]`` and the environment applies the paper's
+law ``eq rb control`` on the on-board estimate.
+
+Values outside ``[-1, 1]`` are clipped; a NaN or infinite value, or a wrong shape, raises
+``ValueError`` naming the agent.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uavspoof_env.core import bezier, consensus, model
+
+
+def action_dim(coordination: str) -> int:
+    return 3 if coordination == "policy" else 2
+
+
+def validate(actions: np.ndarray, agents: list[str], dim: int) -> None:
+    """Raise ``ValueError`` naming the first agent whose action has a wrong shape or a NaN/inf."""
+    if actions.shape[-1] != dim:
+        raise ValueError(f"action: expected shape ({dim},) per agent, got {actions.shape[-1:]}")
+    bad = ~np.isfinite(actions).all(axis=-1)
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        agent = agents[idx[-1]]
+        raise ValueError(f"{agent}: action must be finite, got {actions[tuple(idx)].tolist()}")
+
+
+def z_from_action(a_z: np.ndarray, z_top: float) -> np.ndarray:
+    return z_top * (np.clip(a_z, -1.0, 1.0) + 1.0) / 2.0
+
+
+def z_to_action(z: np.ndarray, z_top: float) -> np.ndarray:
+    """Normalised action component that commands the coordination input ``z`` (clipped to range)."""
+    return np.clip(2.0 * np.asarray(z) / z_top - 1.0, -1.0, 1.0)
+
+
+def u_to_action(u: np.ndarray, u_max: float) -> np.ndarray:
+    return np.clip(np.asarray(u) / u_max, -1.0, 1.0)
+
+
+def to_physical(actions: np.ndarray, world) -> tuple[np.ndarray, np.ndarray]:
+    """``(u, z)`` for the world from normalised actions ``(E, N, dim)``."""
+    c = world.config
+    u = model.clip_norm(c.u_max * np.clip(actions[..., :2], -1.0, 1.0), c.u_max)
+    if c.coordination == "policy":
+        z = z_from_action(actions[..., 2], c.z_top)
+    else:
+        z = env_coordination(world)
+    return u, z
+
+
+def env_coordination(world) -> np.ndarray:
+    """The paper's law ``eq rb control`` on what the UAVs have on board (estimate, neighbours' s)."""
+    c = world.config
+    target = bezier.point(world.ctrl, world.s)
+    err = np.linalg.norm(target - world.x_hat[..., :2], axis=-1)
+    attacked = consensus.attacked_indicator(
+        world.alarm, world.attacker_known, target, world.attacker[:, None], world.r_effect[:, None]
+    )
+    dis = consensus.disagreement(world.s, world.adjacency)
+    return consensus.coordination_input(err, dis, attacked, world.rho[:, None], c.k_e, c.k_s)

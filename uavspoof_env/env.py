@@ -1,0 +1,181 @@
+"""PettingZoo parallel environment over a one-env :class:`~uavspoof_env.world.World`.
+
+The class docstring is the env card; the README copies it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+from pettingzoo import ParallelEnv
+
+from uavspoof_env import actions as act
+from uavspoof_env.config import ScenarioConfig, make_scenario
+from uavspoof_env.observation import obs_dim
+from uavspoof_env.world import World
+
+
+class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
+    """Multi-UAV time coordination under GPS spoofing (Wan et al., arXiv:2005.07697).
+
+    ``N`` double-integrator UAVs follow cubic Bezier paths and must arrive together. Each carries
+    the paper's attack-resilient monitor (Kalman-like estimator, chi-square CUSUM detector, escape
+    time); a spoofer adds a bias to the GPS of any UAV inside its effective range.
+
+    **Agents** ``uav_0 ... uav_{N-1}``.
+
+    **Observation** ``Box(-inf, inf, (obs_dim,), float32)``, raw SI units, what the UAV has on
+    board (never the true state): see ``uavspoof_env.observation.FIELDS`` and the README table.
+
+    **Action** ``Box(-1, 1, (3,))``: normalised acceleration (mapped to the disk ``||u|| <= 2``)
+    and the coordination input ``z_i >= 0``; ``(2,)`` with ``coordination="env"``, where the env
+    applies the consensus law. See :mod:`uavspoof_env.actions`.
+
+    **Reward** per agent ``r_i = -w_track ||g_i(s_i) - r_i|| - w_coord |sum_j a_ij (s_i - s_j)|
+    + w_progress z_i / rho - w_effort (||u_i|| / u_max)^2 + w_arrival 1[all arrived now]``.
+    **Safety cost** (``infos[agent]["cost"]``, not in the reward): ``1[in zone after k^a + k^esc]
+    + 1[any |r_i - r_hat_i| > zeta]``.
+
+    **Episode end**: terminated for every agent when all UAVs have arrived (``s_i = 1`` and within
+    ``arrival_radius`` of the goal); truncated at ``max_steps`` (3000 for ``paper``).
+
+    **Arguments** ``scenario`` (``"paper"``, ``"paper_literal"``, ``"random"``, a ``.toml`` path or
+    a :class:`ScenarioConfig`), ``render_mode`` (``None``, ``"rgb_array"``, ``"human"``) and any
+    :class:`ScenarioConfig` field by keyword.
+
+    **Version history** v0: initial release.
+    """
+
+    metadata = {"name": "uav_spoof_v0", "render_modes": ["human", "rgb_array"], "render_fps": 10, "is_parallelizable": True}
+
+    def __init__(self, scenario: str | ScenarioConfig = "paper", render_mode: str | None = None, **overrides: Any):
+        EzPickle.__init__(self, scenario=scenario, render_mode=render_mode, **overrides)
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode: must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.config = make_scenario(scenario, **overrides)
+        self.render_mode = render_mode
+        self.world = World(self.config, num_envs=1)
+        n = self.config.num_agents
+        self.possible_agents = [f"uav_{i}" for i in range(n)]
+        self.agents: list[str] = []
+        self._dim = act.action_dim(self.config.coordination)
+        self._obs_space = spaces.Box(-np.inf, np.inf, (obs_dim(n),), np.float32)
+        self._act_space = spaces.Box(-1.0, 1.0, (self._dim,), np.float32)
+        self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
+        self.action_spaces = {a: self._act_space for a in self.possible_agents}
+        self._renderer = None
+        self._seeded = False
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self.action_spaces[agent]
+
+    # API -------------------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None or not self._seeded:
+            self.world.seed(seed)
+            self._seeded = True
+        self.world.reset()
+        self.agents = list(self.possible_agents)
+        obs = self._observations()
+        infos = self._infos(np.zeros((1, self.num_agents)), {})
+        if self.render_mode == "human":
+            self.render()
+        return obs, infos
+
+    def step(self, actions: dict[str, Any]):
+        if not self.agents:
+            raise RuntimeError("step() called on a finished episode; call reset() first")
+        a = self._stack(actions)
+        u, z = act.to_physical(a[None], self.world)
+        out = self.world.step(u, z)
+        obs = self._observations()
+        rewards = dict(zip(self.possible_agents, out["reward"][0].tolist()))
+        term = bool(out["terminated"][0])
+        trunc = bool(out["truncated"][0])
+        terminations = {a: term for a in self.agents}
+        truncations = {a: trunc for a in self.agents}
+        infos = self._infos(out["cost"], out)
+        if term or trunc:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return obs, rewards, terminations, truncations, infos
+
+    def _stack(self, actions: dict[str, Any]) -> np.ndarray:
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"{missing[0]}: no action given (actions for {sorted(actions)})")
+        extra = [a for a in actions if a not in self.possible_agents]
+        if extra:
+            raise ValueError(f"{extra[0]}: unknown agent (agents are {self.possible_agents})")
+        rows = []
+        for agent in self.possible_agents:
+            a = np.asarray(actions[agent], dtype=float)
+            if a.shape != (self._dim,):
+                raise ValueError(f"{agent}: action must have shape ({self._dim},), got {a.shape}")
+            rows.append(a)
+        a = np.stack(rows)
+        act.validate(a, self.possible_agents, self._dim)
+        return a
+
+    def _observations(self) -> dict[str, np.ndarray]:
+        o = self.world.observations()[0]
+        return {a: o[i] for i, a in enumerate(self.possible_agents)}
+
+    def _infos(self, cost: np.ndarray, out: dict) -> dict[str, dict]:
+        w = self.world
+        zero = np.zeros((1, self.num_agents))
+        cz = out.get("cost_zone", zero)[0]
+        ce = out.get("cost_estimation", zero)[0]
+        return {
+            a: {
+                "x": w.x[0, i].copy(),
+                "x_hat": w.x_hat[0, i].copy(),
+                "P": w.P[0, i].copy(),
+                "S": float(w.S[0, i]),
+                "alarm": bool(w.alarm[0, i]),
+                "in_zone": bool(w.in_zone[0, i]),
+                "d": w.d[0, i].copy(),
+                "k_a": int(w.k_a[0, i]),
+                "k_esc": int(w.k_esc[0, i]),
+                "s": float(w.s[0, i]),
+                "z": float(w.z[0, i]),
+                "u": w.u[0, i].copy(),
+                "arrived": bool(w.arrived[0, i]),
+                "arrival_step": int(w.arrival_step[0, i]),
+                "cost": float(cost[0, i]),
+                "cost_zone": float(cz[i]),
+                "cost_estimation": float(ce[i]),
+            }
+            for i, a in enumerate(self.possible_agents)
+        }
+
+    def state(self) -> np.ndarray:
+        """Global true state: every UAV's ``x`` then every ``s`` (for centralised critics)."""
+        return np.concatenate([self.world.x[0].ravel(), self.world.s[0]]).astype(np.float32)
+
+    @property
+    def state_space(self) -> spaces.Box:
+        n = self.config.num_agents
+        return spaces.Box(-np.inf, np.inf, (5 * n,), np.float32)
+
+    # rendering ---------------------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._renderer is None:
+            from uavspoof_env.render import Renderer
+
+            self._renderer = Renderer(self.world, human=self.render_mode == "human")
+        return self._renderer.draw()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
