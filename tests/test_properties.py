@@ -1,0 +1,50 @@
+"""Hypothesis properties."""
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uavspoof_env.actions import z_from_action, z_to_action
+from uavspoof_env.core import estimator, model
+from uavspoof_env.core.consensus import adjacency_matrix
+
+M = model.system_matrices(0.1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    modes=st.lists(st.booleans(), min_size=50, max_size=400),
+    sw=st.tuples(*[st.floats(0.0, 0.2)] * 4),
+    sg=st.floats(0.05, 5.0),
+    si=st.floats(1e-4, 0.1),
+)
+def test_covariance_stays_symmetric_positive_definite(modes, sw, sg, si):
+    Sw = np.diag(sw)
+    Sy = np.diag([sg, sg, si, si])
+    P = np.eye(4)
+    for gps in modes:
+        K = estimator.gain(P, np.array(gps), M["A"], M["C"], M["D"], Sw, Sy)
+        P = estimator.update_covariance(P, K, M["A"], M["C"], M["D"], Sw, Sy)
+        assert np.array_equal(P, P.T)
+        assert np.linalg.eigvalsh(P).min() > 0
+
+
+@given(st.lists(st.floats(-1e6, 1e6), min_size=2, max_size=2), st.floats(0.1, 10))
+def test_clip_norm_bound_and_direction(v, bound):
+    v = np.array(v)
+    c = model.clip_norm(v, bound)
+    assert np.linalg.norm(c) <= bound * (1 + 1e-12)
+    if np.linalg.norm(v) > 1e-9:
+        assert np.dot(c, v) >= 0
+
+
+@given(st.floats(0.0, 3e-3))
+def test_z_action_roundtrip(z):
+    top = 3e-3
+    assert np.isclose(z_from_action(z_to_action(z, top), top), z, atol=1e-15)
+
+
+@given(st.integers(2, 50), st.sampled_from(["complete", "ring", "line"]))
+def test_graphs_symmetric_without_self_loops(n, graph):
+    a = adjacency_matrix(graph, n)
+    assert np.array_equal(a, a.T) and np.all(np.diag(a) == 0)

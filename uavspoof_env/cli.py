@@ -1,0 +1,82 @@
+"""``uavspoof``: command-line tools.
+
+- ``uavspoof escape-time``: the escape time of a sensor set-up (Definition 1), on its own.
+- ``uavspoof reproduce``: the paper's simulation section with the bi-level baseline (main job).
+- ``uavspoof train`` / ``uavspoof evaluate``: learned policies (``agents``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+
+def escape_time_report(scenario: str = "paper", zeta: float | None = None, alpha: float | None = None, test: str | None = None) -> dict:
+    """Escape time from the steady-state GPS+IMU covariance of ``scenario``."""
+    from uavspoof_env.config import make_scenario
+    from uavspoof_env.core import escape, estimator, model
+
+    overrides = {}
+    if alpha is not None:
+        overrides["alpha"] = alpha
+    if test is not None:
+        overrides["escape_test"] = test
+    if zeta is not None:
+        overrides["zeta"] = (zeta,) * (2 if (test or "position") == "position" else 4)
+    cfg = make_scenario(scenario, **overrides)
+    m = model.system_matrices(cfg.dt)
+    Sw = cfg.array("Sigma_w")
+    Sy = np.block([[cfg.array("Sigma_G"), np.zeros((2, 2))], [np.zeros((2, 2)), cfg.array("Sigma_I")]])
+    P_ss = estimator.steady_state_covariance(m["A"], m["C"], m["D"], Sw, Sy, P0=cfg.array("P0"))
+    k = int(escape.escape_time(P_ss, np.asarray(cfg.zeta), cfg.alpha, m["A"], m["C"], m["D"], Sw, Sy, test=cfg.escape_test))
+    return {
+        "scenario": cfg.name,
+        "zeta": list(cfg.zeta),
+        "alpha": cfg.alpha,
+        "test": cfg.escape_test,
+        "k_esc_steps": k,
+        "k_esc_seconds": round(k * cfg.dt, 10),
+        "P_steady_diag": np.diag(P_ss).round(6).tolist(),
+    }
+
+
+def _escape_time(args) -> int:
+    rep = escape_time_report(args.scenario, args.zeta, args.alpha, args.test)
+    if args.json:
+        print(json.dumps(rep))
+    else:
+        print(
+            f"escape time ({rep['scenario']}, zeta={rep['zeta']} m, alpha={rep['alpha']}, {rep['test']} test): "
+            f"{rep['k_esc_steps']} steps = {rep['k_esc_seconds']:.1f} s"
+        )
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="uavspoof", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("escape-time", help="escape time from the steady-state covariance")
+    p.add_argument("--scenario", default="paper")
+    p.add_argument("--zeta", type=float, default=None, help="tolerance per component (m), default the scenario's")
+    p.add_argument("--alpha", type=float, default=None, help="significance, default the scenario's (0.01)")
+    p.add_argument("--test", choices=("position", "full"), default=None)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=_escape_time)
+
+    from uavspoof_env import cli_commands
+
+    cli_commands.add_commands(sub)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (ValueError, TypeError) as err:
+        print(f"uavspoof: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,31 @@
+"""Sub-commands that live in the other packages (imported when run, so ``--help`` stays fast)."""
+
+from __future__ import annotations
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("reproduce", help="the paper's simulation section with the bi-level baseline")
+    p.add_argument("--out", default="results")
+    p.add_argument("--quick", action="store_true", help="one seed per case")
+    p.add_argument("--seeds", type=int, default=20)
+    p.add_argument("--workers", type=int, default=2)
+    p.set_defaults(func=lambda a: __import__("baselines.reproduce", fromlist=["main"]).main(a))
+
+    p = sub.add_parser("train", help="train a learned policy (stable-baselines3)")
+    p.add_argument("--algo", choices=("ppo", "sac"), default="ppo")
+    p.add_argument("--setup", choices=("end_to_end", "residual"), default="end_to_end")
+    p.add_argument("--timesteps", type=int, default=200_000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+    p.add_argument("--n-worlds", type=int, default=16)
+    p.add_argument("--checkpoint-every", type=int, default=50_000)
+    p.add_argument("--resume", action="store_true")
+    p.set_defaults(func=lambda a: __import__("agents.train", fromlist=["main"]).main(a))
+
+    p = sub.add_parser("evaluate", help="evaluate policies on a fixed suite")
+    p.add_argument("--policy", action="append", required=True, help="bilevel | pd_only | pd_detect | PATH (repeatable)")
+    p.add_argument("--suite", choices=("heldout", "paper"), default="heldout")
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--out", required=True)
+    p.add_argument("--workers", type=int, default=2)
+    p.set_defaults(func=lambda a: __import__("agents.evaluate", fromlist=["main"]).main(a))

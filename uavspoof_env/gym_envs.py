@@ -1,0 +1,97 @@
+"""Gymnasium views of the PettingZoo environment (registered on ``import uavspoof_env``).
+
+- ``UAVSpoof-Centralized-v0`` (:class:`CentralizedEnv`): one agent controls every UAV;
+  observations and actions are the agents' concatenated in index order; the reward is the sum of
+  the agents' rewards; ``info["cost"]`` the sum of their costs, ``info["agents"]`` the per-agent
+  infos.
+- ``UAVSpoof-SingleAgent-v0`` (:class:`SingleAgentEnv`): one UAV learns (``learner``, default the
+  one the ``paper`` spoofer attacks, ``uav_1``), the others are flown by ``others`` (a policy name
+  from :mod:`baselines`, or any object with ``reset(seed)`` and ``act(observations)``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from uavspoof_env.env import UAVSpoofParallelEnv
+
+
+class _View(gym.Env):
+    metadata = UAVSpoofParallelEnv.metadata
+
+    def __init__(self, scenario="paper", render_mode: str | None = None, **overrides: Any):
+        self.par = UAVSpoofParallelEnv(scenario=scenario, render_mode=render_mode, **overrides)
+        self.render_mode = render_mode
+        self.config = self.par.config
+        self.agents = self.par.possible_agents
+
+    def render(self):
+        return self.par.render()
+
+    def close(self):
+        self.par.close()
+
+
+class CentralizedEnv(_View):
+    """All UAVs as one agent."""
+
+    def __init__(self, scenario="paper", render_mode: str | None = None, **overrides: Any):
+        super().__init__(scenario, render_mode, **overrides)
+        o, a = self.par.observation_space(self.agents[0]), self.par.action_space(self.agents[0])
+        n = len(self.agents)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (n * o.shape[0],), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (n * a.shape[0],), np.float32)
+        self._dim = a.shape[0]
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        obs, infos = self.par.reset(seed=seed, options=options)
+        return self._flat(obs), {"agents": infos}
+
+    def step(self, action):
+        action = np.asarray(action, dtype=float)
+        if action.shape != self.action_space.shape:
+            raise ValueError(f"action: expected shape {self.action_space.shape}, got {action.shape}")
+        acts = {a: action[i * self._dim : (i + 1) * self._dim] for i, a in enumerate(self.agents)}
+        obs, rew, term, trunc, infos = self.par.step(acts)
+        info = {"agents": infos, "cost": float(sum(i["cost"] for i in infos.values()))}
+        return self._flat(obs), float(sum(rew.values())), any(term.values()), any(trunc.values()), info
+
+    def _flat(self, obs: dict) -> np.ndarray:
+        return np.concatenate([obs[a] for a in self.agents]).astype(np.float32)
+
+
+class SingleAgentEnv(_View):
+    """One UAV learns; the others fly a fixed policy."""
+
+    def __init__(self, scenario="paper", render_mode: str | None = None, learner: str = "uav_1", others: Any = "pd_detect", **overrides: Any):
+        super().__init__(scenario, render_mode, **overrides)
+        if learner not in self.agents:
+            raise ValueError(f"learner: must be one of {self.agents}, got {learner!r}")
+        self.learner = learner
+        if isinstance(others, str):
+            import baselines  # the scripted policies live in their own package
+
+            others = baselines.make_policy(others, self.par)
+        if not (hasattr(others, "act") and hasattr(others, "reset")):
+            raise ValueError(f"others: expected a policy name or an object with act() and reset(), got {others!r}")
+        self.others = others
+        self.observation_space = self.par.observation_space(learner)
+        self.action_space = self.par.action_space(learner)
+        self._obs: dict = {}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self._obs, infos = self.par.reset(seed=seed, options=options)
+        self.others.reset(seed)
+        return self._obs[self.learner], infos[self.learner]
+
+    def step(self, action):
+        acts = self.others.act(self._obs)
+        acts[self.learner] = action
+        self._obs, rew, term, trunc, infos = self.par.step(acts)
+        return self._obs[self.learner], rew[self.learner], term[self.learner], trunc[self.learner], infos[self.learner]
