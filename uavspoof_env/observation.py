@@ -7,6 +7,8 @@ the agent itself.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from uavspoof_env.core.consensus import disagreement
@@ -36,6 +38,7 @@ FIELDS: tuple[tuple[str, int | str, str], ...] = (
 )
 
 
+@functools.lru_cache(maxsize=64)
 def layout(num_agents: int) -> dict[str, slice]:
     """Slices of each field in the observation vector."""
     out, start = {}, 0

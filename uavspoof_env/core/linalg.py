@@ -12,14 +12,14 @@ import numpy as np
 
 def cmul(X: np.ndarray, M: np.ndarray) -> np.ndarray:
     """``X @ M`` for a constant 2-D ``M``, as one GEMM over the whole stack."""
-    if X.ndim <= 2:
+    if X.ndim <= 2 or X.size < 256:  # small stacks: plain broadcasting matmul is cheaper
         return X @ M
     return (X.reshape(-1, X.shape[-1]) @ M).reshape(X.shape[:-1] + (M.shape[-1],))
 
 
 def lcmul(M: np.ndarray, X: np.ndarray) -> np.ndarray:
     """``M @ X`` for a constant 2-D ``M``."""
-    if X.ndim <= 2:
+    if X.ndim <= 2 or X.size < 256:
         return M @ X
     return cmul(X.mT, M.T).mT
 
