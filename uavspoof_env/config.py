@@ -95,6 +95,8 @@ class ScenarioConfig:
     k_e: float = 5e-5
     k_s: float = 0.005
     z_max: float | None = None  # top of the coordination action; None = 3 rho
+    deny_gps_in_known_zone: bool = True  # monitor: no GPS fusion while x_hat is in the known zone
+    known_zone_margin: float = 5.0  # m added to r_effect for that test
     coordination: str = "policy"  # "policy": actions carry z_i; "env": the env applies eq rb control
     arrival_radius: float = 5.0
     max_steps: int = 3000
@@ -112,7 +114,7 @@ class ScenarioConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, got {v!r}")
-        for name in ("r_effect",):
+        for name in ("r_effect", "known_zone_margin"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
@@ -124,6 +126,8 @@ class ScenarioConfig:
             raise ValueError(f"delta: must be in (0, 1), got {self.delta!r}")
         if not (isinstance(self.max_steps, int) and self.max_steps > 0):
             raise ValueError(f"max_steps: must be a positive int, got {self.max_steps!r}")
+        if not isinstance(self.deny_gps_in_known_zone, bool):
+            raise ValueError(f"deny_gps_in_known_zone: must be a bool, got {self.deny_gps_in_known_zone!r}")
         if self.escape_test not in ESCAPE_TESTS:
             raise ValueError(f"escape_test: must be one of {ESCAPE_TESTS}, got {self.escape_test!r}")
         if self.coordination not in COORDINATION_MODES:
@@ -193,6 +197,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         rho=1.0 / 1200.0,
         k_e=0.005,
         k_s=0.005,
+        deny_gps_in_known_zone=False,  # the paper's monitor: GPS fused whenever the alarm is down
     ),
 }
 

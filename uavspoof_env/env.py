@@ -140,6 +140,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
                 "P": w.P[0, i].copy(),
                 "S": float(w.S[0, i]),
                 "alarm": bool(w.alarm[0, i]),
+                "gps_trusted": bool(w.gps_trusted[0, i]),
                 "in_zone": bool(w.in_zone[0, i]),
                 "d": w.d[0, i].copy(),
                 "k_a": int(w.k_a[0, i]),

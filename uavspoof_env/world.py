@@ -103,6 +103,7 @@ class World:
         self.d = np.zeros((E, N, 2))
         self.d_hat = np.zeros((E, N, 2))
         self.alarm = np.zeros((E, N), dtype=bool)
+        self.gps_trusted = np.ones((E, N), dtype=bool)
         self.in_zone = np.zeros((E, N), dtype=bool)
         self.steps_inside = np.zeros((E, N))
         self.k_a = np.full((E, N), -1, dtype=np.int64)
@@ -129,7 +130,7 @@ class World:
         self.P[ids] = self.P0
         for arr, value in (
             (self.u, 0.0), (self.s, 0.0), (self.z, 0.0), (self.S, 0.0), (self.d, 0.0), (self.d_hat, 0.0),
-            (self.alarm, False), (self.in_zone, False), (self.steps_inside, 0.0), (self.k_a, -1),
+            (self.alarm, False), (self.gps_trusted, True), (self.in_zone, False), (self.steps_inside, 0.0), (self.k_a, -1),
             (self.k_esc, -1), (self.attacker_known, False), (self.arrived, False), (self.arrival_step, -1),
         ):
             arr[ids] = value
@@ -161,7 +162,8 @@ class World:
         self.S = detector.cusum_update(self.S, detector.chi2_statistic(self.d_hat, P_d), c.delta)
         onset = (self.S > self.threshold) & ~self.alarm
         self.alarm = self.S > self.threshold
-        K = estimator.gain(self.P, ~self.alarm, A, self.C, self.D, self.Sigma_w, self.Sigma_y)
+        self.gps_trusted = self._gps_trusted()
+        K = estimator.gain(self.P, self.gps_trusted, A, self.C, self.D, self.Sigma_w, self.Sigma_y)
         self.x_hat = estimator.update_estimate(self.x_hat, u, y_G, y_I, K, A, B, self.C_G, self.C_I)
         self.P = estimator.update_covariance(self.P, K, A, self.C, self.D, self.Sigma_w, self.Sigma_y)
         K_G = self.K_gps[np.minimum(self.k - 1, len(self.K_gps) - 1)][:, None]
@@ -171,6 +173,17 @@ class World:
             self._detect(onset)
         self.attacker_known |= self.alarm & self.in_zone  # SPEC decision 8
         return self._outcome()
+
+    def _gps_trusted(self) -> np.ndarray:
+        """GPS is fused unless the alarm is up or, once the zone is known, the estimate is inside it
+        (the CUSUM loses power as P grows, so the alarm can clear before the UAV is out; fusing the
+        spoofed GPS then would absorb the bias)."""
+        trusted = ~self.alarm
+        c = self.config
+        if c.deny_gps_in_known_zone and self.attacker_known.any():
+            r = self.r_effect[:, None] + c.known_zone_margin
+            trusted &= ~(self.attacker_known & spoofer.in_zone(self.x_hat[..., :2], self.attacker[:, None], r))
+        return trusted
 
     def _detect(self, onset: np.ndarray) -> None:
         """Record ``k^a`` and the escape time ``k^esc`` computed from ``P_{k^a}`` (Definition 1)."""

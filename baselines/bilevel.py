@@ -1,0 +1,107 @@
+"""The paper's safety-constrained bi-level controller (Sec. "Safety Constrained Bi-level Control
+Framework").
+
+Coordination level: ``eq rb control`` with the attack term ``z_hat`` over the communication graph.
+Safety-critical level, per UAV, switched by the detector's alarm:
+
+- robust controller: PD tracking with velocity feed-forward (:mod:`baselines.pd`); once the
+  attacker's zone is known its reference walks around the zone (:mod:`baselines.avoid`, SPEC
+  decision 7), so the UAV does not re-enter it;
+- escape controller (ESC, :mod:`baselines.esc`) while the alarm is up and the attacker is known:
+  Program mpc04 with horizon ``N = k_esc + 50`` and the deadline ``k_a + k_esc`` fixed in absolute
+  time, re-solved every step, warm-started. A failed solve never raises: the UAV accelerates
+  straight away from the attacker for that step and the failure is counted.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from baselines.avoid import avoid_reference
+from baselines.esc import ESCWeights, EscapeController
+from baselines.pd import pd_law
+from baselines.scripted import CoordinatedPD
+from uavspoof_env.core import bezier, model
+
+
+class BiLevel(CoordinatedPD):
+    name = "bilevel"
+
+    def __init__(self, env, weights: ESCWeights = ESCWeights(), horizon_extra: int = 50, ipopt_options: dict | None = None,
+                 avoid_margin: float = 12.0, **kw):
+        super().__init__(env, **kw)
+        c = self.config
+        m = model.system_matrices(c.dt)
+        self.A, self.B = m["A"], m["B"]
+        self.weights, self.horizon_extra, self.ipopt_options = weights, horizon_extra, ipopt_options
+        # the robust controller circles the zone outside the radius where the monitor denies GPS
+        # (r_effect + known_zone_margin), or its estimate drifts while it circles
+        self.avoid_margin = max(avoid_margin, self.config.known_zone_margin + 5.0)
+        self.ctrl_points = np.asarray(c.control_points)
+        self._esc: dict[int, EscapeController] = {}  # per agent
+        self._escaping = np.zeros(len(self.agents), dtype=bool)
+        self.solve_times: list[float] = []
+        self.failures = 0
+        self.solves = 0
+
+    def reset(self, seed: int | None = None) -> None:
+        for esc in self._esc.values():
+            esc.reset()
+        self._escaping[:] = False
+
+    def stats(self) -> dict:
+        t = np.asarray(self.solve_times) * 1e3
+        return {
+            "esc_solves": self.solves,
+            "esc_failures": self.failures,
+            "esc_solve_ms_median": float(np.median(t)) if t.size else None,
+            "esc_solve_ms_p95": float(np.percentile(t, 95)) if t.size else None,
+            "esc_solve_ms_max": float(t.max()) if t.size else None,
+        }
+
+    def _controller(self, i: int, horizon: int) -> EscapeController:
+        esc = self._esc.get(i)
+        if esc is None or esc.N != horizon:
+            c = self.config
+            esc = EscapeController(self.A, self.B, horizon, c.v_max, c.u_max, self.weights, self.ipopt_options)
+            self._esc[i] = esc
+        return esc
+
+    def control(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
+        c = self.config
+        alarm = self.field(obs, "alarm")[:, 0] > 0.5
+        known = self.field(obs, "attacker_known")[:, 0] > 0.5
+        x_a = self.field(obs, "attacker")
+        r_eff = self.field(obs, "r_effect")[:, 0]
+        g, g_dot = self.field(obs, "target"), self.field(obs, "target_velocity")
+        ref, ref_vel = avoid_reference(x_hat[:, :2], g, g_dot, x_a, r_eff + self.avoid_margin, known)
+        u = pd_law(ref, ref_vel, x_hat[:, :2], x_hat[:, 2:], self.k_p, self.k_d, c.u_max)
+        escape = alarm & known
+        for i in np.flatnonzero(self._escaping & ~escape):
+            self._esc[i].reset()  # back to the robust controller: next escape starts cold
+        self._escaping = escape
+        for i in np.flatnonzero(escape):
+            u[i] = self._escape(i, obs[i], x_hat[i], x_a[i], r_eff[i])
+        return u
+
+    def _escape(self, i: int, obs: np.ndarray, x_hat: np.ndarray, x_a: np.ndarray, r_eff: float) -> np.ndarray:
+        c = self.config
+        k_esc = int(round(self.field(obs, "escape_time")[0] / c.dt))
+        steps_left = int(round((self.field(obs, "escape_time")[0] - self.field(obs, "time_since_detection")[0]) / c.dt))
+        N = k_esc + self.horizon_extra
+        esc = self._controller(i, N)
+        j = np.arange(N + 1)
+        s = np.minimum(self.field(obs, "s")[0] + c.rho * j, 1.0)  # the target moves on at rho (z_hat)
+        moving = (s < 1.0).astype(float)[:, None]
+        goal = np.hstack([bezier.point(self.ctrl_points[i], s), bezier.derivative(self.ctrl_points[i], s) * moving * c.rho / c.dt]).T
+        mask = (j >= steps_left).astype(float)  # deadline k_a + k_esc fixed in absolute time
+        res = esc.solve(x_hat, goal, mask, x_a, r_eff)
+        self.solves += 1
+        self.solve_times.append(res.solve_time)
+        if res.success:
+            return res.u
+        self.failures += 1
+        away = x_hat[:2] - x_a
+        n = np.linalg.norm(away)
+        direction = away / n if n > 1e-6 else x_hat[2:] / max(np.linalg.norm(x_hat[2:]), 1e-6)
+        return c.u_max * direction  # safe action: straight out of the zone
