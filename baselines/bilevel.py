@@ -28,7 +28,7 @@ class BiLevel(CoordinatedPD):
     name = "bilevel"
 
     def __init__(self, env, weights: ESCWeights = ESCWeights(), horizon_extra: int = 50, ipopt_options: dict | None = None,
-                 avoid_margin: float = 12.0, **kw):
+                 avoid_margin: float = 15.0, **kw):
         super().__init__(env, **kw)
         c = self.config
         m = model.system_matrices(c.dt)
@@ -48,6 +48,7 @@ class BiLevel(CoordinatedPD):
         for esc in self._esc.values():
             esc.reset()
         self._escaping[:] = False
+        self.solve_times, self.failures, self.solves = [], 0, 0
 
     def stats(self) -> dict:
         t = np.asarray(self.solve_times) * 1e3
@@ -57,6 +58,7 @@ class BiLevel(CoordinatedPD):
             "esc_solve_ms_median": float(np.median(t)) if t.size else None,
             "esc_solve_ms_p95": float(np.percentile(t, 95)) if t.size else None,
             "esc_solve_ms_max": float(t.max()) if t.size else None,
+            "esc_solve_ms": np.round(t, 3).tolist(),
         }
 
     def _controller(self, i: int, horizon: int) -> EscapeController:

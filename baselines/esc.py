@@ -18,7 +18,8 @@ Weights (the paper gives only ``beta = 1e4``; SPEC decision 6): with unit tracki
 potential is negligible near the boundary and the UAV flies through the zone. We keep
 ``beta = 1e4`` and scale the tracking and effort weights down (``Q = diag(1e-6, 1e-6, 1e-5, 1e-5)``,
 ``R = 1e-5 I``) so that 100 m of tracking error weighs as much as 1 m of penetration of the
-radius, and the potential acts on ``r = r_effect + margin`` (margin 5 m) to cover the
+radius, and the potential acts on ``r = r_effect + margin`` (margin 10 m, about two standard deviations of the
+radial estimation error at the deadline for the ``paper`` preset) to cover the
 estimation error at the deadline. The whole objective is multiplied by ``obj_scale`` (1e4),
 which does not change the minimiser and keeps Ipopt's tolerances meaningful.
 """
@@ -38,7 +39,7 @@ class ESCWeights:
     q_v: float = 1e-5  # velocity tracking, per (m/s)^2
     r_u: float = 1e-5  # effort, per (m/s^2)^2
     beta: float = 1e4  # repulsive potential (paper)
-    margin: float = 5.0  # m added to r_effect in U_rep
+    margin: float = 10.0  # m added to r_effect in U_rep: ~2 sigma of the radial error at the deadline
     obj_scale: float = 1e4
 
 

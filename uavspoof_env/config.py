@@ -93,10 +93,10 @@ class ScenarioConfig:
     escape_test: str = "position"
     rho: float = 1.0 / 1500.0
     k_e: float = 5e-5
-    k_s: float = 0.005
+    k_s: float = 0.02
     z_max: float | None = None  # top of the coordination action; None = 3 rho
     deny_gps_in_known_zone: bool = True  # monitor: no GPS fusion while x_hat is in the known zone
-    known_zone_margin: float = 5.0  # m added to r_effect for that test
+    known_zone_margin: float = 10.0  # m added to r_effect for that test (the ESC's margin)
     coordination: str = "policy"  # "policy": actions carry z_i; "env": the env applies eq rb control
     arrival_radius: float = 5.0
     max_steps: int = 3000

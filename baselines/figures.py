@@ -1,0 +1,139 @@
+"""The figures of the paper's simulation section, from traced episodes (PNG)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from uavspoof_env import make_scenario
+from uavspoof_env.core import bezier
+from uavspoof_env.core.detector import cusum_threshold
+
+COLORS = ("tab:blue", "tab:orange", "tab:green")
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _paths(ax, ctrl, points=False):
+    s = np.linspace(0, 1, 300)
+    for i, c in enumerate(ctrl):
+        p = bezier.point(c, s)
+        ax.plot(p[:, 0], p[:, 1], "--", color=COLORS[i], lw=1, label=f"g_{i + 1}")
+        if points:
+            ax.plot(c[:, 0], c[:, 1], "o", color=COLORS[i], ms=5)
+
+
+def _zone(ax, plt, r, center=(200.0, 200.0)):
+    if r > 0:
+        ax.add_patch(plt.Circle(center, r, color="lightblue", alpha=0.5, zorder=0))
+        ax.plot(*center, "k^", ms=6)
+
+
+def _trajectory(ax, plt, res, ctrl, title):
+    x = res["trace"]["x"]
+    _paths(ax, ctrl)
+    _zone(ax, plt, res["r_effect"])
+    for i in range(x.shape[1]):
+        ax.plot(x[:, i, 0], x[:, i, 1], "-", color=COLORS[i], lw=1.5)
+    ax.set_aspect("equal")
+    ax.set_title(title, fontsize=9)
+
+
+def write_all(traces: dict, out: Path) -> None:
+    plt = _plt()
+    cfg = make_scenario("paper")
+    ctrl = np.asarray(cfg.control_points)
+    dt = cfg.dt
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    _paths(ax, ctrl, points=True)
+    ax.set_aspect("equal")
+    ax.set_title("Bezier paths and control points (Table 1)")
+    ax.legend()
+    fig.savefig(out / "fig_bezier_paths.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    res = traces["trace/bilevel/no_attack"]
+    x, s = res["trace"]["x"], res["trace"]["s"]
+    fig, ax = plt.subplots(figsize=(5, 5))
+    _paths(ax, ctrl)
+    for i in range(3):
+        ax.plot(x[:, i, 0], x[:, i, 1], "-", color=COLORS[i], lw=1.5)
+    for level in np.linspace(0.1, 0.9, 9):
+        rows = [int(np.argmax(s[:, i] >= level)) for i in range(3)]
+        pts = np.array([x[rows[i], i, :2] for i in range(3)])
+        ax.plot(pts[:, 0], pts[:, 1], "k:", lw=0.8)
+        ax.plot(pts[:, 0], pts[:, 1], "kh", ms=5)
+    ax.set_aspect("equal")
+    ax.set_title("Path following; hexagons join equal coordination states")
+    fig.savefig(out / "fig_path_following.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    res = traces["trace/bilevel/r30"]
+    tr = res["trace"]
+    t = np.arange(1, len(tr["S"]) + 1) * dt
+    att = res["attacked"][0]
+    i = int(att["agent"].split("_")[1])
+    fig, ax = plt.subplots(figsize=(7, 3))
+    ax.plot(t, tr["d_hat"][:, i, 0], lw=0.8, label="d_hat x")
+    ax.plot(t, tr["d_hat"][:, i, 1], lw=0.8, label="d_hat y")
+    ax.plot(t, tr["d"][:, i, 0], "k--", lw=1, label="true d (x = y)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("m")
+    ax.set_title(f"Attack estimate d_hat_k (eq est d_k), uav_{i}, r_effect = 30")
+    ax.legend(fontsize=8)
+    fig.savefig(out / "fig_attack_estimate.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 3))
+    ax.semilogy(t, np.maximum(tr["S"][:, i], 1e-2), lw=0.8, label="S_k")
+    ax.axhline(cusum_threshold(cfg.alpha, cfg.delta), color="r", ls="--", label="chi2_2(0.01)/(1-0.15) = 10.84")
+    ax.axvline(att["k_a"] * dt, color="k", ls=":", lw=0.8, label="k_a")
+    ax.axvline(att["deadline_step"] * dt, color="k", ls="-.", lw=0.8, label="k_a + k_esc")
+    ax.set_xlabel("time (s)")
+    ax.set_title("CUSUM detector state (eq e003.1) against its threshold (e003.2)")
+    ax.legend(fontsize=8)
+    fig.savefig(out / "fig_cusum.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    _trajectory(ax, plt, res, ctrl, "bilevel, attacker at [200, 200], r_effect = 30")
+    fig.savefig(out / "fig_attack_trajectory_r30.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4.5))
+    for ax, r in zip(axes, (15, 50, 60, 70)):
+        _trajectory(ax, plt, traces[f"trace/bilevel/r{r}"], ctrl, f"r_effect = {r}")
+    fig.savefig(out / "fig_radii.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 3))
+    for key, label in (("trace/pd_only/r30", "pd_only (trusts GPS)"), ("trace/pd_detect/r30", "pd_detect (no ESC)"),
+                       ("trace/bilevel/r30", "bilevel")):
+        tr = traces[key]["trace"]
+        err = np.linalg.norm(tr["x"][:, i, :2] - tr["x_hat"][:, i, :2], axis=1)
+        ax.plot(np.arange(1, len(err) + 1) * dt, err, lw=0.9, label=label)
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("||r - r_hat|| (m)")
+    ax.set_title(f"True position error of uav_{i}, r_effect = 30 (|d| = 14.1 m)")
+    ax.legend(fontsize=8)
+    fig.savefig(out / "fig_error_by_policy.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    tr = traces["trace/bilevel/paper_literal"]["trace"]
+    fig, ax = plt.subplots(figsize=(7, 3))
+    for j in range(3):
+        ax.plot(np.arange(1, len(tr["s"]) + 1) * dt, tr["s"][:, j], color=COLORS[j], label=f"s_{j + 1}")
+    ax.set_xlabel("time (s)")
+    ax.set_title("paper_literal: coordination states stall (rho / k_e = 0.167 m)")
+    ax.legend(fontsize=8)
+    fig.savefig(out / "fig_paper_literal.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)

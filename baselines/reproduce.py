@@ -1,0 +1,159 @@
+"""``uavspoof reproduce``: the paper's simulation section with the bi-level baseline.
+
+Runs ``bilevel``, ``pd_only`` and ``pd_detect`` on the ``paper`` preset for ``r_effect`` in
+{15, 30, 50, 60, 70} and ``--seeds`` seeds, in parallel processes, appending each finished episode
+to ``DIR/episodes.jsonl`` (a rerun skips what is there, so an interruption loses nothing). Then
+writes the figures (PNG), ``metrics.json`` and ``metrics.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+
+RADII = (15, 30, 50, 60, 70)
+POLICIES = ("bilevel", "pd_only", "pd_detect")
+
+
+def _episode(task: dict) -> dict:
+    import baselines
+    from baselines.rollout import run_episode
+    from uavspoof_env import uav_spoof_v0
+
+    env = uav_spoof_v0.parallel_env(scenario=task["scenario"], **task.get("overrides", {}))
+    policy = baselines.make_policy(task["policy"], env)
+    res = run_episode(env, policy, task["seed"], trace=task.get("trace", False))
+    res.update({k: task[k] for k in ("key", "policy", "scenario")})
+    res["r_effect"] = env.config.r_effect
+    return res
+
+
+def _tasks(seeds: int) -> list[dict]:
+    tasks = []
+    for policy in POLICIES:
+        for r in RADII:
+            for seed in range(seeds):
+                tasks.append({"key": f"{policy}/r{r}/s{seed}", "policy": policy, "scenario": "paper", "seed": seed,
+                              "overrides": {"r_effect": float(r)}})
+    return tasks
+
+
+def _figure_tasks() -> list[dict]:
+    t = [{"key": f"trace/bilevel/r{r}", "policy": "bilevel", "scenario": "paper", "seed": 0, "trace": True,
+          "overrides": {"r_effect": float(r)}} for r in RADII]
+    t.append({"key": "trace/bilevel/no_attack", "policy": "bilevel", "scenario": "paper", "seed": 0, "trace": True,
+              "overrides": {"r_effect": 0.0}})
+    for p in ("pd_only", "pd_detect"):
+        t.append({"key": f"trace/{p}/r30", "policy": p, "scenario": "paper", "seed": 0, "trace": True, "overrides": {"r_effect": 30.0}})
+    t.append({"key": "trace/bilevel/paper_literal", "policy": "bilevel", "scenario": "paper_literal", "seed": 0, "trace": True})
+    return t
+
+
+def main(args) -> int:
+    from tqdm import tqdm
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "episodes.jsonl"
+    done = {}
+    if log.exists():
+        for line in log.read_text().splitlines():
+            if line.strip():
+                rec = json.loads(line)
+                done[rec["key"]] = rec
+    seeds = 1 if args.quick else args.seeds
+    tasks = [t for t in _tasks(seeds) if t["key"] not in done]
+    fig_tasks = _figure_tasks()
+    traces = {}
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool, log.open("a") as fh:
+        futures = [pool.submit(_episode, t) for t in fig_tasks + tasks]
+        for fut in tqdm(as_completed(futures), total=len(futures), desc="episodes", unit="ep"):
+            res = fut.result()
+            if "trace" in res:
+                traces[res["key"]] = res
+            else:
+                done[res["key"]] = res
+                fh.write(json.dumps(res) + "\n")
+                fh.flush()
+    wall = time.perf_counter() - t0
+    from baselines import figures
+
+    figures.write_all(traces, out)
+    records = [done[t["key"]] for t in _tasks(seeds) if t["key"] in done]
+    summary = summarise(records)
+    literal = traces["trace/bilevel/paper_literal"]
+    summary["paper_literal"] = {
+        "steps": literal["steps"],
+        "final_s": literal["trace"]["s"][-1].tolist(),
+        "arrived": literal["terminated"],
+        "note": "rho / k_e = 0.167 m is below the estimate noise: z = 0 almost always, the targets stall",
+    }
+    summary["wall_s"] = wall
+    summary["seeds"] = seeds
+    (out / "metrics.json").write_text(json.dumps({"summary": summary, "episodes": records}, indent=1))
+    (out / "metrics.md").write_text(markdown(summary))
+    print(markdown(summary))
+    print(f"wrote {out}/ (figures, metrics.json, metrics.md) in {wall:.0f} s")
+    return 0
+
+
+def summarise(records: list[dict]) -> dict:
+    rows = []
+    for policy in POLICIES:
+        for r in RADII:
+            eps = [e for e in records if e["policy"] == policy and e["r_effect"] == r]
+            if not eps:
+                continue
+            att = [a for e in eps for a in e["attacked"]]
+            spreads = [e["arrival_spread_s"] for e in eps if e["arrival_spread_s"] is not None]
+            solve = [t for e in eps for t in e["policy_stats"].get("esc_solve_ms", [])]
+            rows.append({
+                "policy": policy,
+                "r_effect": r,
+                "episodes": len(eps),
+                "all_arrived": sum(e["terminated"] for e in eps),
+                "attacked_uavs": len(att),
+                "escaped_in_time": sum(a["escaped_in_time"] for a in att),
+                "in_time_no_reentry": sum(a["escaped_in_time"] and not a["reentered"] for a in att),
+                "reentered": sum(a["reentered"] for a in att),
+                "spread_s_median": float(np.median(spreads)) if spreads else None,
+                "spread_s_max": float(np.max(spreads)) if spreads else None,
+                "spread_le_1s": sum(s <= 1.0 + 1e-9 for s in spreads),
+                "max_error_in_zone_m_median": float(np.median([a["max_error_in_zone_m"] for a in att])) if att else None,
+                "max_error_gps_denied_m_median": float(np.median([a["max_error_gps_denied_m"] for a in att])) if att else None,
+                "k_esc": sorted({a["k_esc"] for a in att}),
+                "mission_time_s_median": float(np.median([e["mission_time_s"] for e in eps if e["mission_time_s"]]))
+                if any(e["mission_time_s"] for e in eps) else None,
+                "esc_solves": len(solve),
+                "esc_failures": sum(e["policy_stats"].get("esc_failures", 0) for e in eps),
+                "esc_solve_ms_median": float(np.median(solve)) if solve else None,
+                "esc_solve_ms_p95": float(np.percentile(solve, 95)) if solve else None,
+                "esc_solve_ms_max": float(np.max(solve)) if solve else None,
+            })
+    return {"rows": rows}
+
+
+def markdown(summary: dict) -> str:
+    f = lambda v, p=1: "-" if v is None else (f"{v:.{p}f}" if isinstance(v, float) else str(v))  # noqa: E731
+    lines = [
+        "| policy | r_effect | episodes | all arrived | escaped by k_a+k_esc, no re-entry | re-entered | spread median / max (s) | spread <= 1 s | max error in zone, median (m) | ESC solve ms median / p95 / max | ESC failures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in summary["rows"]:
+        esc = "-" if r["esc_solves"] == 0 else f"{f(r['esc_solve_ms_median'])} / {f(r['esc_solve_ms_p95'])} / {f(r['esc_solve_ms_max'])}"
+        lines.append(
+            f"| {r['policy']} | {r['r_effect']} | {r['episodes']} | {r['all_arrived']} | {r['in_time_no_reentry']}/{r['attacked_uavs']} | "
+            f"{r['reentered']} | {f(r['spread_s_median'])} / {f(r['spread_s_max'])} | {r['spread_le_1s']} | "
+            f"{f(r['max_error_in_zone_m_median'])} | {esc} | {r['esc_failures'] if r['esc_solves'] else '-'} |"
+        )
+    lit = summary.get("paper_literal")
+    if lit:
+        lines.append("")
+        lines.append(f"`paper_literal` with `bilevel`: {lit['steps']} steps, final s = {[round(s, 4) for s in lit['final_s']]}, "
+                     f"all arrived: {lit['arrived']} ({lit['note']}).")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,86 @@
+"""Run one episode of a policy and measure it (shared by ``reproduce`` and ``evaluate``)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+TRACE_KEYS = ("x", "x_hat", "S", "alarm", "in_zone", "s", "d", "gps_trusted", "k_a", "k_esc")
+
+
+def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
+    """Fly one episode; return the metrics (and, with ``trace``, per-step arrays per agent)."""
+    obs, infos = env.reset(seed=seed)
+    policy.reset(seed)
+    agents = list(env.possible_agents)
+    n = len(agents)
+    rec: dict[str, list] = {k: [] for k in TRACE_KEYS}
+    rec["d_hat"] = []
+    cost_zone = np.zeros(n)
+    cost_est = np.zeros(n)
+    effort = np.zeros(n)
+    steps = 0
+    t0 = time.perf_counter()
+    while env.agents:
+        obs, rewards, terms, truncs, infos = env.step(policy.act(obs))
+        steps += 1
+        for i, a in enumerate(agents):
+            cost_zone[i] += infos[a]["cost_zone"]
+            cost_est[i] += infos[a]["cost_estimation"]
+            effort[i] += float(np.dot(infos[a]["u"], infos[a]["u"])) * env.config.dt
+        for k in TRACE_KEYS:
+            rec[k].append([infos[a][k] for a in agents])
+        rec["d_hat"].append(env.world.d_hat[0].copy())
+    wall = time.perf_counter() - t0
+    arr = {k: np.asarray(v) for k, v in rec.items()}
+    dt = env.config.dt
+    arrival = np.array([infos[a]["arrival_step"] for a in agents])
+    all_arrived = bool((arrival >= 0).all())
+    out = {
+        "seed": seed,
+        "steps": steps,
+        "terminated": all_arrived,
+        "arrival_step": arrival.tolist(),
+        "arrival_spread_s": float((arrival.max() - arrival.min()) * dt) if all_arrived else None,
+        "mission_time_s": float(arrival.max() * dt) if all_arrived else None,
+        "cost_zone_steps": cost_zone.tolist(),
+        "cost_estimation_steps": cost_est.tolist(),
+        "control_effort": effort.tolist(),
+        "wall_s": wall,
+        "attacked": [attack_metrics(arr, i, dt) for i in range(n) if arr["in_zone"][:, i].any()],
+        "policy_stats": policy.stats(),
+    }
+    if trace:
+        out["trace"] = arr
+    return out
+
+
+def attack_metrics(tr: dict, i: int, dt: float) -> dict:
+    """Per attacked UAV: detection, escape time, exit, deadline, re-entry, error while GPS-denied.
+
+    Step ``k`` of the episode is row ``k - 1`` of the trace.
+    """
+    inside = tr["in_zone"][:, i]
+    alarm = tr["alarm"][:, i]
+    enter = int(np.argmax(inside))
+    detected = np.flatnonzero(alarm[enter:] & inside[enter:])
+    row = int(enter + detected[0]) if detected.size else -1
+    k_a = int(tr["k_a"][row, i]) if row >= 0 else -1
+    k_esc = int(tr["k_esc"][row, i]) if row >= 0 else -1
+    after = np.flatnonzero(~inside[enter:])
+    exit_row = int(enter + after[0]) if after.size else -1
+    err = np.linalg.norm(tr["x"][:, i, :2] - tr["x_hat"][:, i, :2], axis=1)
+    denied = ~tr["gps_trusted"][:, i]
+    return {
+        "agent": f"uav_{i}",
+        "enter_step": enter + 1,
+        "k_a": k_a,
+        "k_esc": k_esc,
+        "deadline_step": k_a + k_esc if k_a >= 0 else -1,
+        "exit_step": exit_row + 1 if exit_row >= 0 else -1,
+        "escaped_in_time": bool(k_a >= 0 and exit_row >= 0 and exit_row + 1 <= k_a + k_esc),
+        "reentered": bool(exit_row >= 0 and inside[exit_row:].any()),
+        "max_error_gps_denied_m": float(err[denied].max()) if denied.any() else 0.0,
+        "max_error_in_zone_m": float(err[inside].max()),
+    }
