@@ -2,7 +2,9 @@
 
 Once the attacker's zone is known, the PD does not track a virtual target that lies inside the
 zone (or behind it) directly: its reference walks around the circle of radius ``r_effect + margin``
-from the UAV's side, at most ``max_angle`` ahead, so the chord to the reference stays outside.
+from the UAV's side, at most ``max_angle`` (10 deg) ahead, so the chord to the reference stays
+outside. The bi-level policy circles at ``r_effect + 20`` m, outside the radius where the monitor
+denies GPS (``r_effect + known_zone_margin``), or the estimate would drift while it circles.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ def avoid_reference(
     center: np.ndarray,
     radius: np.ndarray,
     active: np.ndarray,
-    max_angle: float = np.deg2rad(25.0),
+    max_angle: float = np.deg2rad(10.0),
 ) -> tuple[np.ndarray, np.ndarray]:
     """Reference position and velocity for the PD. Rows where ``active`` is False, or where the
     straight line to the target clears the circle, keep ``(g, g_dot)``."""

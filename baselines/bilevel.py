@@ -28,7 +28,7 @@ class BiLevel(CoordinatedPD):
     name = "bilevel"
 
     def __init__(self, env, weights: ESCWeights = ESCWeights(), horizon_extra: int = 50, ipopt_options: dict | None = None,
-                 avoid_margin: float = 15.0, **kw):
+                 avoid_margin: float = 20.0, **kw):
         super().__init__(env, **kw)
         c = self.config
         m = model.system_matrices(c.dt)
@@ -78,7 +78,10 @@ class BiLevel(CoordinatedPD):
         g, g_dot = self.field(obs, "target"), self.field(obs, "target_velocity")
         ref, ref_vel = avoid_reference(x_hat[:, :2], g, g_dot, x_a, r_eff + self.avoid_margin, known)
         u = pd_law(ref, ref_vel, x_hat[:, :2], x_hat[:, 2:], self.k_p, self.k_d, c.u_max)
-        escape = alarm & known
+        # ESC while the alarm is up and the UAV may still be inside; once its estimate is out by
+        # the ESC margin the robust controller takes over (the alarm may persist on a drifted estimate)
+        D_hat = np.linalg.norm(x_hat[:, :2] - x_a, axis=1)
+        escape = alarm & known & (D_hat < r_eff + self.weights.margin)
         for i in np.flatnonzero(self._escaping & ~escape):
             self._esc[i].reset()  # back to the robust controller: next escape starts cold
         self._escaping = escape

@@ -40,7 +40,6 @@ class World:
         self.L_y = np.linalg.cholesky(self.Sigma_y)
         self.L_P0 = np.linalg.cholesky(self.P0)
         self.threshold = detector.cusum_threshold(c.alpha, c.delta, df=2)
-        self._chi_alpha = float(np.sqrt(detector.chi2_value(c.alpha, 2)))
         self.zeta = np.asarray(c.zeta)
         self.adjacency = c.adjacency
         self.others = np.array([[j for j in range(self.N) if j != i] for i in range(self.N)], dtype=int).reshape(
@@ -176,26 +175,20 @@ class World:
         return self._outcome()
 
     def _gps_trusted(self) -> np.ndarray:
-        """Whether GPS is fused this step (``K^G != 0``): the paper's rule is "unless the alarm is
-        up". Once the zone is known (``deny_gps_in_known_zone``), the monitor also
+        """Whether GPS is fused this step (``K^G != 0``). The paper's rule: unless the alarm is up.
 
-        - denies GPS while the estimate is within ``r_effect + known_zone_margin`` of the attacker:
-          the CUSUM loses power as ``P`` grows, so the alarm can clear before the UAV is out, and
-          fusing the spoofed GPS then would absorb the bias;
-        - trusts GPS, even under an alarm, once the estimate is beyond that radius by
-          ``sqrt(chi2_2(alpha))`` standard deviations of its position error: the spoofer's reach
-          is bounded, so the GPS there is genuine and a persistent alarm means the estimate drifted.
+        With ``deny_gps_in_known_zone``, once a UAV knows the zone (SPEC decision 8) the decision is
+        geometric: GPS is fused exactly when the estimate is beyond ``r_effect + known_zone_margin``
+        of the attacker. Inside, the CUSUM loses power as ``P`` grows, so the alarm can clear before
+        the UAV is out and the spoofed GPS would be absorbed; outside, the spoofer's bounded reach
+        makes the GPS genuine, while a drifted IMU-only estimate can keep the alarm up forever.
         """
         trusted = ~self.alarm
         c = self.config
         if c.deny_gps_in_known_zone and self.attacker_known.any():
-            known = self.attacker_known
             r = self.r_effect[:, None] + c.known_zone_margin
-            D = np.linalg.norm(self.x_hat[..., :2] - self.attacker[:, None], axis=-1)
-            a, b, d = self.P[..., 0, 0], self.P[..., 0, 1], self.P[..., 1, 1]
-            sigma = np.sqrt(0.5 * (a + d) + np.sqrt(0.25 * (a - d) ** 2 + b * b))  # largest position std
-            surely_out = known & (D > r + self._chi_alpha * sigma)
-            trusted = (trusted | surely_out) & ~(known & (D < r))
+            outside = ~spoofer.in_zone(self.x_hat[..., :2], self.attacker[:, None], r)
+            trusted = np.where(self.attacker_known, outside, trusted)
         return trusted
 
     def _detect(self, onset: np.ndarray) -> None:
