@@ -44,6 +44,14 @@ class BiLevel(CoordinatedPD):
         self.failures = 0
         self.solves = 0
 
+    def set_mission(self, config) -> None:
+        """Fly another mission with the same team (paths, spoofer, rho); keeps the built ESCs."""
+        if config.num_agents != len(self.agents):
+            raise ValueError(f"num_agents: policy flies {len(self.agents)} UAVs, mission has {config.num_agents}")
+        self.config = config
+        self.adjacency = config.adjacency
+        self.ctrl_points = np.asarray(config.control_points)
+
     def reset(self, seed: int | None = None) -> None:
         for esc in self._esc.values():
             esc.reset()

@@ -119,10 +119,11 @@ def write_all(traces: dict, out: Path) -> None:
     for key, label in (("trace/pd_only/r30", "pd_only (trusts GPS)"), ("trace/pd_detect/r30", "pd_detect (no ESC)"),
                        ("trace/bilevel/r30", "bilevel")):
         tr = traces[key]["trace"]
-        err = np.linalg.norm(tr["x"][:, i, :2] - tr["x_hat"][:, i, :2], axis=1)
+        est = "x_hat_gps" if key.startswith("trace/pd_only") else "x_hat"  # the estimate each policy flies on
+        err = np.linalg.norm(tr["x"][:, i, :2] - tr[est][:, i, :2], axis=1)
         ax.plot(np.arange(1, len(err) + 1) * dt, err, lw=0.9, label=label)
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("||r - r_hat|| (m)")
+    ax.set_ylabel("||r - r_hat|| of the flown estimate (m)")
     ax.set_title(f"True position error of uav_{i}, r_effect = 30 (|d| = 14.1 m)")
     ax.legend(fontsize=8)
     fig.savefig(out / "fig_error_by_policy.png", dpi=120, bbox_inches="tight")

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 
-TRACE_KEYS = ("x", "x_hat", "S", "alarm", "in_zone", "s", "d", "gps_trusted", "k_a", "k_esc")
+TRACE_KEYS = ("x", "x_hat", "x_hat_gps", "S", "alarm", "in_zone", "s", "d", "gps_trusted", "k_a", "k_esc")
 
 
 def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
@@ -48,7 +48,8 @@ def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
         "cost_estimation_steps": cost_est.tolist(),
         "control_effort": effort.tolist(),
         "wall_s": wall,
-        "attacked": [attack_metrics(arr, i, dt) for i in range(n) if arr["in_zone"][:, i].any()],
+        "attacked": [attack_metrics(arr, i, dt, getattr(policy, "estimate", "x_hat")) for i in range(n)
+                     if arr["in_zone"][:, i].any()],
         "policy_stats": policy.stats(),
     }
     if trace:
@@ -56,8 +57,9 @@ def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
     return out
 
 
-def attack_metrics(tr: dict, i: int, dt: float) -> dict:
-    """Per attacked UAV: detection, escape time, exit, deadline, re-entry, error while GPS-denied.
+def attack_metrics(tr: dict, i: int, dt: float, estimate: str = "x_hat") -> dict:
+    """Per attacked UAV: detection, escape time, exit, deadline, re-entry, and the true error of
+    the estimate the policy flies on (``x_hat``, or ``x_hat_gps`` for a GPS-trusting policy).
 
     Step ``k`` of the episode is row ``k - 1`` of the trace.
     """
@@ -70,10 +72,11 @@ def attack_metrics(tr: dict, i: int, dt: float) -> dict:
     k_esc = int(tr["k_esc"][row, i]) if row >= 0 else -1
     after = np.flatnonzero(~inside[enter:])
     exit_row = int(enter + after[0]) if after.size else -1
-    err = np.linalg.norm(tr["x"][:, i, :2] - tr["x_hat"][:, i, :2], axis=1)
+    err = np.linalg.norm(tr["x"][:, i, :2] - tr[estimate][:, i, :2], axis=1)
     denied = ~tr["gps_trusted"][:, i]
     return {
         "agent": f"uav_{i}",
+        "estimate": estimate,
         "enter_step": enter + 1,
         "k_a": k_a,
         "k_esc": k_esc,

@@ -137,6 +137,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
             a: {
                 "x": w.x[0, i].copy(),
                 "x_hat": w.x_hat[0, i].copy(),
+                "x_hat_gps": w.x_hat_gps[0, i].copy(),
                 "P": w.P[0, i].copy(),
                 "S": float(w.S[0, i]),
                 "alarm": bool(w.alarm[0, i]),

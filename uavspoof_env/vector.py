@@ -46,6 +46,7 @@ class UAVSpoofVecEnv(VecEnv):
             spaces.Box(-np.inf, np.inf, (obs_dim(self.n_agents),), np.float32),
             spaces.Box(-1.0, 1.0, (dim,), np.float32),
         )
+        self.missions = [self.config] * n_worlds  # the mission each world flies
         self._actions: np.ndarray | None = None
         self.last_costs = np.zeros(self.num_envs)
 
@@ -56,7 +57,8 @@ class UAVSpoofVecEnv(VecEnv):
     def _reset_worlds(self, ids: np.ndarray) -> None:
         if self.sampler is not None:
             for e in ids:
-                self.world.set_mission(self.sampler(self.world.rng), env_ids=[e])
+                self.missions[e] = self.sampler(self.world.rng)
+                self.world.set_mission(self.missions[e], env_ids=[e])
         self.world.reset(ids)
 
     def reset(self) -> np.ndarray:

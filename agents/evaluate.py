@@ -1,0 +1,146 @@
+"""``uavspoof evaluate``: policies on a fixed, seeded suite that training never samples.
+
+Suites:
+
+- ``heldout``: episode ``i`` flies the ``paper`` scenario when ``i % 4 == 0`` (``r_effect`` cycling
+  through 15-70 m), otherwise ``random_scenario(HELDOUT_BASE + i)`` with 3 UAVs (odd ``i``) or 5
+  (even ``i``), a ramping bias with probability 0.3. Training draws scenario seeds below
+  ``agents.envs.TRAIN_SEEDS[1] = 1e8``; ``HELDOUT_BASE = 1e9``.
+- ``paper``: the ``paper`` scenario, ``r_effect`` cycling through {15, 30, 50, 60, 70}.
+
+Each episode is appended to ``DIR/episodes.jsonl`` as it finishes (a rerun skips what is there);
+``DIR/results.json`` and ``DIR/results.md`` hold, per policy, each metric's mean with a 95 %
+confidence interval (Student t; Wilson for the success rate). Policies run in parallel processes.
+"""
+
+from __future__ import annotations
+
+import json
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+HELDOUT_BASE = 10**9
+RADII = (15.0, 30.0, 50.0, 60.0, 70.0)
+SCRIPTED = ("bilevel", "pd_only", "pd_detect")
+
+
+def suite_episode(suite: str, i: int) -> dict:
+    """``(scenario, overrides)`` of episode ``i`` of a suite, and the reset seed."""
+    if suite == "paper" or i % 4 == 0:
+        return {"scenario": "paper", "overrides": {"r_effect": RADII[(i // (4 if suite == "heldout" else 1)) % len(RADII)]},
+                "seed": i}
+    return {"scenario": "random", "overrides": {"scenario_seed": HELDOUT_BASE + i, "num_agents": 3 if i % 2 else 5},
+            "seed": i}
+
+
+def _make(spec: str, env):
+    import baselines
+
+    if spec in SCRIPTED:
+        return baselines.make_policy(spec, env)
+    from agents.policy import load_policy
+
+    return load_policy(spec, env)
+
+
+def _run(spec: str, suite: str, indices: list[int]) -> list[dict]:
+    import torch
+
+    from baselines.rollout import run_episode
+    from uavspoof_env import uav_spoof_v0
+
+    torch.set_num_threads(1)
+    out = []
+    for i in indices:
+        ep = suite_episode(suite, i)
+        env = uav_spoof_v0.parallel_env(scenario=ep["scenario"], **ep["overrides"])
+        res = run_episode(env, _make(spec, env), ep["seed"])
+        res.pop("policy_stats", None)
+        res.update({"policy": spec, "suite": suite, "index": i, "scenario": env.config.name, "num_agents": env.config.num_agents})
+        out.append(res)
+    return out
+
+
+def _mean_ci(x) -> dict:
+    x = np.asarray([v for v in x if v is not None], dtype=float)
+    if x.size == 0:
+        return {"mean": None, "ci95": [None, None], "n": 0}
+    if x.size == 1 or np.all(x == x[0]):
+        return {"mean": float(x.mean()), "ci95": [float(x.mean())] * 2, "n": int(x.size)}
+    lo, hi = stats.t.interval(0.95, x.size - 1, loc=x.mean(), scale=stats.sem(x))
+    return {"mean": float(x.mean()), "ci95": [float(lo), float(hi)], "n": int(x.size)}
+
+
+def summarise(episodes: list[dict]) -> dict:
+    out = {}
+    for spec in dict.fromkeys(e["policy"] for e in episodes):
+        eps = [e for e in episodes if e["policy"] == spec]
+        k = sum(e["terminated"] for e in eps)
+        ci = stats.binomtest(k, len(eps)).proportion_ci(0.95, method="wilson")
+        out[spec] = {
+            "episodes": len(eps),
+            "success_rate": {"mean": k / len(eps), "ci95": [ci.low, ci.high], "n": len(eps)},
+            "arrival_spread_s": _mean_ci(e["arrival_spread_s"] for e in eps),
+            "mission_time_s": _mean_ci(e["mission_time_s"] for e in eps),
+            "zone_cost_steps": _mean_ci(sum(e["cost_zone_steps"]) for e in eps),
+            "estimation_cost_steps": _mean_ci(sum(e["cost_estimation_steps"]) for e in eps),
+            "control_effort": _mean_ci(float(np.mean(e["control_effort"])) for e in eps),
+        }
+    return out
+
+
+def markdown(summary: dict) -> str:
+    def cell(m, p=2):
+        if m["mean"] is None:
+            return "-"
+        return f"{m['mean']:.{p}f} [{m['ci95'][0]:.{p}f}, {m['ci95'][1]:.{p}f}]"
+
+    lines = ["| policy | episodes | success rate | arrival spread (s) | mission time (s) | steps in zone after k_a+k_esc | steps with error > zeta | control effort (m^2/s^3 per UAV) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for spec, m in summary.items():
+        lines.append(f"| {Path(spec).name if '/' in spec else spec} | {m['episodes']} | {cell(m['success_rate'])} | {cell(m['arrival_spread_s'])} | "
+                     f"{cell(m['mission_time_s'], 1)} | {cell(m['zone_cost_steps'], 1)} | {cell(m['estimation_cost_steps'], 1)} | "
+                     f"{cell(m['control_effort'], 1)} |")
+    return "\n".join(lines) + "\nMean [95 % CI]; success: Wilson interval; others: Student t over episodes (spread and time over successful episodes).\n"
+
+
+def evaluate(policies: list[str], suite: str, episodes: int, out: str | Path, workers: int = 2) -> dict:
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    log = out / "episodes.jsonl"
+    done = {}
+    if log.exists():
+        for line in log.read_text().splitlines():
+            if line.strip():
+                e = json.loads(line)
+                done[(e["policy"], e["suite"], e["index"])] = e
+    jobs = []
+    chunk = max(1, episodes // (2 * max(workers, 1)) or 1)
+    for spec in policies:
+        todo = [i for i in range(episodes) if (spec, suite, i) not in done]
+        jobs += [(spec, todo[j:j + chunk]) for j in range(0, len(todo), chunk)]
+    with ProcessPoolExecutor(max_workers=max(1, workers)) as pool, log.open("a") as fh:
+        futs = [pool.submit(_run, spec, suite, idx) for spec, idx in jobs]
+        with tqdm(total=sum(len(i) for _, i in jobs), desc="episodes", unit="ep") as bar:
+            for fut in as_completed(futs):
+                for e in fut.result():
+                    done[(e["policy"], e["suite"], e["index"])] = e
+                    fh.write(json.dumps(e) + "\n")
+                    fh.flush()
+                    bar.update(1)
+    eps = [done[(s, suite, i)] for s in policies for i in range(episodes) if (s, suite, i) in done]
+    summary = summarise(eps)
+    (out / "results.json").write_text(json.dumps({"suite": suite, "episodes": episodes, "summary": summary}, indent=1))
+    (out / "results.md").write_text(markdown(summary))
+    return summary
+
+
+def main(args) -> int:
+    summary = evaluate(args.policy, args.suite, args.episodes, args.out, args.workers)
+    print(markdown(summary))
+    return 0

@@ -1,0 +1,64 @@
+"""Learned policies under the project's policy interface."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from agents.envs import RESIDUAL_SCALE
+from agents.features import features
+from baselines.policy import Policy
+
+
+class LearnedPolicy(Policy):
+    """A trained SB3 model flying every UAV (parameter sharing). ``residual`` models add
+    ``RESIDUAL_SCALE * a`` to the bi-level baseline's action."""
+
+    def __init__(self, model, settings: dict, env=None, path: str = ""):
+        self.model, self.settings, self.path = model, settings, path
+        self.name = Path(path).name or f"{settings['algo']}_{settings['setup']}"
+        self.residual = settings["setup"] == "residual"
+        self.base = None
+        if env is not None:
+            self.bind(env)
+
+    def bind(self, env) -> "LearnedPolicy":
+        """Attach to an environment (its team size and, for residual models, its mission)."""
+        super().__init__(env)
+        if self.residual:
+            from baselines.bilevel import BiLevel
+
+            self.base = BiLevel(env)
+        return self
+
+    def reset(self, seed: int | None = None) -> None:
+        if self.base is not None:
+            self.base.reset(seed)
+
+    def stats(self) -> dict:
+        return self.base.stats() if self.base is not None else {}
+
+    def act_array(self, obs: np.ndarray) -> np.ndarray:
+        x = features(obs, len(self.agents))
+        if self.residual:
+            base = self.base.act_array(obs)
+            x = np.concatenate([x, base], axis=1)
+        a, _ = self.model.predict(x.astype(np.float32), deterministic=True)
+        a = np.clip(a, -1.0, 1.0)
+        return np.clip(base + RESIDUAL_SCALE * a, -1.0, 1.0) if self.residual else a
+
+
+def load_policy(path: str | Path, env=None) -> LearnedPolicy:
+    """Load ``DIR/model.zip`` (or a ``.zip`` next to its ``settings.json``) as a policy."""
+    from stable_baselines3 import PPO, SAC
+
+    p = Path(path)
+    model_path = p / "model.zip" if p.is_dir() else p
+    settings_path = model_path.parent / "settings.json"
+    if not model_path.exists() or not settings_path.exists():
+        raise ValueError(f"policy: no model.zip with settings.json at {path!r}")
+    settings = json.loads(settings_path.read_text())
+    model = {"ppo": PPO, "sac": SAC}[settings["algo"]].load(model_path, device="cpu")
+    return LearnedPolicy(model, settings, env, str(model_path.parent))

@@ -1,0 +1,28 @@
+"""The bi-level baseline inside the training loop: one policy per world of a vector env."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from baselines.bilevel import BiLevel
+
+
+class BaselinePool:
+    """Bi-level actions for every agent of a :class:`~uavspoof_env.vector.UAVSpoofVecEnv`."""
+
+    def __init__(self, venv):
+        self.venv = venv
+        agents = [f"uav_{i}" for i in range(venv.n_agents)]
+        self.policies = [BiLevel(SimpleNamespace(config=m, possible_agents=agents)) for m in venv.missions]
+
+    def reset(self, worlds) -> None:
+        for e in worlds:
+            self.policies[e].set_mission(self.venv.missions[e])
+            self.policies[e].reset()
+
+    def act(self, raw_obs: np.ndarray) -> np.ndarray:
+        n = self.venv.n_agents
+        obs = raw_obs.reshape(self.venv.n_worlds, n, -1).astype(float)
+        return np.concatenate([p.act_array(o) for p, o in zip(self.policies, obs)]).astype(np.float32)

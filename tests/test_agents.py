@@ -1,0 +1,84 @@
+"""Learned policies: training smoke tests, resume, load_policy round trip, evaluation."""
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from agents import load_policy  # noqa: E402
+from agents.envs import make_training_env  # noqa: E402
+from agents.evaluate import HELDOUT_BASE, evaluate, suite_episode  # noqa: E402
+from agents.features import DIM, features  # noqa: E402
+from agents.train import latest_checkpoint, train  # noqa: E402
+from uavspoof_env import uav_spoof_v0  # noqa: E402
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_training_smoke(tmp_path, algo):
+    path = train(algo, "end_to_end", 400, 0, tmp_path / algo, n_worlds=2, checkpoint_every=200, progress_bar=False)
+    assert path.exists() and (tmp_path / algo / "settings.json").exists()
+    assert latest_checkpoint(tmp_path / algo)[1] >= 200
+
+
+def test_resume_continues_from_the_checkpoint(tmp_path):
+    out = tmp_path / "run"
+    train("ppo", "end_to_end", 600, 0, out, n_worlds=1, checkpoint_every=300, progress_bar=False)
+    _, steps = latest_checkpoint(out)
+    train("ppo", "end_to_end", 1500, 0, out, n_worlds=1, checkpoint_every=300, resume=True, progress_bar=False)
+    _, steps2 = latest_checkpoint(out)
+    assert steps2 > steps
+    assert (out / "logs" / f"run_{steps}").exists()  # the resumed segment logged separately
+    with pytest.raises(ValueError, match="resume"):
+        train("sac", "end_to_end", 10, 0, out, n_worlds=1, resume=True, progress_bar=False)
+
+
+def test_load_policy_round_trip(tmp_path):
+    train("ppo", "end_to_end", 300, 0, tmp_path / "m", n_worlds=1, checkpoint_every=10_000, progress_bar=False)
+    env = uav_spoof_v0.parallel_env()
+    pol = load_policy(tmp_path / "m", env)
+    obs, _ = env.reset(seed=0)
+    pol.reset(0)
+    a1 = pol.act(obs)
+    a2 = load_policy(tmp_path / "m" / "model.zip", env).act(obs)
+    assert all(np.array_equal(a1[k], a2[k]) for k in a1)
+    assert all(env.action_space(k).contains(a1[k]) for k in a1)
+    # the same network flies a 5-UAV mission (team-size independent features)
+    env5 = uav_spoof_v0.parallel_env(scenario="random", num_agents=5, scenario_seed=1)
+    obs5, _ = env5.reset(seed=0)
+    assert len(load_policy(tmp_path / "m", env5).act(obs5)) == 5
+    with pytest.raises(ValueError, match="policy"):
+        load_policy(tmp_path / "nothing")
+
+
+def test_residual_env_appends_the_baseline_action():
+    env = make_training_env("residual", 1, 0)
+    obs = env.reset()
+    assert obs.shape == (3, DIM + 3)
+    obs, rew, dones, infos = env.step(np.zeros((3, 3)))  # zero residual = the baseline's action
+    assert np.all(np.isfinite(obs)) and np.all(np.abs(obs[:, DIM:]) <= 1.0)
+
+
+def test_features_fixed_size_and_finite():
+    for n in (3, 5):
+        env = uav_spoof_v0.parallel_env(scenario="random", num_agents=n, scenario_seed=2)
+        obs, _ = env.reset(seed=0)
+        f = features(np.stack(list(obs.values())), n)
+        assert f.shape == (n, DIM) and np.all(np.isfinite(f))
+
+
+def test_heldout_suite_never_uses_training_seeds():
+    from agents.envs import TRAIN_SEEDS
+
+    for i in range(40):
+        ep = suite_episode("heldout", i)
+        if ep["scenario"] == "random":
+            assert ep["overrides"]["scenario_seed"] >= HELDOUT_BASE > TRAIN_SEEDS[1]
+
+
+def test_evaluation_of_scripted_policies_is_deterministic(tmp_path):
+    a = evaluate(["pd_detect"], "heldout", 2, tmp_path / "a", workers=1)
+    b = evaluate(["pd_detect"], "heldout", 2, tmp_path / "b", workers=1)
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert (tmp_path / "a" / "results.md").exists()
