@@ -73,6 +73,12 @@ class FeatureVecEnv(VecEnvWrapper):
 
 
 def make_training_env(setup: str, n_worlds: int, seed: int, num_agents: int = 3) -> FeatureVecEnv:
-    venv = UAVSpoofVecEnv(n_worlds=n_worlds, scenario="random", scenario_seed=seed, num_agents=num_agents,
-                          scenario_sampler=training_sampler(num_agents), seed=seed)
+    venv = UAVSpoofVecEnv(
+        n_worlds=n_worlds,
+        scenario="random",
+        scenario_seed=seed,
+        num_agents=num_agents,
+        scenario_sampler=training_sampler(num_agents),
+        seed=seed,
+    )
     return FeatureVecEnv(venv, residual=setup == "residual")

@@ -30,10 +30,12 @@ SCRIPTED = ("bilevel", "pd_only", "pd_detect")
 def suite_episode(suite: str, i: int) -> dict:
     """``(scenario, overrides)`` of episode ``i`` of a suite, and the reset seed."""
     if suite == "paper" or i % 4 == 0:
-        return {"scenario": "paper", "overrides": {"r_effect": RADII[(i // (4 if suite == "heldout" else 1)) % len(RADII)]},
-                "seed": i}
-    return {"scenario": "random", "overrides": {"scenario_seed": HELDOUT_BASE + i, "num_agents": 3 if i % 2 else 5},
-            "seed": i}
+        return {
+            "scenario": "paper",
+            "overrides": {"r_effect": RADII[(i // (4 if suite == "heldout" else 1)) % len(RADII)]},
+            "seed": i,
+        }
+    return {"scenario": "random", "overrides": {"scenario_seed": HELDOUT_BASE + i, "num_agents": 3 if i % 2 else 5}, "seed": i}
 
 
 def _make(spec: str, env):
@@ -98,32 +100,36 @@ def markdown(summary: dict) -> str:
             return "-"
         return f"{m['mean']:.{p}f} [{m['ci95'][0]:.{p}f}, {m['ci95'][1]:.{p}f}]"
 
-    lines = ["| policy | episodes | success rate | arrival spread (s) | mission time (s) | steps in zone after k_a+k_esc | steps with error > zeta | control effort (m^2/s^3 per UAV) |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| policy | episodes | success rate | arrival spread (s) | mission time (s) | steps in zone after k_a+k_esc | steps with error > zeta | control effort (m^2/s^3 per UAV) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for spec, m in summary.items():
-        lines.append(f"| {Path(spec).name if '/' in spec else spec} | {m['episodes']} | {cell(m['success_rate'])} | {cell(m['arrival_spread_s'])} | "
-                     f"{cell(m['mission_time_s'], 1)} | {cell(m['zone_cost_steps'], 1)} | {cell(m['estimation_cost_steps'], 1)} | "
-                     f"{cell(m['control_effort'], 1)} |")
-    return "\n".join(lines) + "\nMean [95 % CI]; success: Wilson interval; others: Student t over episodes (spread and time over successful episodes).\n"
+        lines.append(
+            f"| {Path(spec).name if '/' in spec else spec} | {m['episodes']} | {cell(m['success_rate'])} | {cell(m['arrival_spread_s'])} | "
+            f"{cell(m['mission_time_s'], 1)} | {cell(m['zone_cost_steps'], 1)} | {cell(m['estimation_cost_steps'], 1)} | "
+            f"{cell(m['control_effort'], 1)} |"
+        )
+    return (
+        "\n".join(lines)
+        + "\nMean [95 % CI]; success: Wilson interval; others: Student t over episodes (spread and time over successful episodes).\n"
+    )
 
 
 def evaluate(policies: list[str], suite: str, episodes: int, out: str | Path, workers: int = 2) -> dict:
     from tqdm import tqdm
 
+    from baselines.rollout import read_episode_log
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "episodes.jsonl"
-    done = {}
-    if log.exists():
-        for line in log.read_text().splitlines():
-            if line.strip():
-                e = json.loads(line)
-                done[(e["policy"], e["suite"], e["index"])] = e
+    done = read_episode_log(log, lambda e: (e["policy"], e["suite"], e["index"]))
     jobs = []
     chunk = max(1, episodes // (2 * max(workers, 1)) or 1)
     for spec in policies:
         todo = [i for i in range(episodes) if (spec, suite, i) not in done]
-        jobs += [(spec, todo[j:j + chunk]) for j in range(0, len(todo), chunk)]
+        jobs += [(spec, todo[j : j + chunk]) for j in range(0, len(todo), chunk)]
     with ProcessPoolExecutor(max_workers=max(1, workers)) as pool, log.open("a") as fh:
         futs = [pool.submit(_run, spec, suite, idx) for spec, idx in jobs]
         with tqdm(total=sum(len(i) for _, i in jobs), desc="episodes", unit="ep") as bar:

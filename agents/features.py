@@ -12,15 +12,22 @@ import numpy as np
 from uavspoof_env.observation import layout
 
 NAMES = (
-    "target_rel_x", "target_rel_y",  # (g - r_hat) / 50 m
-    "target_vel_rel_x", "target_vel_rel_y",  # (g_dot - v_hat) / 5 m/s
-    "v_hat_x", "v_hat_y",  # v_hat / 5 m/s
-    "goal_rel_x", "goal_rel_y",  # (g(1) - r_hat) / 400 m
-    "s", "disagreement",  # s, 10 * sum_j (s_i - s_j)
-    "alarm", "log_S",  # alarm, log(1 + S) / 5
+    "target_rel_x",
+    "target_rel_y",  # (g - r_hat) / 50 m
+    "target_vel_rel_x",
+    "target_vel_rel_y",  # (g_dot - v_hat) / 5 m/s
+    "v_hat_x",
+    "v_hat_y",  # v_hat / 5 m/s
+    "goal_rel_x",
+    "goal_rel_y",  # (g(1) - r_hat) / 400 m
+    "s",
+    "disagreement",  # s, 10 * sum_j (s_i - s_j)
+    "alarm",
+    "log_S",  # alarm, log(1 + S) / 5
     "log_P_pos",  # log(1 + tr P_pos) / 5
     "attacker_known",
-    "attacker_rel_x", "attacker_rel_y",  # (x^a - r_hat) / 100 m (0 until known)
+    "attacker_rel_x",
+    "attacker_rel_y",  # (x^a - r_hat) / 100 m (0 until known)
     "zone_clearance",  # (||x^a - r_hat|| - r_effect) / 50 m (0 until known)
     "time_to_deadline",  # (k_esc - (k - k_a)) dt / 20 s while the alarm is up, else 0
 )

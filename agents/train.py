@@ -25,10 +25,31 @@ def _algo(name: str):
 
 def _hyper(algo: str, seed: int) -> dict:
     if algo == "ppo":
-        return dict(n_steps=256, batch_size=2048, n_epochs=5, learning_rate=3e-4, gamma=0.99, gae_lambda=0.95,
-                    clip_range=0.2, ent_coef=0.0, policy_kwargs=dict(net_arch=[64, 64]), seed=seed, verbose=0)
-    return dict(buffer_size=200_000, batch_size=256, learning_starts=5_000, train_freq=(1, "step"), gradient_steps=2,
-                learning_rate=3e-4, gamma=0.99, policy_kwargs=dict(net_arch=[64, 64]), seed=seed, verbose=0)
+        return dict(
+            n_steps=256,
+            batch_size=2048,
+            n_epochs=5,
+            learning_rate=3e-4,
+            gamma=0.99,
+            gae_lambda=0.95,
+            clip_range=0.2,
+            ent_coef=0.0,
+            policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.0),
+            seed=seed,
+            verbose=0,
+        )
+    return dict(
+        buffer_size=200_000,
+        batch_size=256,
+        learning_starts=5_000,
+        train_freq=(1, "step"),
+        gradient_steps=2,
+        learning_rate=3e-4,
+        gamma=0.99,
+        policy_kwargs=dict(net_arch=[64, 64]),
+        seed=seed,
+        verbose=0,
+    )
 
 
 def latest_checkpoint(out: Path) -> tuple[Path | None, int]:
@@ -40,12 +61,21 @@ def latest_checkpoint(out: Path) -> tuple[Path | None, int]:
     return best, steps
 
 
-def train(algo: str, setup: str, timesteps: int, seed: int, out: str | Path, n_worlds: int = 16,
-          checkpoint_every: int = 50_000, resume: bool = False, progress_bar: bool = True) -> Path:
+def train(
+    algo: str,
+    setup: str,
+    timesteps: int,
+    seed: int,
+    out: str | Path,
+    n_worlds: int = 16,
+    checkpoint_every: int = 50_000,
+    resume: bool = False,
+    progress_bar: bool = True,
+) -> Path:
     import torch
     from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.logger import configure
-    from stable_baselines3.common.vec_env import VecMonitor
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from agents.envs import make_training_env
 
@@ -56,16 +86,28 @@ def train(algo: str, setup: str, timesteps: int, seed: int, out: str | Path, n_w
     torch.set_num_threads(1)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    settings = {"algo": algo, "setup": setup, "timesteps": timesteps, "seed": seed, "n_worlds": n_worlds,
-                "checkpoint_every": checkpoint_every, "num_agents": 3, "hyperparameters": _hyper(algo, seed),
-                "machine": platform.platform(), "python": platform.python_version(), "torch": torch.__version__}
+    settings = {
+        "algo": algo,
+        "setup": setup,
+        "timesteps": timesteps,
+        "seed": seed,
+        "n_worlds": n_worlds,
+        "checkpoint_every": checkpoint_every,
+        "num_agents": 3,
+        "hyperparameters": _hyper(algo, seed),
+        "machine": platform.platform(),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+    }
     settings_path = out / "settings.json"
     if resume and settings_path.exists():
         saved = json.loads(settings_path.read_text())
         if (saved["algo"], saved["setup"]) != (algo, setup):
             raise ValueError(f"resume: {out} holds a {saved['algo']}/{saved['setup']} run, not {algo}/{setup}")
         settings["wall_s"] = saved.get("wall_s", 0.0)
-    env = VecMonitor(make_training_env(setup, n_worlds, seed))
+    # returns are O(1e3) over 2000-step episodes: normalise rewards for the value function (the
+    # features are already scaled, and VecMonitor below it still logs the raw returns)
+    env = VecNormalize(VecMonitor(make_training_env(setup, n_worlds, seed)), norm_obs=False, norm_reward=True, gamma=0.99)
     ckpt, done = latest_checkpoint(out) if resume else (None, 0)
     cls = _algo(algo)
     if ckpt is not None:
@@ -78,8 +120,9 @@ def train(algo: str, setup: str, timesteps: int, seed: int, out: str | Path, n_w
         model = cls("MlpPolicy", env, **_hyper(algo, seed))
     model.set_logger(configure(str(out / "logs" / f"run_{done}"), ["csv", "tensorboard"]))
     settings_path.write_text(json.dumps(settings, indent=2))
-    callback = CheckpointCallback(max(checkpoint_every // env.num_envs, 1), str(out / "checkpoints"), name_prefix="model",
-                                  save_replay_buffer=algo == "sac")
+    callback = CheckpointCallback(
+        max(checkpoint_every // env.num_envs, 1), str(out / "checkpoints"), name_prefix="model", save_replay_buffer=algo == "sac"
+    )
     t0 = time.perf_counter()
     remaining = max(timesteps - done, 0)
     if remaining:

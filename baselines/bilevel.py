@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from baselines.avoid import avoid_reference
-from baselines.esc import ESCWeights, EscapeController
+from baselines.esc import EscapeController, ESCWeights
 from baselines.pd import pd_law
 from baselines.scripted import CoordinatedPD
 from uavspoof_env.core import bezier, model
@@ -27,8 +27,15 @@ from uavspoof_env.core import bezier, model
 class BiLevel(CoordinatedPD):
     name = "bilevel"
 
-    def __init__(self, env, weights: ESCWeights = ESCWeights(), horizon_extra: int = 50, ipopt_options: dict | None = None,
-                 avoid_margin: float = 20.0, **kw):
+    def __init__(
+        self,
+        env,
+        weights: ESCWeights = ESCWeights(),  # noqa: B008  (frozen dataclass)
+        horizon_extra: int = 50,
+        ipopt_options: dict | None = None,
+        avoid_margin: float = 20.0,
+        **kw,
+    ):
         super().__init__(env, **kw)
         c = self.config
         m = model.system_matrices(c.dt)
@@ -106,7 +113,9 @@ class BiLevel(CoordinatedPD):
         j = np.arange(N + 1)
         s = np.minimum(self.field(obs, "s")[0] + c.rho * j, 1.0)  # the target moves on at rho (z_hat)
         moving = (s < 1.0).astype(float)[:, None]
-        goal = np.hstack([bezier.point(self.ctrl_points[i], s), bezier.derivative(self.ctrl_points[i], s) * moving * c.rho / c.dt]).T
+        goal = np.hstack(
+            [bezier.point(self.ctrl_points[i], s), bezier.derivative(self.ctrl_points[i], s) * moving * c.rho / c.dt]
+        ).T
         mask = (j >= steps_left).astype(float)  # deadline k_a + k_esc fixed in absolute time
         res = esc.solve(x_hat, goal, mask, x_a, r_eff)
         self.solves += 1

@@ -61,8 +61,17 @@ def repulsive_potential(D, r, beta):
 class EscapeController:
     """Program mpc04 for one UAV, horizon ``N`` (``k_esc + 50`` in the paper)."""
 
-    def __init__(self, A, B, horizon: int, v_max: float = 5.0, u_max: float = 2.0, weights: ESCWeights = ESCWeights(),
-                 ipopt_options: dict | None = None, warm_start: bool = True):
+    def __init__(
+        self,
+        A,
+        B,
+        horizon: int,
+        v_max: float = 5.0,
+        u_max: float = 2.0,
+        weights: ESCWeights = ESCWeights(),
+        ipopt_options: dict | None = None,
+        warm_start: bool = True,
+    ):
         self.N = N = int(horizon)
         if N < 1:
             raise ValueError(f"horizon: must be >= 1, got {horizon!r}")
@@ -107,13 +116,19 @@ class EscapeController:
             "ipopt.acceptable_iter": 5,
         }
         if warm_start:
-            opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-3,
-                         "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6})
+            opts.update(
+                {
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.mu_init": 1e-3,
+                    "ipopt.warm_start_bound_push": 1e-6,
+                    "ipopt.warm_start_mult_bound_push": 1e-6,
+                }
+            )
         opts.update(ipopt_options or {})
         self.solver = ca.nlpsol("esc", "ipopt", {"x": w, "p": p, "f": J, "g": ca.vertcat(g_eq, g_v, g_u)}, opts)
         n_w = w.shape[0]
         self.lbw, self.ubw = -np.inf * np.ones(n_w), np.inf * np.ones(n_w)
-        self.lbw[4 * (N + 1):], self.ubw[4 * (N + 1):] = -u_max, u_max
+        self.lbw[4 * (N + 1) :], self.ubw[4 * (N + 1) :] = -u_max, u_max
         self.lbg = np.concatenate([np.zeros(self._n_eq), -np.inf * np.ones(2 * N)])
         self.ubg = np.concatenate([np.zeros(self._n_eq), np.full(N, v_max**2), np.full(N, u_max**2)])
         self._prev: dict | None = None
@@ -132,17 +147,17 @@ class EscapeController:
         """Previous solution moved one step ahead (last step repeated)."""
         N, prev = self.N, self._prev
         X = prev["x"][: 4 * (N + 1)].reshape(4, N + 1, order="F")
-        U = prev["x"][4 * (N + 1):].reshape(2, N, order="F")
+        U = prev["x"][4 * (N + 1) :].reshape(2, N, order="F")
         X = np.concatenate([X[:, 1:], (self.A @ X[:, -1] + self.B @ U[:, -1])[:, None]], axis=1)
         U = np.concatenate([U[:, 1:], U[:, -1:]], axis=1)
         lg = prev["lam_g"]
-        eq, v, u = lg[: self._n_eq], lg[self._n_eq: self._n_eq + N], lg[self._n_eq + N:]
+        eq, v, u = lg[: self._n_eq], lg[self._n_eq : self._n_eq + N], lg[self._n_eq + N :]
         eq = np.concatenate([eq[:4], eq[8:], eq[-4:]])
         v = np.concatenate([v[1:], v[-1:]])
         u = np.concatenate([u[1:], u[-1:]])
         lx = prev["lam_x"]
         lxX = lx[: 4 * (N + 1)].reshape(4, N + 1, order="F")
-        lxU = lx[4 * (N + 1):].reshape(2, N, order="F")
+        lxU = lx[4 * (N + 1) :].reshape(2, N, order="F")
         lxX = np.concatenate([lxX[:, 1:], lxX[:, -1:]], axis=1)
         lxU = np.concatenate([lxU[:, 1:], lxU[:, -1:]], axis=1)
         return {
@@ -154,8 +169,15 @@ class EscapeController:
     def solve(self, x0, goal, mask, x_a, r_effect) -> ESCResult:
         """Solve from the estimate ``x0`` (4,), goal trajectory (4, N+1), mask (N+1,)."""
         x0 = np.asarray(x0, float)
-        p = np.concatenate([x0, np.asarray(goal, float).ravel(order="F"), np.asarray(mask, float), np.asarray(x_a, float),
-                            [float(r_effect) + self.w.margin]])
+        p = np.concatenate(
+            [
+                x0,
+                np.asarray(goal, float).ravel(order="F"),
+                np.asarray(mask, float),
+                np.asarray(x_a, float),
+                [float(r_effect) + self.w.margin],
+            ]
+        )
         args = dict(p=p, lbx=self.lbw, ubx=self.ubw, lbg=self.lbg, ubg=self.ubg)
         if self.warm_start and self._prev is not None:
             args.update(self._shifted())
@@ -176,6 +198,6 @@ class EscapeController:
             return ESCResult(np.zeros(2), False, str(stats.get("return_status")), dt, int(stats.get("iter_count", 0)))
         self._prev = {"x": wsol, "lam_g": np.asarray(sol["lam_g"]).ravel(), "lam_x": np.asarray(sol["lam_x"]).ravel()}
         N = self.N
-        U = wsol[4 * (N + 1):].reshape(2, N, order="F")
+        U = wsol[4 * (N + 1) :].reshape(2, N, order="F")
         X = wsol[: 4 * (N + 1)].reshape(4, N + 1, order="F")
         return ESCResult(U[:, 0].copy(), True, str(stats.get("return_status")), dt, int(stats.get("iter_count", 0)), X)

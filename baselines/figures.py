@@ -116,8 +116,11 @@ def write_all(traces: dict, out: Path) -> None:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(7, 3))
-    for key, label in (("trace/pd_only/r30", "pd_only (trusts GPS)"), ("trace/pd_detect/r30", "pd_detect (no ESC)"),
-                       ("trace/bilevel/r30", "bilevel")):
+    for key, label in (
+        ("trace/pd_only/r30", "pd_only (trusts GPS)"),
+        ("trace/pd_detect/r30", "pd_detect (no ESC)"),
+        ("trace/bilevel/r30", "bilevel"),
+    ):
         tr = traces[key]["trace"]
         est = "x_hat_gps" if key.startswith("trace/pd_only") else "x_hat"  # the estimate each policy flies on
         err = np.linalg.norm(tr["x"][:, i, :2] - tr[est][:, i, :2], axis=1)

@@ -37,18 +37,44 @@ def _tasks(seeds: int) -> list[dict]:
     for policy in POLICIES:
         for r in RADII:
             for seed in range(seeds):
-                tasks.append({"key": f"{policy}/r{r}/s{seed}", "policy": policy, "scenario": "paper", "seed": seed,
-                              "overrides": {"r_effect": float(r)}})
+                tasks.append(
+                    {
+                        "key": f"{policy}/r{r}/s{seed}",
+                        "policy": policy,
+                        "scenario": "paper",
+                        "seed": seed,
+                        "overrides": {"r_effect": float(r)},
+                    }
+                )
     return tasks
 
 
 def _figure_tasks() -> list[dict]:
-    t = [{"key": f"trace/bilevel/r{r}", "policy": "bilevel", "scenario": "paper", "seed": 0, "trace": True,
-          "overrides": {"r_effect": float(r)}} for r in RADII]
-    t.append({"key": "trace/bilevel/no_attack", "policy": "bilevel", "scenario": "paper", "seed": 0, "trace": True,
-              "overrides": {"r_effect": 0.0}})
+    t = [
+        {
+            "key": f"trace/bilevel/r{r}",
+            "policy": "bilevel",
+            "scenario": "paper",
+            "seed": 0,
+            "trace": True,
+            "overrides": {"r_effect": float(r)},
+        }
+        for r in RADII
+    ]
+    t.append(
+        {
+            "key": "trace/bilevel/no_attack",
+            "policy": "bilevel",
+            "scenario": "paper",
+            "seed": 0,
+            "trace": True,
+            "overrides": {"r_effect": 0.0},
+        }
+    )
     for p in ("pd_only", "pd_detect"):
-        t.append({"key": f"trace/{p}/r30", "policy": p, "scenario": "paper", "seed": 0, "trace": True, "overrides": {"r_effect": 30.0}})
+        t.append(
+            {"key": f"trace/{p}/r30", "policy": p, "scenario": "paper", "seed": 0, "trace": True, "overrides": {"r_effect": 30.0}}
+        )
     t.append({"key": "trace/bilevel/paper_literal", "policy": "bilevel", "scenario": "paper_literal", "seed": 0, "trace": True})
     return t
 
@@ -56,15 +82,12 @@ def _figure_tasks() -> list[dict]:
 def main(args) -> int:
     from tqdm import tqdm
 
+    from baselines.rollout import read_episode_log
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "episodes.jsonl"
-    done = {}
-    if log.exists():
-        for line in log.read_text().splitlines():
-            if line.strip():
-                rec = json.loads(line)
-                done[rec["key"]] = rec
+    done = read_episode_log(log, lambda rec: rec["key"])
     seeds = 1 if args.quick else args.seeds
     tasks = [t for t in _tasks(seeds) if t["key"] not in done]
     fig_tasks = _figure_tasks()
@@ -112,29 +135,34 @@ def summarise(records: list[dict]) -> dict:
             att = [a for e in eps for a in e["attacked"]]
             spreads = [e["arrival_spread_s"] for e in eps if e["arrival_spread_s"] is not None]
             solve = [t for e in eps for t in e["policy_stats"].get("esc_solve_ms", [])]
-            rows.append({
-                "policy": policy,
-                "r_effect": r,
-                "episodes": len(eps),
-                "all_arrived": sum(e["terminated"] for e in eps),
-                "attacked_uavs": len(att),
-                "escaped_in_time": sum(a["escaped_in_time"] for a in att),
-                "in_time_no_reentry": sum(a["escaped_in_time"] and not a["reentered"] for a in att),
-                "reentered": sum(a["reentered"] for a in att),
-                "spread_s_median": float(np.median(spreads)) if spreads else None,
-                "spread_s_max": float(np.max(spreads)) if spreads else None,
-                "spread_le_1s": sum(s <= 1.0 + 1e-9 for s in spreads),
-                "max_error_in_zone_m_median": float(np.median([a["max_error_in_zone_m"] for a in att])) if att else None,
-                "max_error_gps_denied_m_median": float(np.median([a["max_error_gps_denied_m"] for a in att])) if att else None,
-                "k_esc": sorted({a["k_esc"] for a in att}),
-                "mission_time_s_median": float(np.median([e["mission_time_s"] for e in eps if e["mission_time_s"]]))
-                if any(e["mission_time_s"] for e in eps) else None,
-                "esc_solves": len(solve),
-                "esc_failures": sum(e["policy_stats"].get("esc_failures", 0) for e in eps),
-                "esc_solve_ms_median": float(np.median(solve)) if solve else None,
-                "esc_solve_ms_p95": float(np.percentile(solve, 95)) if solve else None,
-                "esc_solve_ms_max": float(np.max(solve)) if solve else None,
-            })
+            rows.append(
+                {
+                    "policy": policy,
+                    "r_effect": r,
+                    "episodes": len(eps),
+                    "all_arrived": sum(e["terminated"] for e in eps),
+                    "attacked_uavs": len(att),
+                    "escaped_in_time": sum(a["escaped_in_time"] for a in att),
+                    "in_time_no_reentry": sum(a["escaped_in_time"] and not a["reentered"] for a in att),
+                    "reentered": sum(a["reentered"] for a in att),
+                    "spread_s_median": float(np.median(spreads)) if spreads else None,
+                    "spread_s_max": float(np.max(spreads)) if spreads else None,
+                    "spread_le_1s": sum(s <= 1.0 + 1e-9 for s in spreads),
+                    "max_error_in_zone_m_median": float(np.median([a["max_error_in_zone_m"] for a in att])) if att else None,
+                    "max_error_gps_denied_m_median": float(np.median([a["max_error_gps_denied_m"] for a in att]))
+                    if att
+                    else None,
+                    "k_esc": sorted({a["k_esc"] for a in att}),
+                    "mission_time_s_median": float(np.median([e["mission_time_s"] for e in eps if e["mission_time_s"]]))
+                    if any(e["mission_time_s"] for e in eps)
+                    else None,
+                    "esc_solves": len(solve),
+                    "esc_failures": sum(e["policy_stats"].get("esc_failures", 0) for e in eps),
+                    "esc_solve_ms_median": float(np.median(solve)) if solve else None,
+                    "esc_solve_ms_p95": float(np.percentile(solve, 95)) if solve else None,
+                    "esc_solve_ms_max": float(np.max(solve)) if solve else None,
+                }
+            )
     return {"rows": rows}
 
 
@@ -145,7 +173,11 @@ def markdown(summary: dict) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in summary["rows"]:
-        esc = "-" if r["esc_solves"] == 0 else f"{f(r['esc_solve_ms_median'])} / {f(r['esc_solve_ms_p95'])} / {f(r['esc_solve_ms_max'])}"
+        esc = (
+            "-"
+            if r["esc_solves"] == 0
+            else f"{f(r['esc_solve_ms_median'])} / {f(r['esc_solve_ms_p95'])} / {f(r['esc_solve_ms_max'])}"
+        )
         lines.append(
             f"| {r['policy']} | {r['r_effect']} | {r['episodes']} | {r['all_arrived']} | {r['in_time_no_reentry']}/{r['attacked_uavs']} | "
             f"{r['reentered']} | {f(r['spread_s_median'])} / {f(r['spread_s_max'])} | {r['spread_le_1s']} | "
@@ -154,6 +186,8 @@ def markdown(summary: dict) -> str:
     lit = summary.get("paper_literal")
     if lit:
         lines.append("")
-        lines.append(f"`paper_literal` with `bilevel`: {lit['steps']} steps, final s = {[round(s, 4) for s in lit['final_s']]}, "
-                     f"all arrived: {lit['arrived']} ({lit['note']}).")
+        lines.append(
+            f"`paper_literal` with `bilevel`: {lit['steps']} steps, final s = {[round(s, 4) for s in lit['final_s']]}, "
+            f"all arrived: {lit['arrived']} ({lit['note']})."
+        )
     return "\n".join(lines) + "\n"

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import time
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -48,8 +51,9 @@ def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
         "cost_estimation_steps": cost_est.tolist(),
         "control_effort": effort.tolist(),
         "wall_s": wall,
-        "attacked": [attack_metrics(arr, i, dt, getattr(policy, "estimate", "x_hat")) for i in range(n)
-                     if arr["in_zone"][:, i].any()],
+        "attacked": [
+            attack_metrics(arr, i, dt, getattr(policy, "estimate", "x_hat")) for i in range(n) if arr["in_zone"][:, i].any()
+        ],
         "policy_stats": policy.stats(),
     }
     if trace:
@@ -87,3 +91,14 @@ def attack_metrics(tr: dict, i: int, dt: float, estimate: str = "x_hat") -> dict
         "max_error_gps_denied_m": float(err[denied].max()) if denied.any() else 0.0,
         "max_error_in_zone_m": float(err[inside].max()),
     }
+
+
+def read_episode_log(path: Path, key: Callable[[dict], object]) -> dict:
+    """Episodes already written to a JSONL log, by ``key(record)`` (so a rerun skips them)."""
+    done = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            if line.strip():
+                rec = json.loads(line)
+                done[key(rec)] = rec
+    return done

@@ -36,8 +36,18 @@ def record(r_effect: float, seed: int):
 
     def spy(self, x0, goal, mask, x_a, r):
         res = original(self, x0, goal, mask, x_a, r)
-        problems.append({"x0": np.array(x0), "goal": np.array(goal), "mask": np.array(mask), "x_a": np.array(x_a),
-                         "r": float(r), "N": self.N, "time": res.solve_time, "success": res.success})
+        problems.append(
+            {
+                "x0": np.array(x0),
+                "goal": np.array(goal),
+                "mask": np.array(mask),
+                "x_a": np.array(x_a),
+                "r": float(r),
+                "N": self.N,
+                "time": res.solve_time,
+                "success": res.success,
+            }
+        )
         return res
 
     esc_mod.EscapeController.solve = spy
@@ -106,8 +116,13 @@ def main() -> None:
         "closed_loop_failures": int(sum(not p["success"] for p in problems)),
         "warm_ms": {"median": float(np.median(warm)), "p95": float(np.percentile(warm, 95)), "max": float(warm.max())},
         "warm_ms_excluding_first_cold_solve": {"median": float(np.median(warm[1:])), "p95": float(np.percentile(warm[1:], 95))},
-        "opti_cold_ms": {"median": float(np.median(cold)), "p95": float(np.percentile(cold, 95)), "max": float(cold.max()),
-                         "solves": len(cold), "successes": cold_ok},
+        "opti_cold_ms": {
+            "median": float(np.median(cold)),
+            "p95": float(np.percentile(cold, 95)),
+            "max": float(cold.max()),
+            "solves": len(cold),
+            "successes": cold_ok,
+        },
         "speedup_median_same_problems": float(np.median(cold) / np.median(warm_same)),
         "speedup_median_of_ratios": float(np.median(cold / warm_same)),
         "scenario": f"paper, r_effect={args.r_effect}, seed={args.seed}",

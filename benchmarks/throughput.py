@@ -131,10 +131,13 @@ def main() -> None:
 
 
 def _write(runs, args) -> None:
-    rows, table = {}, [
-        "| case | ours env-steps/s | ours agent-steps/s | peer | peer env-steps/s | ratio (median of rounds) |",
-        "|---|---|---|---|---|---|",
-    ]
+    rows, table = (
+        {},
+        [
+            "| case | ours env-steps/s | ours agent-steps/s | peer | peer env-steps/s | ratio (median of rounds) |",
+            "|---|---|---|---|---|---|",
+        ],
+    )
     for key, r in runs.items():
         if not r["ours"]:
             continue
@@ -144,9 +147,15 @@ def _write(runs, args) -> None:
         name = "PettingZoo parallel env, 1 env" if key == "parallel" else f"vector env, {key.split('_')[1]} worlds"
         rows[key] = {"ours": r["ours"], "peer": r["peer"], "ours_median": o, "peer_median": p, "ratio_median": ratio}
         table.append(f"| {name} | {o:,.0f} | {3 * o:,.0f} | {peer} | {p:,.0f} | {ratio:.2f}x |")
-    meta = {"machine": platform.platform(), "processor": platform.processor(), "python": platform.python_version(),
-            "seconds_per_measurement": args.seconds, "rounds": len(next(iter(runs.values()))["ours"]),
-            "agents": 3, "actions": "uniform random, pre-generated"}
+    meta = {
+        "machine": platform.platform(),
+        "processor": platform.processor(),
+        "python": platform.python_version(),
+        "seconds_per_measurement": args.seconds,
+        "rounds": len(next(iter(runs.values()))["ours"]),
+        "agents": 3,
+        "actions": "uniform random, pre-generated",
+    }
     OUT.mkdir(exist_ok=True)
     (OUT / "throughput.json").write_text(json.dumps({"meta": meta, "results": rows}, indent=2))
     (OUT / "throughput.md").write_text("\n".join(table) + "\n")

@@ -21,8 +21,9 @@ OUT = Path(__file__).parent / "results"
 def _ppo(env):
     from stable_baselines3 import PPO
 
-    return PPO("MlpPolicy", env, n_steps=256, batch_size=2048, n_epochs=5, policy_kwargs=dict(net_arch=[64, 64]), verbose=0,
-               device="cpu")
+    return PPO(
+        "MlpPolicy", env, n_steps=256, batch_size=2048, n_epochs=5, policy_kwargs=dict(net_arch=[64, 64]), verbose=0, device="cpu"
+    )
 
 
 def ours(worlds: int, steps: int) -> float:
@@ -39,8 +40,9 @@ def supersuit(worlds: int, steps: int) -> float:
 
     from uavspoof_env import uav_spoof_v0
 
-    vec = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(uav_spoof_v0.parallel_env()), worlds, num_cpus=0,
-                                base_class="stable_baselines3")
+    vec = ss.concat_vec_envs_v1(
+        ss.pettingzoo_env_to_vec_env_v1(uav_spoof_v0.parallel_env()), worlds, num_cpus=0, base_class="stable_baselines3"
+    )
     model = _ppo(vec)
     t0 = time.perf_counter()
     model.learn(steps)
@@ -62,9 +64,17 @@ def main() -> None:
         for fn, acc in ((ours, a), (supersuit, b)) if r % 2 == 0 else ((supersuit, b), (ours, a)):
             acc.append(fn(args.worlds, args.steps))
         print(f"round {r}: ours {a[-1]:,.0f} steps/s, supersuit {b[-1]:,.0f} steps/s", flush=True)
-    res = {"worlds": args.worlds, "agent_envs": 3 * args.worlds, "steps_per_round": args.steps, "ours": a, "supersuit": b,
-           "ours_median": float(np.median(a)), "supersuit_median": float(np.median(b)),
-           "ratio_median": float(np.median(np.array(a) / np.array(b))), "algorithm": "PPO n_steps=256 batch 2048 5 epochs [64,64]"}
+    res = {
+        "worlds": args.worlds,
+        "agent_envs": 3 * args.worlds,
+        "steps_per_round": args.steps,
+        "ours": a,
+        "supersuit": b,
+        "ours_median": float(np.median(a)),
+        "supersuit_median": float(np.median(b)),
+        "ratio_median": float(np.median(np.array(a) / np.array(b))),
+        "algorithm": "PPO n_steps=256 batch 2048 5 epochs [64,64]",
+    }
     OUT.mkdir(exist_ok=True)
     (OUT / "train_throughput.json").write_text(json.dumps(res, indent=2))
     print(json.dumps(res, indent=2))

@@ -69,7 +69,7 @@ def test_project_vec_env_shapes_and_autoreset():
     obs = vec.reset()
     assert obs.shape == (6, vec.observation_space.shape[0])
     rng = np.random.default_rng(0)
-    for k in range(5):
+    for _ in range(5):
         obs, rew, dones, infos = vec.step(rng.uniform(-1, 1, (6, 3)))
     assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
     assert "terminal_observation" in infos[0]

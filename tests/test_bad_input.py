@@ -58,8 +58,19 @@ def test_out_of_range_actions_are_clipped_to_the_disk():
 
 @pytest.mark.parametrize(
     "field,value",
-    [("r_effect", -1.0), ("dt", 0.0), ("alpha", 1.5), ("delta", 1.0), ("Sigma_G", (1.0, -1.0)), ("zeta", (10.0,)),
-     ("graph", "star"), ("coordination", "both"), ("max_steps", 0), ("bias", (1.0, np.nan)), ("Sigma_w", (1.0, 2.0))],
+    [
+        ("r_effect", -1.0),
+        ("dt", 0.0),
+        ("alpha", 1.5),
+        ("delta", 1.0),
+        ("Sigma_G", (1.0, -1.0)),
+        ("zeta", (10.0,)),
+        ("graph", "star"),
+        ("coordination", "both"),
+        ("max_steps", 0),
+        ("bias", (1.0, np.nan)),
+        ("Sigma_w", (1.0, 2.0)),
+    ],
 )
 def test_invalid_settings_name_the_field(field, value):
     with pytest.raises(ValueError, match=field if field != "graph" else "graph"):

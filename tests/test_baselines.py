@@ -55,7 +55,9 @@ def test_coordination_law_in_the_policy_is_nonnegative_and_agrees():
 
 def test_avoid_reference_keeps_out():
     center, R = np.array([[0.0, 0.0]]), np.array([50.0])
-    ref, _ = avoid_reference(np.array([[60.0, 0.0]]), np.array([[-60.0, 0.0]]), np.array([[0.0, 3.0]]), center, R, np.array([True]))
+    ref, _ = avoid_reference(
+        np.array([[60.0, 0.0]]), np.array([[-60.0, 0.0]]), np.array([[0.0, 3.0]]), center, R, np.array([True])
+    )
     assert np.linalg.norm(ref - center) == pytest.approx(50.0)
     assert ref[0, 1] != 0.0  # walks around rather than through
     g = np.array([[60.0, 5.0]])

@@ -190,7 +190,13 @@ def test_consensus_law_formula_and_agreement():
     att = np.array([False, False, True, False, False])
     z = consensus.coordination_input(err, consensus.disagreement(s, adj), att, 1 / 1500, 5e-5, 0.005)
     by_hand = [
-        max(-5e-5 * err[i] - 0.005 * sum(s[i] - s[j] for j in range(5) if adj[i, j]) + 1 / 1500 + (5e-5 * err[i] if att[i] else 0), 0)
+        max(
+            -5e-5 * err[i]
+            - 0.005 * sum(s[i] - s[j] for j in range(5) if adj[i, j])
+            + 1 / 1500
+            + (5e-5 * err[i] if att[i] else 0),
+            0,
+        )
         for i in range(5)
     ]
     assert np.allclose(z, by_hand) and np.all(z >= 0) and z[4] == 0.0

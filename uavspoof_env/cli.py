@@ -14,7 +14,9 @@ import sys
 import numpy as np
 
 
-def escape_time_report(scenario: str = "paper", zeta: float | None = None, alpha: float | None = None, test: str | None = None) -> dict:
+def escape_time_report(
+    scenario: str = "paper", zeta: float | None = None, alpha: float | None = None, test: str | None = None
+) -> dict:
     """Escape time from the steady-state GPS+IMU covariance of ``scenario``."""
     from uavspoof_env.config import make_scenario
     from uavspoof_env.core import escape, estimator, model

@@ -68,7 +68,14 @@ class CentralizedEnv(_View):
 class SingleAgentEnv(_View):
     """One UAV learns; the others fly a fixed policy."""
 
-    def __init__(self, scenario="paper", render_mode: str | None = None, learner: str = "uav_1", others: Any = "pd_detect", **overrides: Any):
+    def __init__(
+        self,
+        scenario="paper",
+        render_mode: str | None = None,
+        learner: str = "uav_1",
+        others: Any = "pd_detect",
+        **overrides: Any,
+    ):
         super().__init__(scenario, render_mode, **overrides)
         if learner not in self.agents:
             raise ValueError(f"learner: must be one of {self.agents}, got {learner!r}")

@@ -16,8 +16,6 @@ from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.core import bezier, consensus, detector, escape, estimator, model, spoofer
 
 
-
-
 class World:
     """Batched state and dynamics. Shared settings come from ``config``; per-env mission data
     (paths, spoofer, ``rho``, step limit) can differ between envs (:meth:`set_mission`)."""
@@ -129,9 +127,21 @@ class World:
         self.x_hat_gps[ids] = self.x_hat[ids]
         self.P[ids] = self.P0
         for arr, value in (
-            (self.u, 0.0), (self.s, 0.0), (self.z, 0.0), (self.S, 0.0), (self.d, 0.0), (self.d_hat, 0.0),
-            (self.alarm, False), (self.gps_trusted, True), (self.in_zone, False), (self.steps_inside, 0.0), (self.k_a, -1),
-            (self.k_esc, -1), (self.attacker_known, False), (self.arrived, False), (self.arrival_step, -1),
+            (self.u, 0.0),
+            (self.s, 0.0),
+            (self.z, 0.0),
+            (self.S, 0.0),
+            (self.d, 0.0),
+            (self.d_hat, 0.0),
+            (self.alarm, False),
+            (self.gps_trusted, True),
+            (self.in_zone, False),
+            (self.steps_inside, 0.0),
+            (self.k_a, -1),
+            (self.k_esc, -1),
+            (self.attacker_known, False),
+            (self.arrived, False),
+            (self.arrival_step, -1),
         ):
             arr[ids] = value
 

@@ -18,12 +18,7 @@ def point(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:
     """``g(s)`` (eq:Bezier curve)."""
     s = np.asarray(s, dtype=float)[..., None]
     t = 1.0 - s
-    return (
-        t**3 * ctrl[..., 0, :]
-        + 3.0 * t**2 * s * ctrl[..., 1, :]
-        + 3.0 * t * s**2 * ctrl[..., 2, :]
-        + s**3 * ctrl[..., 3, :]
-    )
+    return t**3 * ctrl[..., 0, :] + 3.0 * t**2 * s * ctrl[..., 1, :] + 3.0 * t * s**2 * ctrl[..., 2, :] + s**3 * ctrl[..., 3, :]
 
 
 def derivative(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:

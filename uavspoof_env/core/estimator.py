@@ -99,7 +99,14 @@ def update_covariance(
 
 
 def steady_state_covariance(
-    A, C, D, Sigma_w, Sigma_y, gps_used: bool = True, P0: np.ndarray | None = None, tol: float = 1e-12,
+    A,
+    C,
+    D,
+    Sigma_w,
+    Sigma_y,
+    gps_used: bool = True,
+    P0: np.ndarray | None = None,
+    tol: float = 1e-12,
     max_iter: int = 100_000,
 ) -> np.ndarray:
     """Fixed point of ``eq P_update`` with the gain ``eq:K_law`` (GPS+IMU mode is bounded)."""

@@ -27,9 +27,7 @@ def in_zone(r: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray) -> np.ndarray:
     return np.einsum("...i,...i->...", diff, diff) <= r_effect**2
 
 
-def injected_bias(
-    inside: np.ndarray, steps_inside: np.ndarray, bias: np.ndarray, ramp_steps: np.ndarray | float
-) -> np.ndarray:
+def injected_bias(inside: np.ndarray, steps_inside: np.ndarray, bias: np.ndarray, ramp_steps: np.ndarray | float) -> np.ndarray:
     """Bias ``d_k`` added to the GPS. Zero outside the zone.
 
     ``steps_inside`` counts steps since entering (1 at the first step inside). ``ramp_steps = 0``
