@@ -25,15 +25,17 @@ def training_sampler(num_agents: int = 3):
 
 
 class FeatureVecEnv(VecEnvWrapper):
-    """Observations replaced by :func:`agents.features.features`; with ``residual`` the action
-    is ``clip(a_base + RESIDUAL_SCALE * a)`` where ``a_base`` is the bi-level baseline's action,
-    which is appended to the features."""
+    """Observations replaced by :func:`agents.features.features`. With ``residual`` the learned
+    action is a 2-D acceleration correction: the UAV applies ``clip(a_base[:2] + RESIDUAL_SCALE a)``
+    and the baseline's own coordination input ``a_base[2]``; ``a_base`` (the bi-level baseline's
+    action) is appended to the features."""
 
     def __init__(self, venv: UAVSpoofVecEnv, residual: bool = False):
         self.residual = residual
         self.n_agents = venv.n_agents
         dim = DIM + (venv.action_space.shape[0] if residual else 0)
-        super().__init__(venv, observation_space=spaces.Box(-np.inf, np.inf, (dim,), np.float32))
+        act_space = spaces.Box(-1.0, 1.0, (2,), np.float32) if residual else venv.action_space
+        super().__init__(venv, observation_space=spaces.Box(-np.inf, np.inf, (dim,), np.float32), action_space=act_space)
         self._raw = None
         self._base = None
         if residual:
@@ -58,7 +60,7 @@ class FeatureVecEnv(VecEnvWrapper):
     def step_async(self, actions):
         actions = np.asarray(actions, dtype=float)
         if self.residual:
-            actions = np.clip(self._base + RESIDUAL_SCALE * np.clip(actions, -1, 1), -1, 1)
+            actions = residual_action(self._base, actions)
         self.venv.step_async(actions)
 
     def step_wait(self):
@@ -70,6 +72,13 @@ class FeatureVecEnv(VecEnvWrapper):
             if self.residual:
                 infos[i]["terminal_observation"] = np.concatenate([infos[i]["terminal_observation"], self._base[i]])
         return self._obs(raw), rew, dones, infos
+
+
+def residual_action(base: np.ndarray, correction: np.ndarray) -> np.ndarray:
+    """Baseline action with a bounded acceleration correction; coordination left to the baseline."""
+    out = np.array(base, dtype=float, copy=True)
+    out[:, :2] = np.clip(out[:, :2] + RESIDUAL_SCALE * np.clip(correction[:, :2], -1, 1), -1, 1)
+    return out
 
 
 def make_training_env(setup: str, n_worlds: int, seed: int, num_agents: int = 3) -> FeatureVecEnv:

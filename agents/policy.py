@@ -7,14 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.envs import RESIDUAL_SCALE
+from agents.envs import residual_action
 from agents.features import features
 from baselines.policy import Policy
 
 
 class LearnedPolicy(Policy):
-    """A trained SB3 model flying every UAV (parameter sharing). ``residual`` models add
-    ``RESIDUAL_SCALE * a`` to the bi-level baseline's action."""
+    """A trained SB3 model flying every UAV (parameter sharing). ``residual`` models correct the
+    bi-level baseline's acceleration (:func:`agents.envs.residual_action`)."""
 
     def __init__(self, model, settings: dict, env=None, path: str = ""):
         self.model, self.settings, self.path = model, settings, path
@@ -47,7 +47,7 @@ class LearnedPolicy(Policy):
             x = np.concatenate([x, base], axis=1)
         a, _ = self.model.predict(x.astype(np.float32), deterministic=True)
         a = np.clip(a, -1.0, 1.0)
-        return np.clip(base + RESIDUAL_SCALE * a, -1.0, 1.0) if self.residual else a
+        return residual_action(base, a) if self.residual else a
 
 
 def load_policy(path: str | Path, env=None) -> LearnedPolicy:

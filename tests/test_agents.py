@@ -56,7 +56,7 @@ def test_residual_env_appends_the_baseline_action():
     env = make_training_env("residual", 1, 0)
     obs = env.reset()
     assert obs.shape == (3, DIM + 3)
-    obs, rew, dones, infos = env.step(np.zeros((3, 3)))  # zero residual = the baseline's action
+    obs, rew, dones, infos = env.step(np.zeros((3, 2)))  # zero correction = the baseline's action
     assert np.all(np.isfinite(obs)) and np.all(np.abs(obs[:, DIM:]) <= 1.0)
 
 

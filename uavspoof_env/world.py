@@ -227,7 +227,7 @@ class World:
         reward = (
             -wgt.track * track_err
             - wgt.coord * np.abs(dis)
-            + wgt.progress * self.z / self.rho[:, None]
+            + wgt.progress * np.minimum(self.z, self.rho[:, None]) / self.rho[:, None]  # up to the reference rate
             - wgt.effort * u_norm2
             + wgt.arrival * finished
         )
