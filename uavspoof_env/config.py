@@ -58,7 +58,7 @@ class RewardWeights:
 
     track: float = 0.01  # per metre of true tracking error ||g_i(s_i) - r_i||
     coord: float = 10.0  # per unit of |sum_j a_ij (s_i - s_j)|
-    progress: float = 1.0  # per unit of min(z_i, rho) / rho: standing still earns nothing, overrunning rho nothing more
+    progress: float = 1.0  # per unit of min(s_{k+1} - s_k, rho) / rho: actual progress, capped at the reference rate
     effort: float = 0.01  # per unit of (||u_i|| / u_max)^2
     arrival: float = 10.0  # once, to every agent, when the last UAV arrives
 

@@ -35,7 +35,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
     applies the consensus law. See :mod:`uavspoof_env.actions`.
 
     **Reward** per agent ``r_i = -w_track ||g_i(s_i) - r_i|| - w_coord |sum_j a_ij (s_i - s_j)|
-    + w_progress min(z_i, rho) / rho - w_effort (||u_i|| / u_max)^2 + w_arrival 1[all arrived now]``.
+    + w_progress min(Δs_i, rho) / rho - w_effort (||u_i|| / u_max)^2 + w_arrival 1[all arrived now]``.
     **Safety cost** (``infos[agent]["cost"]``, not in the reward): ``1[in zone after k^a + k^esc]
     + 1[any |r_i - r_hat_i| > zeta]``.
 

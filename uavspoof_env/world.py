@@ -157,6 +157,7 @@ class World:
         u = model.velocity_governor(self.x[..., 2:], u_cmd, c.dt, c.v_max, c.u_max)
         x_prev = self.x
         self.x = model.plant_step(x_prev, u, w, A, B)
+        s_prev = self.s
         self.s = consensus.coordination_step(self.s, z)
         self.z = z
         # spoofer and sensors
@@ -182,7 +183,7 @@ class World:
         if onset.any():
             self._detect(onset)
         self.attacker_known |= self.alarm & self.in_zone  # SPEC decision 8
-        return self._outcome()
+        return self._outcome(self.s - s_prev)
 
     def _gps_trusted(self) -> np.ndarray:
         """Whether GPS is fused this step (``K^G != 0``). The paper's rule: unless the alarm is up.
@@ -206,7 +207,7 @@ class World:
         self.k_a[onset] = np.broadcast_to(self.k[:, None], onset.shape)[onset]
         self.k_esc[onset] = self.escape_table(self.P[onset])
 
-    def _outcome(self) -> dict[str, np.ndarray]:
+    def _outcome(self, progress: np.ndarray) -> dict[str, np.ndarray]:
         c, wgt = self.config, self.config.reward
         r = self.x[..., :2]
         target = bezier.point(self.ctrl, self.s)
@@ -227,7 +228,7 @@ class World:
         reward = (
             -wgt.track * track_err
             - wgt.coord * np.abs(dis)
-            + wgt.progress * np.minimum(self.z, self.rho[:, None]) / self.rho[:, None]  # up to the reference rate
+            + wgt.progress * np.minimum(progress, self.rho[:, None]) / self.rho[:, None]  # actual progress, capped at rho
             - wgt.effort * u_norm2
             + wgt.arrival * finished
         )
