@@ -13,6 +13,8 @@ import numpy as np
 
 from uavspoof_env.core.consensus import disagreement
 
+TRIU = np.triu_indices(4)  # the P block: upper triangle, row-major
+
 # (name, size, description); size "M" = num_agents - 1
 FIELDS: tuple[tuple[str, int | str, str], ...] = (
     ("x_hat", 4, "on-board estimate [r^x, r^y, v^x, v^y] (m, m/s), never the true state"),
@@ -83,9 +85,6 @@ def build(world) -> np.ndarray:
     obs[..., lay["r_effect"]] = np.where(known, world.r_effect[:, None], 0.0)[..., None]
     obs[..., lay["time"]] = np.broadcast_to(k * dt, (E, N))[..., None]
     return obs
-
-
-TRIU = np.triu_indices(4)
 
 
 def unpack(obs: np.ndarray, num_agents: int) -> dict[str, np.ndarray]:

@@ -16,7 +16,7 @@ def _pyplot(human: bool):
     import matplotlib
 
     if not human or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        matplotlib.use("Agg", force=False) if matplotlib.get_backend().lower() != "agg" else None
+        matplotlib.use("Agg")  # no screen (or rgb_array): draw off-screen
     import matplotlib.pyplot as plt
 
     return plt
