@@ -52,7 +52,7 @@ def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
         "control_effort": effort.tolist(),
         "wall_s": wall,
         "attacked": [
-            attack_metrics(arr, i, dt, getattr(policy, "estimate", "x_hat")) for i in range(n) if arr["in_zone"][:, i].any()
+            attack_metrics(arr, i, getattr(policy, "estimate", "x_hat")) for i in range(n) if arr["in_zone"][:, i].any()
         ],
         "policy_stats": policy.stats(),
     }
@@ -61,7 +61,7 @@ def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
     return out
 
 
-def attack_metrics(tr: dict, i: int, dt: float, estimate: str = "x_hat") -> dict:
+def attack_metrics(tr: dict, i: int, estimate: str = "x_hat") -> dict:
     """Per attacked UAV: detection, escape time, exit, deadline, re-entry, and the true error of
     the estimate the policy flies on (``x_hat``, or ``x_hat_gps`` for a GPS-trusting policy).
 

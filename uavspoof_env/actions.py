@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavspoof_env.core import bezier, consensus, model
+from uavspoof_env.core import consensus, model
 
 
 def action_dim(coordination: str) -> int:
@@ -63,10 +63,9 @@ def to_physical(actions: np.ndarray, world) -> tuple[np.ndarray, np.ndarray]:
 def env_coordination(world) -> np.ndarray:
     """The paper's law ``eq rb control`` on what the UAVs have on board (estimate, neighbours' s)."""
     c = world.config
-    target = bezier.point(world.ctrl, world.s)
-    err = np.linalg.norm(target - world.x_hat[..., :2], axis=-1)
+    err = np.linalg.norm(world.g - world.x_hat[..., :2], axis=-1)
     attacked = consensus.attacked_indicator(
-        world.alarm, world.attacker_known, target, world.attacker[:, None], world.r_effect[:, None]
+        world.alarm, world.attacker_known, world.g, world.attacker[:, None], world.r_effect[:, None]
     )
     dis = consensus.disagreement(world.s, world.adjacency)
     return consensus.coordination_input(err, dis, attacked, world.rho[:, None], c.k_e, c.k_s)

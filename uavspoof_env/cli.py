@@ -31,7 +31,7 @@ def escape_time_report(
     cfg = make_scenario(scenario, **overrides)
     m = model.system_matrices(cfg.dt)
     Sw = cfg.array("Sigma_w")
-    Sy = np.block([[cfg.array("Sigma_G"), np.zeros((2, 2))], [np.zeros((2, 2)), cfg.array("Sigma_I")]])
+    Sy = cfg.Sigma_y
     P_ss = estimator.steady_state_covariance(m["A"], m["C"], m["D"], Sw, Sy, P0=cfg.array("P0"))
     k = int(escape.escape_time(P_ss, np.asarray(cfg.zeta), cfg.alpha, m["A"], m["C"], m["D"], Sw, Sy, test=cfg.escape_test))
     return {

@@ -146,7 +146,7 @@ class ScenarioConfig:
             m = _matrix(getattr(self, name), n, name)
             _psd(m, name, strict)
             set_(name, m)
-        adj = adjacency_matrix(self.graph if isinstance(self.graph, str) else np.asarray(self.graph), self.num_agents)
+        adj = self.adjacency
         if self.num_agents > 1 and not is_connected(adj):
             raise ValueError("graph: the communication graph must be connected")
         if not isinstance(self.graph, str):
@@ -166,6 +166,12 @@ class ScenarioConfig:
     @property
     def z_top(self) -> float:
         return 3.0 * self.rho if self.z_max is None else float(self.z_max)
+
+    @property
+    def Sigma_y(self) -> np.ndarray:
+        """``blockdiag(Sigma_G, Sigma_I)``, the stacked measurement noise of ``eq P_update``."""
+        z = np.zeros((2, 2))
+        return np.block([[self.array("Sigma_G"), z], [z, self.array("Sigma_I")]])
 
     @property
     def adjacency(self) -> np.ndarray:

@@ -83,7 +83,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         self.world.reset()
         self.agents = list(self.possible_agents)
         obs = self._observations()
-        infos = self._infos(np.zeros((1, self.num_agents)), {})
+        infos = self._infos({})
         if self.render_mode == "human":
             self.render()
         return obs, infos
@@ -100,7 +100,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         trunc = bool(out["truncated"][0])
         terminations = {a: term for a in self.agents}
         truncations = {a: trunc for a in self.agents}
-        infos = self._infos(out["cost"], out)
+        infos = self._infos(out)
         if term or trunc:
             self.agents = []
         if self.render_mode == "human":
@@ -128,9 +128,10 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         o = self.world.observations()[0]
         return {a: o[i] for i, a in enumerate(self.possible_agents)}
 
-    def _infos(self, cost: np.ndarray, out: dict) -> dict[str, dict]:
+    def _infos(self, out: dict) -> dict[str, dict]:
         w = self.world
         zero = np.zeros((1, self.num_agents))
+        cost = out.get("cost", zero)
         cz = out.get("cost_zone", zero)[0]
         ce = out.get("cost_estimation", zero)[0]
         return {

@@ -87,11 +87,6 @@ def build(world) -> np.ndarray:
     return obs
 
 
-def unpack(obs: np.ndarray, num_agents: int) -> dict[str, np.ndarray]:
-    """Split observations (last axis) into named fields: the inverse of :func:`build`."""
-    return {name: obs[..., sl] for name, sl in layout(num_agents).items()}
-
-
 def markdown_table(num_agents: int = 3) -> str:
     lay = layout(num_agents)
     rows = ["| index | field | meaning |", "|---|---|---|"]

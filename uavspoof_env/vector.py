@@ -48,7 +48,6 @@ class UAVSpoofVecEnv(VecEnv):
         )
         self.missions = [self.config] * n_worlds  # the mission each world flies
         self._actions: np.ndarray | None = None
-        self.last_costs = np.zeros(self.num_envs)
 
     def seed(self, seed: int | None = None):
         self.world.seed(seed)
@@ -80,8 +79,7 @@ class UAVSpoofVecEnv(VecEnv):
         rewards = out["reward"].reshape(-1).astype(np.float32)
         done_w = out["terminated"] | out["truncated"]
         dones = np.repeat(done_w, self.n_agents)
-        self.last_costs = out["cost"].reshape(-1)
-        infos = [{"cost": c} for c in self.last_costs.tolist()]
+        infos = [{"cost": c} for c in out["cost"].reshape(-1).tolist()]
         if done_w.any():
             ids = np.flatnonzero(done_w)
             trunc = np.repeat(out["truncated"], self.n_agents)

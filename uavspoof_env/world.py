@@ -30,7 +30,7 @@ class World:
         self.Sigma_w = c.array("Sigma_w")
         self.Sigma_G = c.array("Sigma_G")
         self.Sigma_I = c.array("Sigma_I")
-        self.Sigma_y = np.block([[self.Sigma_G, np.zeros((2, 2))], [np.zeros((2, 2)), self.Sigma_I]])
+        self.Sigma_y = c.Sigma_y
         self.P0 = c.array("P0")
         # noise factors: w = L_w e, (v^G, v^I) = L_y e; Sigma_w may be singular, so eigen-factor it
         ew, Vw = np.linalg.eigh(self.Sigma_w)
@@ -86,6 +86,8 @@ class World:
         self.ramp_steps[env_ids] = config.bias_ramp_time / config.dt
         self.rho[env_ids] = config.rho
         self.max_steps[env_ids] = config.max_steps
+        if hasattr(self, "s"):  # keep the cached virtual target on the new paths
+            self.g = bezier.point(self.ctrl, self.s)
 
     def _allocate(self) -> None:
         E, N = self.E, self.N
@@ -96,6 +98,7 @@ class World:
         self.P = np.broadcast_to(self.P0, (E, N, 4, 4)).copy()
         self.u = np.zeros((E, N, 2))
         self.s = np.zeros((E, N))
+        self.g = np.zeros((E, N, 2))  # virtual target g_i(s_i), kept in step with s
         self.z = np.zeros((E, N))
         self.S = np.zeros((E, N))
         self.d = np.zeros((E, N, 2))
@@ -144,6 +147,7 @@ class World:
             (self.arrival_step, -1),
         ):
             arr[ids] = value
+        self.g[ids] = self.ctrl[ids, :, 0]  # g_i(0)
 
     def step(self, u_cmd: np.ndarray, z: np.ndarray) -> dict[str, np.ndarray]:
         """Advance every env one step with accelerations ``u_cmd`` (E, N, 2) and coordination
@@ -159,6 +163,7 @@ class World:
         self.x = model.plant_step(x_prev, u, w, A, B)
         s_prev = self.s
         self.s = consensus.coordination_step(self.s, z)
+        self.g = bezier.point(self.ctrl, self.s)
         self.z = z
         # spoofer and sensors
         self.in_zone = spoofer.in_zone(self.x[..., :2], self.attacker[:, None], self.r_effect[:, None])
@@ -210,8 +215,7 @@ class World:
     def _outcome(self, progress: np.ndarray) -> dict[str, np.ndarray]:
         c, wgt = self.config, self.config.reward
         r = self.x[..., :2]
-        target = bezier.point(self.ctrl, self.s)
-        track_err = np.linalg.norm(target - r, axis=-1)
+        track_err = np.linalg.norm(self.g - r, axis=-1)
         dis = consensus.disagreement(self.s, self.adjacency)
         at_goal = (self.s >= 1.0) & (np.linalg.norm(r - self.goal, axis=-1) <= c.arrival_radius)
         newly = at_goal & ~self.arrived
@@ -245,7 +249,7 @@ class World:
     # what the UAV has on board -------------------------------------------------------------------
     def target(self) -> tuple[np.ndarray, np.ndarray]:
         """Virtual target ``g_i(s_i)`` and its velocity ``g_i'(s_i) z_{i,k-1} / dt`` (SPEC decision 2)."""
-        return bezier.point(self.ctrl, self.s), bezier.derivative(self.ctrl, self.s) * (self.z / self.config.dt)[..., None]
+        return self.g, bezier.derivative(self.ctrl, self.s) * (self.z / self.config.dt)[..., None]
 
     def observations(self) -> np.ndarray:
         """Observation of every agent, ``(E, N, obs_dim)`` float32, layout :data:`observation.FIELDS`."""

@@ -29,11 +29,6 @@ import numpy as np
 
 from uavspoof_env.core.linalg import cmul
 
-N_STATE = 4
-N_INPUT = 2
-N_GPS = 2
-N_IMU = 2
-
 
 def system_matrices(dt: float) -> dict[str, np.ndarray]:
     """Return ``A, B, C_G, C_I, C, D`` of the discretised double integrator (Sec. Simulation).

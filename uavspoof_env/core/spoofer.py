@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import numpy as np
 
-BIAS_MODES = ("constant", "ramp")
-
 
 def in_zone(r: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray) -> np.ndarray:
     """True where the position ``r`` is inside the effective range: ``||r - x^a|| <= r_effect``."""
