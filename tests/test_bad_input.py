@@ -51,7 +51,7 @@ def test_out_of_range_actions_are_clipped_to_the_disk():
     env = _env()
     acts = {a: np.array([10.0, 10.0, 5.0]) for a in _ok()}
     env.step(acts)
-    u = env.world.u[0]
+    u = env.world.u[:, 0].T
     assert np.all(np.linalg.norm(u, axis=1) <= env.config.u_max + 1e-12)
     assert np.allclose(env.world.z[0], env.config.z_top)
 

@@ -117,7 +117,7 @@ def test_monte_carlo_attack_covariance_matches_P_d():
     for _ in range(60):
         P_prev = w.P[0, 0].copy()
         w.step(np.zeros((w.E, 3, 2)), np.zeros((w.E, 3)))
-    P_d = detector.attack_covariance(P_prev, A, C_G, w.Sigma_w, w.Sigma_G)
+    P_d = detector.attack_covariance(P_prev, A, C_G, w.Sigma_w, cfg.array("Sigma_G"))
     assert _close_to_covariance(w.d_hat.reshape(-1, 2), P_d)
     # and the normalised statistic is chi-square(2) under H0
     q = detector.chi2_statistic(w.d_hat.reshape(-1, 2), P_d)
@@ -156,30 +156,27 @@ def test_attacked_uav_is_uav_1():
     assert dmin[1] == pytest.approx(7.37, abs=0.01) and dmin[0] > 70 and dmin[2] > 70
 
 
-def test_escape_time_table_equals_reference_loop():
+def test_escape_time_reference_loop_meets_definition_1():
     rng = np.random.default_rng(3)
     X = rng.normal(size=(30, 4, 4))
     Ps = 0.1 * X @ X.mT + 0.05 * np.eye(4)
     for Sw in (SW_LIT, np.diag([1e-4, 1e-4, 2.5e-3, 2.5e-3])):
-        args = (np.array([10.0, 10.0]), 0.01, A, C, D, Sw, SY)
-        ref = escape.escape_time(Ps, *args)
-        assert np.array_equal(ref, escape.EscapeTimeTable(*args)(Ps))
+        zeta = np.array([10.0, 10.0])
+        ref = escape.escape_time(Ps, zeta, 0.01, A, C, D, Sw, SY)
         # at k_esc the tolerance test fails, one step earlier it holds (Definition 1)
         k = int(ref[0])
         P = Ps[0]
         for _ in range(k - 1):
             P = estimator.update_covariance(P, estimator.gain(P, np.array(False), A, C, D, Sw, SY), A, C, D, Sw, SY)
-        assert escape.tolerance_statistic(P, args[0]) >= stats.chi2.isf(0.01, 2)
+        assert escape.tolerance_statistic(P, zeta) >= stats.chi2.isf(0.01, 2)
         P = estimator.update_covariance(P, estimator.gain(P, np.array(False), A, C, D, Sw, SY), A, C, D, Sw, SY)
-        assert escape.tolerance_statistic(P, args[0]) < stats.chi2.isf(0.01, 2)
+        assert escape.tolerance_statistic(P, zeta) < stats.chi2.isf(0.01, 2)
 
 
 def test_escape_time_full_state_variant():
     P = estimator.steady_state_covariance(A, C, D, SW_LIT, SY)
     k_pos = escape.escape_time(P, np.array([10.0, 10.0]), 0.01, A, C, D, SW_LIT, SY)
     k_full = escape.escape_time(P, np.full(4, 10.0), 0.01, A, C, D, SW_LIT, SY, test="full")
-    table = escape.EscapeTimeTable(np.full(4, 10.0), 0.01, A, C, D, SW_LIT, SY, test="full")
-    assert k_full == table(P[None])[0]
     assert k_full > k_pos  # a loose velocity tolerance delays the escape time (SPEC decision 4)
 
 

@@ -3,7 +3,7 @@
 Per agent, ``a = [a_x, a_y, a_z]`` in ``[-1, 1]`` (``a_z`` only with ``coordination="policy"``):
 
 - acceleration ``u = u_max * clip(a[:2], -1, 1)``, then scaled into the disk ``||u|| <= u_max``
-  (direction kept);
+  (direction kept) by the world's velocity governor, which also keeps ``||v|| <= v_max``;
 - coordination input ``z = z_top (clip(a_z, -1, 1) + 1) / 2`` in ``[0, z_top]``, ``z_top = 3 rho``
   by default. :func:`z_to_action` is the inverse, for scripted policies.
 
@@ -29,8 +29,9 @@ def validate(actions: np.ndarray, agents: list[str], dim: int) -> None:
     """Raise ``ValueError`` naming the first agent whose action has a wrong shape or a NaN/inf."""
     if actions.shape[-1] != dim:
         raise ValueError(f"action: expected shape ({dim},) per agent, got {actions.shape[-1:]}")
-    bad = ~np.isfinite(actions).all(axis=-1)
-    if bad.any():
+    finite = np.isfinite(actions)
+    if not finite.all():
+        bad = ~finite.all(axis=-1)
         idx = np.argwhere(bad)[0]
         agent = agents[idx[-1]]
         raise ValueError(f"{agent}: action must be finite, got {actions[tuple(idx)].tolist()}")
@@ -50,9 +51,10 @@ def u_to_action(u: np.ndarray, u_max: float) -> np.ndarray:
 
 
 def to_physical(actions: np.ndarray, world) -> tuple[np.ndarray, np.ndarray]:
-    """``(u, z)`` for the world from normalised actions ``(E, N, dim)``."""
+    """``(u, z)`` for the world from normalised actions ``(E, N, dim)``. ``u = u_max clip(a, -1, 1)``;
+    the world's velocity governor then scales it into the disk ``||u|| <= u_max``."""
     c = world.config
-    u = model.clip_norm(c.u_max * np.clip(actions[..., :2], -1.0, 1.0), c.u_max)
+    u = c.u_max * np.clip(actions[..., :2], -1.0, 1.0)
     if c.coordination == "policy":
         z = z_from_action(actions[..., 2], c.z_top)
     else:
@@ -63,9 +65,7 @@ def to_physical(actions: np.ndarray, world) -> tuple[np.ndarray, np.ndarray]:
 def env_coordination(world) -> np.ndarray:
     """The paper's law ``eq rb control`` on what the UAVs have on board (estimate, neighbours' s)."""
     c = world.config
-    err = np.linalg.norm(world.g - world.x_hat[..., :2], axis=-1)
-    attacked = consensus.attacked_indicator(
-        world.alarm, world.attacker_known, world.g, world.attacker[:, None], world.r_effect[:, None]
-    )
-    dis = consensus.disagreement(world.s, world.adjacency)
-    return consensus.coordination_input(err, dis, attacked, world.rho[:, None], c.k_e, c.k_s)
+    err = model.norm(world.g - world.r_hat, axis=0)
+    attacked = consensus.attacked_indicator(world.alarm, world.attacker_known, world.g, world._x_a, world._r_effect, axis=0)
+    dis = consensus.disagreement(world.s, world.adjacency, world.degree)
+    return consensus.coordination_input(err, dis, attacked, world._rho, c.k_e, c.k_s)

@@ -78,7 +78,7 @@ class ScenarioConfig:
     dt: float = 0.1
     v_max: float = 5.0
     u_max: float = 2.0
-    Sigma_w: Any = (1e-4, 1e-4, 2.5e-3, 2.5e-3)  # process noise, diagonal or 4x4
+    Sigma_w: Any = (1e-4, 1e-4, 2.5e-3, 2.5e-3)  # process noise: a diagonal (or a diagonal 4x4 matrix)
     Sigma_G: Any = (1.0, 1.0)  # GPS noise
     Sigma_I: Any = (0.01, 0.01)  # IMU noise
     P0: Any = (1.0, 1.0, 0.1, 0.1)  # initial estimate covariance
@@ -145,6 +145,9 @@ class ScenarioConfig:
         for name, n, strict in (("Sigma_w", 4, False), ("Sigma_G", 2, True), ("Sigma_I", 2, True), ("P0", 4, True)):
             m = _matrix(getattr(self, name), n, name)
             _psd(m, name, strict)
+            if np.count_nonzero(np.asarray(m) - np.diag(np.diag(m))):
+                # the on-board filter runs per axis in closed form (core.estimator): no coupling
+                raise ValueError(f"{name}: must be diagonal (the filter runs per axis), got {m}")
             set_(name, m)
         adj = self.adjacency
         if self.num_agents > 1 and not is_connected(adj):

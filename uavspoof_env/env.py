@@ -108,53 +108,64 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         return obs, rewards, terminations, truncations, infos
 
     def _stack(self, actions: dict[str, Any]) -> np.ndarray:
-        missing = [a for a in self.agents if a not in actions]
-        if missing:
-            raise ValueError(f"{missing[0]}: no action given (actions for {sorted(actions)})")
-        extra = [a for a in actions if a not in self.possible_agents]
-        if extra:
+        if len(actions) != len(self.agents) or any(a not in actions for a in self.agents):
+            missing = [a for a in self.agents if a not in actions]
+            if missing:
+                raise ValueError(f"{missing[0]}: no action given (actions for {sorted(actions)})")
+            extra = [a for a in actions if a not in self.possible_agents]
             raise ValueError(f"{extra[0]}: unknown agent (agents are {self.possible_agents})")
-        rows = []
-        for agent in self.possible_agents:
-            a = np.asarray(actions[agent], dtype=float)
-            if a.shape != (self._dim,):
-                raise ValueError(f"{agent}: action must have shape ({self._dim},), got {a.shape}")
-            rows.append(a)
-        a = np.stack(rows)
+        try:
+            a = np.array([actions[agent] for agent in self.possible_agents], dtype=float)
+        except (ValueError, TypeError):
+            a = None
+        if a is None or a.shape != (self.num_agents, self._dim):
+            for agent in self.possible_agents:
+                shape = np.shape(actions[agent])
+                if shape != (self._dim,):
+                    raise ValueError(f"{agent}: action must have shape ({self._dim},), got {shape}")
+            raise ValueError(f"actions: could not stack {actions!r}")
         act.validate(a, self.possible_agents, self._dim)
         return a
 
     def _observations(self) -> dict[str, np.ndarray]:
-        o = self.world.observations()[0]
-        return {a: o[i] for i, a in enumerate(self.possible_agents)}
+        o = np.ascontiguousarray(self.world.observations()[0])  # (N, obs_dim), one row per agent
+        return dict(zip(self.possible_agents, o))
 
     def _infos(self, out: dict) -> dict[str, dict]:
-        w = self.world
-        zero = np.zeros((1, self.num_agents))
-        cost = out.get("cost", zero)
-        cz = out.get("cost_zone", zero)[0]
-        ce = out.get("cost_estimation", zero)[0]
+        w, n = self.world, self.num_agents
+        x, x_hat, x_gps, P = w.x[0], w.x_hat[0], w.x_hat_gps[0], w.P[0]
+        d, u = np.ascontiguousarray(w.d[:, 0].T), np.ascontiguousarray(w.u[:, 0].T)
+        zero = [0.0] * n
+        cost, cz, ce = ((out[key][0].tolist() if out else zero) for key in ("cost", "cost_zone", "cost_estimation"))
+        S, s, z = w.S[0].tolist(), w.s[0].tolist(), w.z[0].tolist()
+        alarm, trusted, inside, arrived = (
+            w.alarm[0].tolist(),
+            w.gps_trusted[0].tolist(),
+            w.in_zone[0].tolist(),
+            w.arrived[0].tolist(),
+        )
+        k_a, k_esc, arrival = w.k_a[0].tolist(), w.k_esc[0].tolist(), w.arrival_step[0].tolist()
         return {
             a: {
-                "x": w.x[0, i].copy(),
-                "x_hat": w.x_hat[0, i].copy(),
-                "x_hat_gps": w.x_hat_gps[0, i].copy(),
-                "P": w.P[0, i].copy(),
-                "S": float(w.S[0, i]),
-                "alarm": bool(w.alarm[0, i]),
-                "gps_trusted": bool(w.gps_trusted[0, i]),
-                "in_zone": bool(w.in_zone[0, i]),
-                "d": w.d[0, i].copy(),
-                "k_a": int(w.k_a[0, i]),
-                "k_esc": int(w.k_esc[0, i]),
-                "s": float(w.s[0, i]),
-                "z": float(w.z[0, i]),
-                "u": w.u[0, i].copy(),
-                "arrived": bool(w.arrived[0, i]),
-                "arrival_step": int(w.arrival_step[0, i]),
-                "cost": float(cost[0, i]),
-                "cost_zone": float(cz[i]),
-                "cost_estimation": float(ce[i]),
+                "x": x[i],
+                "x_hat": x_hat[i],
+                "x_hat_gps": x_gps[i],
+                "P": P[i],
+                "S": S[i],
+                "alarm": alarm[i],
+                "gps_trusted": trusted[i],
+                "in_zone": inside[i],
+                "d": d[i],
+                "k_a": k_a[i],
+                "k_esc": k_esc[i],
+                "s": s[i],
+                "z": z[i],
+                "u": u[i],
+                "arrived": arrived[i],
+                "arrival_step": arrival[i],
+                "cost": cost[i],
+                "cost_zone": cz[i],
+                "cost_estimation": ce[i],
             }
             for i, a in enumerate(self.possible_agents)
         }

@@ -11,10 +11,6 @@ import functools
 
 import numpy as np
 
-from uavspoof_env.core.consensus import disagreement
-
-TRIU = np.triu_indices(4)  # the P block: upper triangle, row-major
-
 # (name, size, description); size "M" = num_agents - 1
 FIELDS: tuple[tuple[str, int | str, str], ...] = (
     ("x_hat", 4, "on-board estimate [r^x, r^y, v^x, v^y] (m, m/s), never the true state"),
@@ -56,35 +52,57 @@ def obs_dim(num_agents: int) -> int:
 
 
 def build(world) -> np.ndarray:
-    """Assemble the observations of a :class:`~uavspoof_env.world.World`."""
+    """Observations of a :class:`~uavspoof_env.world.World`, ``(E, N, obs_dim)`` float32.
+
+    Written field by field into a field-major ``(obs_dim, E, N)`` buffer (each field is then a
+    contiguous copy of the world's component-first arrays) and returned as its transposed view:
+    index it like any ``(E, N, obs_dim)`` array; ``numpy.ascontiguousarray`` gives C order.
+    """
     E, N, dt = world.E, world.N, world.config.dt
     lay = layout(N)
-    obs = np.empty((E, N, obs_dim(N)), dtype=np.float32)
+    buf = np.empty((obs_dim(N), E, N), dtype=np.float32)
     target, target_vel = world.target()
-    k = world.k[:, None]
+    buf[0:2] = world.r_hat
+    buf[2:4] = world.v_hat
+    buf[4:6] = world.r_gps
+    buf[6:8] = world.v_gps
+    buf[8:10] = target
+    buf[10:12] = target_vel
+    buf[12:14] = world.goal
+    buf[14] = world.s
+    buf[15] = world.z
+    buf[16] = world.disagreement
+    i, M = lay["neighbour_s"].start, N - 1
+    for m in range(M):  # slot m of agent i holds agent others[i, m]
+        buf[i + m] = world.s[:, world.others[:, m]]
+        buf[i + M + m] = world.neighbour_mask[:, m]
+    if M and not world.neighbour_mask.all():
+        buf[i : i + M] *= world.neighbour_mask.T[:, None]
+    i = lay["d_hat"].start
+    buf[i : i + 2] = world.d_hat
+    buf[i + 2] = world.S
+    buf[i + 3] = world.alarm
+    # P: upper triangle of the 4x4 [r^x, r^y, v^x, v^y] covariance, from the per-axis entries
+    a, b, c = world.Pa, world.Pb, world.Pc
+    i = lay["P"].start
+    buf[i + 0], buf[i + 2], buf[i + 4], buf[i + 6], buf[i + 7], buf[i + 9] = a[0], b[0], a[-1], b[-1], c[0], c[-1]
+    buf[i + 1] = buf[i + 3] = buf[i + 5] = buf[i + 8] = 0.0
+    i = lay["time_since_detection"].start
     detected = world.k_a >= 0
+    if detected.any():
+        buf[i] = np.where(detected, (world.k[:, None] - world.k_a) * dt, -1.0)
+        buf[i + 1] = np.where(detected, world.k_esc * dt, -1.0)
+    else:
+        buf[i : i + 2] = -1.0
     known = world.attacker_known
-    obs[..., lay["x_hat"]] = world.x_hat
-    obs[..., lay["x_hat_gps"]] = world.x_hat_gps
-    obs[..., lay["target"]] = target
-    obs[..., lay["target_velocity"]] = target_vel
-    obs[..., lay["goal"]] = world.goal
-    obs[..., lay["s"]] = world.s[..., None]
-    obs[..., lay["z_prev"]] = world.z[..., None]
-    obs[..., lay["disagreement"]] = disagreement(world.s, world.adjacency)[..., None]
-    obs[..., lay["neighbour_s"]] = world.s[:, world.others] * world.neighbour_mask
-    obs[..., lay["neighbour_mask"]] = world.neighbour_mask
-    obs[..., lay["d_hat"]] = world.d_hat
-    obs[..., lay["S"]] = world.S[..., None]
-    obs[..., lay["alarm"]] = world.alarm[..., None]
-    obs[..., lay["P"]] = world.P[..., TRIU[0], TRIU[1]]
-    obs[..., lay["time_since_detection"]] = np.where(detected, (k - world.k_a) * dt, -1.0)[..., None]
-    obs[..., lay["escape_time"]] = np.where(detected, world.k_esc * dt, -1.0)[..., None]
-    obs[..., lay["attacker_known"]] = known[..., None]
-    obs[..., lay["attacker"]] = np.where(known[..., None], world.attacker[:, None], 0.0)
-    obs[..., lay["r_effect"]] = np.where(known, world.r_effect[:, None], 0.0)[..., None]
-    obs[..., lay["time"]] = np.broadcast_to(k * dt, (E, N))[..., None]
-    return obs
+    if known.any():
+        buf[i + 2] = known
+        buf[i + 3 : i + 5] = np.where(known, world._x_a, 0.0)
+        buf[i + 5] = np.where(known, world._r_effect, 0.0)
+    else:
+        buf[i + 2 : i + 6] = 0.0
+    buf[i + 6] = (world.k * dt)[:, None]
+    return buf.transpose(1, 2, 0)
 
 
 def markdown_table(num_agents: int = 3) -> str:

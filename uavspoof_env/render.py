@@ -37,12 +37,13 @@ class Renderer:
         w, ax = self.world, self.ax
         ax.clear()
         s_grid = np.linspace(0, 1, 200)
+        x, x_hat = w.x[0], w.x_hat[0]
         for i in range(w.N):
             col = COLORS[i % len(COLORS)]
             path = bezier.point(w.ctrl[0, i], s_grid)
             ax.plot(path[:, 0], path[:, 1], "--", color=col, lw=1, alpha=0.6)
-            ax.plot(*w.x[0, i, :2], "o", color=col, ms=7)
-            ax.plot(*w.x_hat[0, i, :2], "o", mfc="none", color=col, ms=11)
+            ax.plot(*x[i, :2], "o", color=col, ms=7)
+            ax.plot(*x_hat[i, :2], "o", mfc="none", color=col, ms=11)
             ax.plot(*bezier.point(w.ctrl[0, i], w.s[0, i]), "x", color=col, ms=8)
         alarm = bool(w.alarm[0].any())
         zone = self.plt.Circle(w.attacker[0], w.r_effect[0], color="red" if alarm else "lightblue", alpha=0.3)

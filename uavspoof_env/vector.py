@@ -2,7 +2,9 @@
 
 Every UAV of every environment is one sub-environment, so ``num_envs = n_worlds * num_agents``
 and one SB3 policy flies all of them. Episodes end per world; a finished world is reset in place
-and ``infos[i]["terminal_observation"]`` carries the last observation, SB3's convention.
+and ``infos[i]["terminal_observation"]`` carries the last observation, SB3's convention;
+``infos[i]["cost"]`` is the safety cost. The Gymnasium ``VectorEnv`` with the same semantics is
+:class:`uavspoof_env.gym_vector.UAVSpoofVectorEnv`.
 
 Requires ``stable-baselines3`` (the ``train`` extra); ``import uavspoof_env`` does not import this.
 """
@@ -16,10 +18,8 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
-from uavspoof_env import actions as act
-from uavspoof_env.config import ScenarioConfig, make_scenario
-from uavspoof_env.observation import obs_dim
-from uavspoof_env.world import World
+from uavspoof_env.batch import BatchedWorlds
+from uavspoof_env.config import ScenarioConfig
 
 
 class UAVSpoofVecEnv(VecEnv):
@@ -34,61 +34,42 @@ class UAVSpoofVecEnv(VecEnv):
         seed: int | None = None,
         **overrides: Any,
     ):
-        self.config = make_scenario(scenario, **overrides)
-        self.world = World(self.config, num_envs=n_worlds)
-        self.world.seed(seed)
-        self.sampler = scenario_sampler
-        self.n_worlds, self.n_agents = n_worlds, self.config.num_agents
-        self.agent_names = [f"uav_{i}" for i in range(self.n_agents)]
-        dim = act.action_dim(self.config.coordination)
+        self.batch = b = BatchedWorlds(n_worlds, scenario, scenario_sampler, seed, **overrides)
+        self.config, self.world = b.config, b.world
+        self.n_worlds, self.n_agents = b.n_worlds, b.n_agents
         super().__init__(
-            n_worlds * self.n_agents,
-            spaces.Box(-np.inf, np.inf, (obs_dim(self.n_agents),), np.float32),
-            spaces.Box(-1.0, 1.0, (dim,), np.float32),
+            b.num_envs,
+            spaces.Box(-np.inf, np.inf, (b.obs_dim,), np.float32),
+            spaces.Box(-1.0, 1.0, (b.action_dim,), np.float32),
         )
-        self.missions = [self.config] * n_worlds  # the mission each world flies
         self._actions: np.ndarray | None = None
+
+    @property
+    def missions(self) -> list[ScenarioConfig]:
+        return self.batch.missions
 
     def seed(self, seed: int | None = None):
         self.world.seed(seed)
         return [seed] * self.num_envs
 
-    def _reset_worlds(self, ids: np.ndarray) -> None:
-        if self.sampler is not None:
-            for e in ids:
-                self.missions[e] = self.sampler(self.world.rng)
-                self.world.set_mission(self.missions[e], env_ids=[e])
-        self.world.reset(ids)
-
     def reset(self) -> np.ndarray:
-        if self._seeds[0] is not None:
-            self.world.seed(self._seeds[0])
+        obs = self.batch.reset(self._seeds[0])
         self._reset_seeds()
-        self._reset_worlds(np.arange(self.n_worlds))
-        return self.world.observations().reshape(self.num_envs, -1)
+        return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions, dtype=float).reshape(self.n_worlds, self.n_agents, -1)
+        self._actions = actions
 
     def step_wait(self):
-        a = self._actions
-        act.validate(a, self.agent_names, self.action_space.shape[0])
-        u, z = act.to_physical(a, self.world)
-        out = self.world.step(u, z)
-        obs = self.world.observations().reshape(self.num_envs, -1)
+        obs, out, done_w, final = self.batch.step(self._actions)
         rewards = out["reward"].reshape(-1).astype(np.float32)
-        done_w = out["terminated"] | out["truncated"]
         dones = np.repeat(done_w, self.n_agents)
         infos = [{"cost": c} for c in out["cost"].reshape(-1).tolist()]
-        if done_w.any():
-            ids = np.flatnonzero(done_w)
+        if final is not None:
             trunc = np.repeat(out["truncated"], self.n_agents)
             for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = obs[i].copy()
+                infos[i]["terminal_observation"] = final[i].copy()
                 infos[i]["TimeLimit.truncated"] = bool(trunc[i])
-            self._reset_worlds(ids)
-            fresh = self.world.observations().reshape(self.num_envs, -1)
-            obs[dones] = fresh[dones]
         return obs, rewards, dones, infos
 
     def close(self) -> None:

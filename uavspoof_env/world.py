@@ -6,6 +6,14 @@ monitor exist only here, as a pipeline of :mod:`uavspoof_env.core` calls (:meth:
 
 The on-board monitor (estimator, detector, escape time) is part of the environment: a policy sees
 its outputs in the observation, never the true state (which is in the infos, for evaluation).
+
+Layout: component-first. Vectors (positions, velocities, inputs, targets, biases) are ``(2, E, N)``
+arrays, so every operation runs over contiguous planes of ``E * N`` numbers; scalars per UAV are
+``(E, N)``. The estimate covariance is kept as its per-axis entries ``(a, b, c)`` (see
+:mod:`uavspoof_env.core.estimator`), each ``(n_ax, E, N)`` with ``n_ax = 1`` when the noise is the
+same on both axes (the paper's case) and 2 otherwise. The familiar ``(E, N, 4)`` states and
+``(E, N, 4, 4)`` covariance are assembled on request (:attr:`World.x`, :attr:`World.P`, ...).
+A step is about two hundred elementwise numpy calls whatever ``E``.
 """
 
 from __future__ import annotations
@@ -14,6 +22,9 @@ import numpy as np
 
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.core import bezier, consensus, detector, escape, estimator, model, spoofer
+from uavspoof_env.core.estimator import axis_gain, axis_predict, axis_prior, axis_update_covariance, axis_update_estimate
+
+VECTORS = ("r", "v", "r_hat", "v_hat", "r_gps", "v_gps", "u", "g", "d", "d_hat")  # (2, E, N)
 
 
 class World:
@@ -24,53 +35,64 @@ class World:
         if not (isinstance(num_envs, int) and num_envs >= 1):
             raise ValueError(f"num_envs: must be a positive int, got {num_envs!r}")
         self.config = c = config
-        self.E, self.N = num_envs, c.num_agents
+        self.E, self.N = E, N = num_envs, c.num_agents
+        self.dt = c.dt
         m = model.system_matrices(c.dt)
-        self.A, self.B, self.C_G, self.C_I, self.C, self.D = (m[k] for k in ("A", "B", "C_G", "C_I", "C", "D"))
-        self.Sigma_w = c.array("Sigma_w")
-        self.Sigma_G = c.array("Sigma_G")
-        self.Sigma_I = c.array("Sigma_I")
-        self.Sigma_y = c.Sigma_y
-        self.P0 = c.array("P0")
-        # noise factors: w = L_w e, (v^G, v^I) = L_y e; Sigma_w may be singular, so eigen-factor it
-        ew, Vw = np.linalg.eigh(self.Sigma_w)
-        self.L_w = Vw * np.sqrt(np.clip(ew, 0, None))
-        self.L_y = np.linalg.cholesky(self.Sigma_y)
-        self.L_P0 = np.linalg.cholesky(self.P0)
+        self.A, self.C, self.D = m["A"], m["C"], m["D"]
+        self.Sigma_w, self.Sigma_y, self.P0 = c.array("Sigma_w"), c.Sigma_y, c.array("P0")
+        # per-axis parameters, shaped (n_ax, 1, 1): (x, y), or one value when both axes agree
+        q, p0 = np.diag(self.Sigma_w), np.diag(self.P0)
+        per_axis = np.stack([q[:2], q[2:], np.diag(c.array("Sigma_G")), np.diag(c.array("Sigma_I")), p0[:2], p0[2:]])
+        if np.all(per_axis[:, 0] == per_axis[:, 1]):
+            per_axis = per_axis[:, :1]
+        self.n_ax = per_axis.shape[1]
+        self.q_r, self.q_v, self.sigma_G, self.sigma_I, self.a0, self.c0 = per_axis[:, :, None, None]
+        self.kappa = estimator.axis_imu_gain(self.q_v, self.sigma_I)
+        self.P_d_noise = self.q_r + self.sigma_G  # the constant part of P^d
+        self.noise_scale = np.sqrt(np.concatenate([q, np.diag(self.Sigma_y)]))[:, None, None]  # w (4), v^G, v^I
+        self.P0_scale = np.sqrt(p0)[:, None, None]
         self.threshold = detector.cusum_threshold(c.alpha, c.delta, df=2)
         self.zeta = np.asarray(c.zeta)
+        self.zeta_r = self.zeta[:2, None, None]
         self.adjacency = c.adjacency
-        self.others = np.array([[j for j in range(self.N) if j != i] for i in range(self.N)], dtype=int).reshape(
-            self.N, self.N - 1
-        )
-        self.neighbour_mask = self.adjacency[np.arange(self.N)[:, None], self.others]
+        self.adjacency_T = np.ascontiguousarray(self.adjacency.T)
+        self.degree = self.adjacency.sum(axis=-1)
+        self.others = np.array([[j for j in range(N) if j != i] for i in range(N)], dtype=int).reshape(N, N - 1)
+        self.neighbour_mask = self.adjacency[np.arange(N)[:, None], self.others]
         self.K_gps = self._gps_gain_table()
-        self.escape_table = escape.EscapeTimeTable(
-            self.zeta, c.alpha, self.A, self.C, self.D, self.Sigma_w, self.Sigma_y, test=c.escape_test
-        )
+        self.q_c = (1.0 - self.kappa) ** 2 * self.q_v + self.kappa**2 * self.sigma_I  # GPS-denied growth of c
         self.rng = np.random.default_rng()
-        E, N = self.E, self.N
+        # mission data: per env, and broadcast per UAV for the step
         self.ctrl = np.empty((E, N, 4, 2))
+        self.coef = np.empty((4, 2, E, N))  # power-basis coefficients of the paths, component-first
+        self.goal = np.empty((2, E, N))
         self.attacker = np.empty((E, 2))
         self.r_effect = np.empty(E)
         self.bias = np.empty((E, 2))
         self.ramp_steps = np.empty(E)
         self.rho = np.empty(E)
         self.max_steps = np.empty(E, dtype=np.int64)
-        self.set_mission(c)
+        self._x_a = np.empty((2, E, N))
+        self._bias = np.empty((2, E, N))
+        self._r_effect, self._r_deny, self._ramp, self._rho = (np.empty((E, N)) for _ in range(4))
+        self._ramping = np.zeros(E, dtype=bool)
         self._allocate()
+        self.set_mission(c)
 
     def _gps_gain_table(self, max_len: int = 5000) -> np.ndarray:
-        """Gains ``K_k`` of the always-GPS filter (the paper's Est. 1) from ``P0``: its covariance
-        does not depend on the data, so every UAV shares this table, indexed by steps since reset."""
-        P, gains = self.P0, []
+        """Gains ``(k_r, k_v)`` of the always-GPS filter (the paper's Est. 1) from ``P0``, shape
+        ``(L, 2, n_ax)``: its covariance does not depend on the data, so every UAV shares this table,
+        indexed by steps since reset (the last entry is the fixed point)."""
+        a, b, c = self.a0, np.zeros_like(self.a0), self.c0
+        gains = []
         for _ in range(max_len):
-            K = estimator.gain(P, np.array(True), self.A, self.C, self.D, self.Sigma_w, self.Sigma_y)
-            gains.append(K)
-            P_next = estimator.update_covariance(P, K, self.A, self.C, self.D, self.Sigma_w, self.Sigma_y)
-            if np.array_equal(P_next, P):
+            alpha, beta = axis_prior(a, b, c, self.dt)
+            k_r, k_v = axis_gain(alpha, beta, 1.0, self.q_r, self.sigma_G)
+            gains.append((k_r[:, 0, 0], k_v[:, 0, 0]))
+            nxt = axis_update_covariance(alpha, beta, c, k_r, k_v, self.kappa, self.q_r, self.q_v, self.sigma_G, self.sigma_I)
+            if all(np.array_equal(x, y) for x, y in zip(nxt, (a, b, c))):
                 break
-            P = P_next
+            a, b, c = nxt
         return np.array(gains)
 
     # mission data --------------------------------------------------------------------------------
@@ -78,31 +100,35 @@ class World:
         """Load the paths, spoofer, ``rho`` and step limit of ``config`` into the envs ``env_ids``."""
         if config.num_agents != self.N:
             raise ValueError(f"num_agents: world has {self.N} agents, mission has {config.num_agents}")
-        self.ctrl[env_ids] = config.control_points
-        self.goal = bezier.point(self.ctrl, 1.0)
-        self.attacker[env_ids] = config.attacker
-        self.r_effect[env_ids] = config.r_effect
-        self.bias[env_ids] = config.bias
-        self.ramp_steps[env_ids] = config.bias_ramp_time / config.dt
-        self.rho[env_ids] = config.rho
-        self.max_steps[env_ids] = config.max_steps
-        if hasattr(self, "s"):  # keep the cached virtual target on the new paths
-            self.g = bezier.point(self.ctrl, self.s)
+        ids = env_ids
+        ctrl = np.asarray(config.control_points)
+        self.ctrl[ids] = ctrl
+        self.coef[:, :, ids] = bezier.power_basis(ctrl).transpose(1, 2, 0)[:, :, None]
+        self.goal[:, ids] = ctrl[:, 3].T[:, None]
+        self.attacker[ids] = config.attacker
+        self.r_effect[ids] = config.r_effect
+        self.bias[ids] = config.bias
+        self.ramp_steps[ids] = config.bias_ramp_time / config.dt
+        self.rho[ids] = config.rho
+        self.max_steps[ids] = config.max_steps
+        self._x_a[:, ids] = np.asarray(config.attacker)[:, None, None]
+        self._bias[:, ids] = np.asarray(config.bias)[:, None, None]
+        self._r_effect[ids] = config.r_effect
+        self._r_deny[ids] = config.r_effect + self.config.known_zone_margin
+        self._ramp[ids] = config.bias_ramp_time / config.dt
+        self._rho[ids] = config.rho
+        self._ramping[ids] = config.bias_ramp_time > 0
+        self.g[:, ids] = bezier.horner(self.coef[:, :, ids], self.s[ids])  # keep the virtual target on the new paths
 
     def _allocate(self) -> None:
-        E, N = self.E, self.N
+        E, N, n = self.E, self.N, self.n_ax
         self.k = np.zeros(E, dtype=np.int64)
-        self.x = np.zeros((E, N, 4))
-        self.x_hat = np.zeros((E, N, 4))
-        self.x_hat_gps = np.zeros((E, N, 4))
-        self.P = np.broadcast_to(self.P0, (E, N, 4, 4)).copy()
-        self.u = np.zeros((E, N, 2))
+        for name in VECTORS:
+            setattr(self, name, np.zeros((2, E, N)))
+        self.Pa, self.Pb, self.Pc = np.zeros((n, E, N)), np.zeros((n, E, N)), np.zeros((n, E, N))
         self.s = np.zeros((E, N))
-        self.g = np.zeros((E, N, 2))  # virtual target g_i(s_i), kept in step with s
         self.z = np.zeros((E, N))
         self.S = np.zeros((E, N))
-        self.d = np.zeros((E, N, 2))
-        self.d_hat = np.zeros((E, N, 2))
         self.alarm = np.zeros((E, N), dtype=bool)
         self.gps_trusted = np.ones((E, N), dtype=bool)
         self.in_zone = np.zeros((E, N), dtype=bool)
@@ -112,6 +138,45 @@ class World:
         self.attacker_known = np.zeros((E, N), dtype=bool)
         self.arrived = np.zeros((E, N), dtype=bool)
         self.arrival_step = np.full((E, N), -1, dtype=np.int64)
+        self.disagreement = np.zeros((E, N))
+        self.terminated = np.zeros(E, dtype=bool)  # all UAVs of the env arrived
+
+    # (E, N, ...) views for evaluation, rendering and tests ---------------------------------------------
+    @staticmethod
+    def _agent_major(*vectors: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(np.concatenate(vectors).transpose(1, 2, 0))
+
+    @property
+    def x(self) -> np.ndarray:
+        """True state ``[r^x, r^y, v^x, v^y]``, ``(E, N, 4)``."""
+        return self._agent_major(self.r, self.v)
+
+    @property
+    def x_hat(self) -> np.ndarray:
+        """On-board estimate, ``(E, N, 4)``."""
+        return self._agent_major(self.r_hat, self.v_hat)
+
+    @property
+    def x_hat_gps(self) -> np.ndarray:
+        """Estimate of the always-GPS filter (Est. 1), ``(E, N, 4)``."""
+        return self._agent_major(self.r_gps, self.v_gps)
+
+    @property
+    def P(self) -> np.ndarray:
+        """``P_k`` as ``(E, N, 4, 4)`` in the state order ``[r^x, r^y, v^x, v^y]``."""
+        return self._P_matrix(self.Pa, self.Pb, self.Pc)
+
+    @staticmethod
+    def _P_matrix(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """4x4 covariances from per-axis entries shaped ``(n_ax, ...)``."""
+        a, b, c = (np.moveaxis(np.broadcast_to(x, (2,) + x.shape[1:]), 0, -1) for x in (a, b, c))
+        P = np.zeros(a.shape[:-1] + (4, 4))
+        ax = np.arange(2)
+        P[..., ax, ax] = a
+        P[..., ax + 2, ax + 2] = c
+        P[..., ax, ax + 2] = b
+        P[..., ax + 2, ax] = b
+        return P
 
     # reset / step --------------------------------------------------------------------------------
     def seed(self, seed: int | None) -> None:
@@ -121,21 +186,20 @@ class World:
         """Put the envs ``env_ids`` at the start of their mission: UAVs at rest on ``P^(0)``,
         estimate drawn from ``N(x_0, P0)``, detector cleared, coordination states at 0."""
         ids = np.arange(self.E)[env_ids]
-        n = len(ids)
-        x0 = np.zeros((n, self.N, 4))
-        x0[..., :2] = self.ctrl[ids, :, 0]
+        start = self.ctrl[ids, :, 0].transpose(2, 0, 1)  # (2, n, N)
+        e = self.rng.standard_normal((len(ids), self.N, 4)).transpose(2, 0, 1) * self.P0_scale
         self.k[ids] = 0
-        self.x[ids] = x0
-        self.x_hat[ids] = x0 + self.rng.standard_normal((n, self.N, 4)) @ self.L_P0.T
-        self.x_hat_gps[ids] = self.x_hat[ids]
-        self.P[ids] = self.P0
+        self.r[:, ids] = start
+        self.r_hat[:, ids] = self.r_gps[:, ids] = start + e[:2]
+        self.v_hat[:, ids] = self.v_gps[:, ids] = e[2:]
+        self.g[:, ids] = start  # g_i(0)
+        for name in ("v", "u", "d", "d_hat"):
+            getattr(self, name)[:, ids] = 0.0
+        self.Pa[:, ids], self.Pb[:, ids], self.Pc[:, ids] = self.a0, 0.0, self.c0
         for arr, value in (
-            (self.u, 0.0),
             (self.s, 0.0),
             (self.z, 0.0),
             (self.S, 0.0),
-            (self.d, 0.0),
-            (self.d_hat, 0.0),
             (self.alarm, False),
             (self.gps_trusted, True),
             (self.in_zone, False),
@@ -145,50 +209,68 @@ class World:
             (self.attacker_known, False),
             (self.arrived, False),
             (self.arrival_step, -1),
+            (self.disagreement, 0.0),
+            (self.terminated, False),
         ):
             arr[ids] = value
-        self.g[ids] = self.ctrl[ids, :, 0]  # g_i(0)
 
     def step(self, u_cmd: np.ndarray, z: np.ndarray) -> dict[str, np.ndarray]:
         """Advance every env one step with accelerations ``u_cmd`` (E, N, 2) and coordination
         inputs ``z`` (E, N). Returns the step's reward terms, costs and episode flags."""
-        c = self.config
-        A, B = self.A, self.B
+        c, dt = self.config, self.dt
         self.k += 1
-        noise = self.rng.standard_normal((self.E, self.N, 8))
-        w, v = noise[..., :4] @ self.L_w.T, noise[..., 4:] @ self.L_y.T
-        # plant and coordination state
-        u = model.velocity_governor(self.x[..., 2:], u_cmd, c.dt, c.v_max, c.u_max)
-        x_prev = self.x
-        self.x = model.plant_step(x_prev, u, w, A, B)
+        # one draw per step, (E, N, 8) as [w (4), v^G (2), v^I (2)] per UAV, scaled into (8, E, N)
+        noise = np.multiply(self.rng.standard_normal((self.E, self.N, 8)).transpose(2, 0, 1), self.noise_scale, order="C")
+        # plant (eq1 sys a per axis; B has no dt^2/2 position term, as printed) and coordination state
+        u = model.velocity_governor(self.v, np.moveaxis(u_cmd, -1, 0), dt, c.v_max, c.u_max, axis=0)
+        v_prev = self.v
+        self.r, self.v = model.axis_plant_step(self.r, v_prev, u, noise[0:2], noise[2:4], dt)
         s_prev = self.s
         self.s = consensus.coordination_step(self.s, z)
-        self.g = bezier.point(self.ctrl, self.s)
+        self.g = bezier.horner(self.coef, self.s)
         self.z = z
-        # spoofer and sensors
-        self.in_zone = spoofer.in_zone(self.x[..., :2], self.attacker[:, None], self.r_effect[:, None])
-        self.steps_inside = np.where(self.in_zone, self.steps_inside + 1.0, 0.0)
-        self.d = spoofer.injected_bias(self.in_zone, self.steps_inside, self.bias[:, None], self.ramp_steps[:, None])
-        y_G = model.gps_measurement(self.x, self.d, v[..., :2], self.C_G)
-        y_I = model.imu_measurement(self.x, x_prev, v[..., 2:], self.C_I)
+        # spoofer and sensors (eq1 sys b, c)
+        self.in_zone = spoofer.in_zone(self.r, self._x_a, self._r_effect, axis=0)
+        if self.in_zone.any() or self.steps_inside.any():
+            self.steps_inside = np.where(self.in_zone, self.steps_inside + 1.0, 0.0)
+            self.d = spoofer.injected_bias(self.in_zone, self.steps_inside, self._bias, self._ramp, axis=0)
+        else:  # nobody inside: no bias to compute
+            self.d = np.zeros_like(self.r)
+        y_G = model.axis_gps_measurement(self.r, self.d, noise[4:6])
+        innov_I = model.axis_imu_measurement(self.v, v_prev, noise[6:8]) - dt * u  # y^I - C^I (A x_hat + B u - x_hat)
         # on-board monitor: detector on the estimate that has not fused spoofed GPS, then estimator
-        x_prior = estimator.predict(self.x_hat, u, A, B)
-        self.d_hat = detector.attack_estimate(y_G, x_prior, self.C_G)
-        P_d = detector.attack_covariance(self.P, A, self.C_G, self.Sigma_w, self.Sigma_G)
-        self.S = detector.cusum_update(self.S, detector.chi2_statistic(self.d_hat, P_d), c.delta)
-        onset = (self.S > self.threshold) & ~self.alarm
-        self.alarm = self.S > self.threshold
+        alpha, beta = axis_prior(self.Pa, self.Pb, self.Pc, dt)
+        r_prior, v_prior = axis_predict(self.r_hat, self.v_hat, u, dt)
+        self.d_hat = detector.axis_attack_estimate(y_G, r_prior)
+        P_d = alpha + self.P_d_noise  # detector.axis_attack_covariance, constant part folded
+        self.S = detector.cusum_update(self.S, detector.chi2_statistic_diagonal(self.d_hat, P_d, axis=0), c.delta)
+        alarm = self.S > self.threshold
+        onset = alarm & ~self.alarm
+        self.alarm = alarm
         self.gps_trusted = self._gps_trusted()
-        K = estimator.gain(self.P, self.gps_trusted, A, self.C, self.D, self.Sigma_w, self.Sigma_y)
-        self.x_hat = estimator.update_estimate(self.x_hat, u, y_G, y_I, K, A, B, self.C_G, self.C_I)
-        self.P = estimator.update_covariance(self.P, K, A, self.C, self.D, self.Sigma_w, self.Sigma_y)
-        K_G = self.K_gps[np.minimum(self.k - 1, len(self.K_gps) - 1)][:, None]
-        self.x_hat_gps = estimator.update_estimate(self.x_hat_gps, u, y_G, y_I, K_G, A, B, self.C_G, self.C_I)
+        k_r, k_v = axis_gain(alpha, beta, self.gps_trusted.astype(float), self.q_r, self.sigma_G)
+        self.r_hat, self.v_hat = axis_update_estimate(r_prior, v_prior, self.d_hat, innov_I, k_r, k_v, self.kappa)
+        self.Pa, self.Pb, self.Pc = axis_update_covariance(
+            alpha, beta, self.Pc, k_r, k_v, self.kappa, self.q_r, self.q_v, self.sigma_G, self.sigma_I
+        )
+        self._step_gps_filter(u, y_G, innov_I)
         self.u = u
         if onset.any():
             self._detect(onset)
-        self.attacker_known |= self.alarm & self.in_zone  # SPEC decision 8
+        self.attacker_known |= alarm & self.in_zone  # SPEC decision 8
         return self._outcome(self.s - s_prev)
+
+    def _step_gps_filter(self, u: np.ndarray, y_G: np.ndarray, innov_I: np.ndarray) -> None:
+        """Est. 1 (always fuses GPS): the same update with the shared gain table."""
+        L = len(self.K_gps)
+        k_min, k_max = self.k.min(), self.k.max()
+        if k_min >= L or k_min == k_max:  # one gain for all (after the table: the fixed point)
+            k_r, k_v = self.K_gps[min(k_min, L) - 1][:, :, None, None]  # (n_ax, 1, 1) each
+        else:
+            K = self.K_gps[np.minimum(self.k - 1, L - 1)]  # (E, 2, n_ax)
+            k_r, k_v = K.transpose(1, 2, 0)[..., None]
+        r_prior, v_prior = axis_predict(self.r_gps, self.v_gps, u, self.dt)
+        self.r_gps, self.v_gps = axis_update_estimate(r_prior, v_prior, y_G - r_prior, innov_I, k_r, k_v, self.kappa)
 
     def _gps_trusted(self) -> np.ndarray:
         """Whether GPS is fused this step (``K^G != 0``). The paper's rule: unless the alarm is up.
@@ -200,47 +282,57 @@ class World:
         makes the GPS genuine, while a drifted IMU-only estimate can keep the alarm up forever.
         """
         trusted = ~self.alarm
-        c = self.config
-        if c.deny_gps_in_known_zone and self.attacker_known.any():
-            r = self.r_effect[:, None] + c.known_zone_margin
-            outside = ~spoofer.in_zone(self.x_hat[..., :2], self.attacker[:, None], r)
+        if self.config.deny_gps_in_known_zone and self.attacker_known.any():
+            outside = ~spoofer.in_zone(self.r_hat, self._x_a, self._r_deny, axis=0)
             trusted = np.where(self.attacker_known, outside, trusted)
         return trusted
 
     def _detect(self, onset: np.ndarray) -> None:
         """Record ``k^a`` and the escape time ``k^esc`` computed from ``P_{k^a}`` (Definition 1)."""
-        self.k_a[onset] = np.broadcast_to(self.k[:, None], onset.shape)[onset]
-        self.k_esc[onset] = self.escape_table(self.P[onset])
+        c = self.config
+        self.k_a = np.where(onset, self.k[:, None], self.k_a)
+        flat = np.flatnonzero(onset)
+        a, b, c0 = (np.take(p.reshape(self.n_ax, -1), flat, axis=1) for p in (self.Pa, self.Pb, self.Pc))
+        k_esc = escape.axis_escape_time(a, b, c0, self.zeta, c.alpha, self.dt, self.q_r[..., 0], self.q_c[..., 0], c.escape_test)
+        self.k_esc.reshape(-1)[flat] = k_esc
 
     def _outcome(self, progress: np.ndarray) -> dict[str, np.ndarray]:
         c, wgt = self.config, self.config.reward
-        r = self.x[..., :2]
-        track_err = np.linalg.norm(self.g - r, axis=-1)
-        dis = consensus.disagreement(self.s, self.adjacency)
-        at_goal = (self.s >= 1.0) & (np.linalg.norm(r - self.goal, axis=-1) <= c.arrival_radius)
-        newly = at_goal & ~self.arrived
-        self.arrival_step[newly] = np.broadcast_to(self.k[:, None], newly.shape)[newly]
-        self.arrived |= at_goal
-        terminated = self.arrived.all(axis=1)
+        r, k = self.r, self.k[:, None]
+        track_err = model.norm(self.g - r, axis=0)
+        self.disagreement = dis = consensus.disagreement(self.s, self.adjacency, self.degree)
+        at_goal = self.s >= 1.0
+        if at_goal.any():
+            at_goal &= model.norm2(r - self.goal, axis=0) <= c.arrival_radius**2
+            newly = at_goal & ~self.arrived
+            self.arrival_step[newly] = np.broadcast_to(k, newly.shape)[newly]
+            self.arrived |= at_goal
+            finished = newly.any(axis=1, keepdims=True)
+            self.terminated = self.arrived.all(axis=1)
+        else:
+            finished = False
+        terminated = self.terminated.copy()  # reset() clears the state in place
         truncated = (self.k >= self.max_steps) & ~terminated
-        e = np.abs(self.x[..., :2] - self.x_hat[..., :2])
-        cost_estimation = np.any(e > self.zeta[:2], axis=-1)
-        deadline = self.k_a + self.k_esc
-        cost_zone = self.in_zone & self.attacker_known & (self.k_a >= 0) & (self.k[:, None] > deadline)
-        u_norm2 = np.einsum("...i,...i->...", self.u, self.u) / c.u_max**2
-        finished = terminated[:, None] & newly.any(axis=1, keepdims=True)
+        err = np.abs(r - self.r_hat) > self.zeta_r
+        cost_estimation = (err[0] | err[1]).astype(float)
+        if self.attacker_known.any():
+            cost_zone = (self.in_zone & self.attacker_known & (self.k_a >= 0) & (k > self.k_a + self.k_esc)).astype(float)
+        else:
+            cost_zone = np.zeros_like(cost_estimation)
         reward = (
-            -wgt.track * track_err
+            (wgt.progress / self._rho) * np.minimum(progress, self._rho)  # actual progress, capped at rho
+            - wgt.track * track_err
             - wgt.coord * np.abs(dis)
-            + wgt.progress * np.minimum(progress, self.rho[:, None]) / self.rho[:, None]  # actual progress, capped at rho
-            - wgt.effort * u_norm2
-            + wgt.arrival * finished
+            - (wgt.effort / c.u_max**2) * model.norm2(self.u, axis=0)
         )
+        finished = terminated[:, None] & finished
+        if wgt.arrival and np.any(finished):
+            reward = reward + wgt.arrival * finished
         return {
             "reward": reward,
-            "cost_zone": cost_zone.astype(float),
-            "cost_estimation": cost_estimation.astype(float),
-            "cost": cost_zone.astype(float) + cost_estimation,
+            "cost_zone": cost_zone,
+            "cost_estimation": cost_estimation,
+            "cost": cost_zone + cost_estimation,
             "tracking_error": track_err,
             "terminated": terminated,
             "truncated": truncated,
@@ -248,8 +340,9 @@ class World:
 
     # what the UAV has on board -------------------------------------------------------------------
     def target(self) -> tuple[np.ndarray, np.ndarray]:
-        """Virtual target ``g_i(s_i)`` and its velocity ``g_i'(s_i) z_{i,k-1} / dt`` (SPEC decision 2)."""
-        return self.g, bezier.derivative(self.ctrl, self.s) * (self.z / self.config.dt)[..., None]
+        """Virtual target ``g_i(s_i)`` and its velocity ``g_i'(s_i) z_{i,k-1} / dt`` (SPEC decision 2),
+        component-first ``(2, E, N)``."""
+        return self.g, bezier.horner_derivative(self.coef, self.s) * (self.z / self.dt)
 
     def observations(self) -> np.ndarray:
         """Observation of every agent, ``(E, N, obs_dim)`` float32, layout :data:`observation.FIELDS`."""

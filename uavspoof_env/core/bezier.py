@@ -14,19 +14,43 @@ import numpy as np
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(32)
 
 
+def power_basis(ctrl: np.ndarray) -> np.ndarray:
+    """Coefficients ``c_0..c_3`` (shape ``(..., 4, 2)``) of ``g(s) = sum_j c_j s^j``, the Bernstein
+    form of eq:Bezier curve expanded: ``c_0 = P0, c_1 = 3(P1-P0), c_2 = 3(P0-2P1+P2),
+    c_3 = P3-3P2+3P1-P0``. A simulation that evaluates the same paths every step keeps these."""
+    P0, P1, P2, P3 = (ctrl[..., j, :] for j in range(4))
+    return np.stack([P0, 3.0 * (P1 - P0), 3.0 * (P0 - 2.0 * P1 + P2), P3 - 3.0 * P2 + 3.0 * P1 - P0], axis=-2)
+
+
+def horner(c, s):
+    """``c_0 + c_1 s + c_2 s^2 + c_3 s^3`` for coefficients ``c`` (any sequence of 4 arrays that
+    broadcast with ``s``; a simulation stores them component-first, ``(4, 2, ...)``)."""
+    return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
+
+
+def horner_derivative(c, s):
+    """``c_1 + 2 c_2 s + 3 c_3 s^2``."""
+    return c[1] + s * (2.0 * c[2] + s * (3.0 * c[3]))
+
+
+def point_from_basis(coef: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``g(s)`` from :func:`power_basis` coefficients ``(..., 4, 2)``."""
+    return horner(np.moveaxis(coef, -2, 0), np.asarray(s, dtype=float)[..., None])
+
+
+def derivative_from_basis(coef: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """``dg/ds`` from :func:`power_basis` coefficients ``(..., 4, 2)``."""
+    return horner_derivative(np.moveaxis(coef, -2, 0), np.asarray(s, dtype=float)[..., None])
+
+
 def point(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:
     """``g(s)`` (eq:Bezier curve)."""
-    s = np.asarray(s, dtype=float)[..., None]
-    t = 1.0 - s
-    return t**3 * ctrl[..., 0, :] + 3.0 * t**2 * s * ctrl[..., 1, :] + 3.0 * t * s**2 * ctrl[..., 2, :] + s**3 * ctrl[..., 3, :]
+    return point_from_basis(power_basis(np.asarray(ctrl, dtype=float)), s)
 
 
 def derivative(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``dg/ds = 3[(1-s)^2 (P1-P0) + 2(1-s)s (P2-P1) + s^2 (P3-P2)]``."""
-    s = np.asarray(s, dtype=float)[..., None]
-    t = 1.0 - s
-    d = np.diff(ctrl, axis=-2)
-    return 3.0 * (t**2 * d[..., 0, :] + 2.0 * t * s * d[..., 1, :] + s**2 * d[..., 2, :])
+    """``dg/ds`` of eq:Bezier curve."""
+    return derivative_from_basis(power_basis(np.asarray(ctrl, dtype=float)), s)
 
 
 def second_derivative(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:

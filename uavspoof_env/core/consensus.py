@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavspoof_env.core.model import norm2
+
 GRAPHS = ("complete", "ring", "line")
 
 
@@ -62,9 +64,12 @@ def is_connected(adjacency: np.ndarray) -> bool:
     return bool(seen.all())
 
 
-def disagreement(s: np.ndarray, adjacency: np.ndarray) -> np.ndarray:
-    """``sum_{j in N(i)} (s_i - s_j)`` for every agent (last axis)."""
-    return s * adjacency.sum(axis=-1) - s @ adjacency.T
+def disagreement(s: np.ndarray, adjacency: np.ndarray, degree: np.ndarray | None = None) -> np.ndarray:
+    """``sum_{j in N(i)} (s_i - s_j)`` for every agent (last axis); ``degree`` is
+    ``adjacency.sum(-1)``, precomputed by callers that evaluate it every step."""
+    if degree is None:
+        degree = adjacency.sum(axis=-1)
+    return s * degree - s @ adjacency.T
 
 
 def coordination_input(
@@ -91,10 +96,9 @@ def coordination_step(s: np.ndarray, z: np.ndarray) -> np.ndarray:
 
 
 def attacked_indicator(
-    alarm: np.ndarray, attacker_known: np.ndarray, target: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray
+    alarm: np.ndarray, attacker_known: np.ndarray, target: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray, axis: int = -1
 ) -> np.ndarray:
     """``1_attacked`` of ``eq rb control``: the alarm is up, or the UAV knows the zone and its
-    virtual target is inside it, so the UAV must detour and the target moves on (SPEC decision 7)."""
-    diff = target - x_a
-    target_in_zone = np.einsum("...i,...i->...", diff, diff) <= r_effect**2
-    return alarm | (attacker_known & target_in_zone)
+    virtual target is inside it, so the UAV must detour and the target moves on (SPEC decision 7).
+    ``target`` and ``x_a`` hold coordinates along ``axis`` (0 or -1)."""
+    return alarm | (attacker_known & (norm2(target - x_a, axis) <= r_effect**2))

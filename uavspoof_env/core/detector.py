@@ -20,9 +20,14 @@ S_k        ``S``          (...)       -
 \delta     ``delta``      scalar      -
 \alpha     ``alpha``      scalar      -
 =========  =============  ==========  =====
+
+Per axis (see :mod:`uavspoof_env.core.estimator`), ``P^d_k`` is diagonal with entries
+``alpha + q_r + sigma_G`` and the statistic is ``sum_axes d_hat^2 / P^d``.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 from scipy import stats
@@ -30,6 +35,7 @@ from scipy import stats
 from uavspoof_env.core.linalg import cmul, quad_inv, sandwich
 
 
+@functools.lru_cache(maxsize=256)
 def chi2_value(alpha: float, df: int) -> float:
     """``chi^2_df(alpha)``: upper-``alpha`` quantile of the chi-square law (the paper's table value)."""
     return float(stats.chi2.isf(alpha, df))
@@ -49,6 +55,21 @@ def attack_covariance(P_prev: np.ndarray, A: np.ndarray, C_G: np.ndarray, Sigma_
     """``P^d_k = C^G (A P_{k-1} A' + Sigma_w) C^G' + Sigma_G``."""
     CA = C_G @ A
     return sandwich(CA, P_prev) + (C_G @ Sigma_w @ C_G.T + Sigma_G)
+
+
+def axis_attack_estimate(y_G: np.ndarray, r_prior: np.ndarray) -> np.ndarray:
+    """``d_hat_k = y^G_k - r^-`` (est d_k), with ``r^-`` the position of ``A x_hat_{k-1} + B u_{k-1}``."""
+    return y_G - r_prior
+
+
+def axis_attack_covariance(alpha, q_r, sigma_G):
+    """Diagonal of ``P^d_k`` per axis: ``[A P A']_rr + q_r + sigma_G``."""
+    return alpha + (q_r + sigma_G)
+
+
+def chi2_statistic_diagonal(d_hat: np.ndarray, P_d_diag: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``d_hat' (P^d)^-1 d_hat`` for a diagonal ``P^d`` (e003); sums over the coordinate ``axis``."""
+    return (d_hat * d_hat / P_d_diag).sum(axis=axis)
 
 
 def chi2_statistic(d_hat: np.ndarray, P_d: np.ndarray) -> np.ndarray:

@@ -10,9 +10,15 @@ From ``P_{k^a}`` (the covariance at detection) the covariance is propagated with
 ``zeta`` is not given in the paper: the default tests a position tolerance ``zeta = [10, 10]`` m on
 the position block of ``P`` with ``df = 2`` (SPEC decision 4); ``test="full"`` uses all of ``P``
 with a 4-vector ``zeta`` and ``df = 4``.
+
+:func:`escape_time` is the definition, for any system, by propagating ``P``. The simulation uses
+:func:`axis_escape_time`: for the double integrator the GPS-denied recursion sums in closed form
+(:func:`axis_denied_covariance`), so a batch of detections is answered in a few array operations.
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -65,59 +71,68 @@ def escape_time(
     return k_esc
 
 
-class EscapeTimeTable:
-    """Fast exact ``k^esc`` for systems whose GPS-denied gain does not depend on ``P``.
+def axis_denied_covariance(a0, b0, c0, j, dt: float, q_r, q_c):
+    """Per-axis entries of ``P_{k^a + j}`` after ``j`` GPS-denied steps, in closed form.
 
-    With ``K^G = 0`` the gain of ``eq:K_law`` is ``K^I = (A P M_I' + Sigma_w C_I')(M_I P M_I' + ...)^-1``
-    with ``M_I = C^I A - C^I``; for the double integrator ``M_I = 0`` (SPEC decision 1) so ``K^I``
-    is constant and ``eq P_update`` is linear: ``P_j = F^j P_a (F^j)' + Q_j``. The table holds
-    ``F^j`` and ``Q_j``; a batch of detections is then answered in one vectorised pass. Systems
-    where ``M_I != 0`` fall back to :func:`escape_time`.
+    With ``K^G = 0`` the per-axis recursion of ``eq P_update`` (:mod:`uavspoof_env.core.estimator`)
+    is linear: ``c^+ = c + q_c``, ``b^+ = b + dt c``, ``a^+ = a + 2 dt b + dt^2 c + q_r`` with
+    ``q_c = (1-kappa)^2 q_v + kappa^2 sigma_I``. Summing it:
+
+    .. math::
+
+        c_j &= c_0 + j q_c \\
+        b_j &= b_0 + dt\\,j\\,c_0 + dt\\,q_c\\,j(j-1)/2 \\
+        a_j &= a_0 + j(2 dt\\,b_0 + q_r) + dt^2 j^2 c_0 + dt^2 q_c\\,j(j-1)(2j-1)/6
     """
+    c = c0 + j * q_c
+    b = b0 + dt * (j * c0 + q_c * (j * (j - 1.0)) / 2.0)
+    a = a0 + j * (2.0 * dt * b0 + q_r) + dt * dt * (j * j * c0 + q_c * _cubic(j))
+    return a, b, c
 
-    def __init__(self, zeta, alpha, A, C, D, Sigma_w, Sigma_y, test: str = "position", max_steps: int = 100_000):
-        if test not in ESCAPE_TESTS:
-            raise ValueError(f"escape test must be one of {ESCAPE_TESTS}, got {test!r}")
-        self.args = (np.asarray(zeta, float), alpha, A, C, D, Sigma_w, Sigma_y)
-        self.test, self.max_steps = test, max_steps
-        self.threshold = chi2_value(alpha, 2 if test == "position" else 4)
-        M = C @ A - D @ C
-        self.linear = bool(np.allclose(M[2:], 0.0))
-        if self.linear:
-            K = gain(np.eye(A.shape[0]), np.array(False), A, C, D, Sigma_w, Sigma_y)  # any P: constant
-            self.F = A - K @ M
-            G = np.eye(A.shape[0]) - K @ C
-            self.Q1 = G @ Sigma_w @ G.T + K @ Sigma_y @ K.T
-            self._F_pow = np.eye(A.shape[0])[None]
-            self._Q = np.zeros((1,) + A.shape)
-            self._grow(512)
 
-    def _grow(self, length: int) -> None:
-        F_pow, Q = list(self._F_pow), list(self._Q)
-        while len(F_pow) < length:
-            F_pow.append(self.F @ F_pow[-1])
-            Q.append(self.F @ Q[-1] @ self.F.T + self.Q1)
-        self._F_pow, self._Q = np.array(F_pow), np.array(Q)
+def _cubic(j):
+    """``sum_{t<j} t^2 = j(j-1)(2j-1)/6``."""
+    return (j * (j - 1.0) * (2.0 * j - 1.0)) / 6.0
 
-    def __call__(self, P_a: np.ndarray) -> np.ndarray:
-        """Escape times (steps) for a batch ``(b, 4, 4)`` of covariances at detection."""
-        P_a = np.asarray(P_a, dtype=float)
-        if not self.linear:
-            return escape_time(P_a, *self.args, test=self.test, max_steps=self.max_steps)
-        out = np.full(P_a.shape[0], -1, dtype=np.int64)
-        todo = np.arange(P_a.shape[0])
-        rows = 2 if self.test == "position" else 4  # only the tested block of P_j is needed
-        start, chunk = 0, 64
-        while todo.size and start <= self.max_steps:
-            stop = min(start + chunk, self.max_steps + 1)
-            if stop > len(self._F_pow):
-                self._grow(max(stop, min(2 * len(self._F_pow), self.max_steps + 1)))
-            Fp = self._F_pow[start:stop, :rows]
-            P_j = Fp[None] @ P_a[todo, None] @ Fp.mT[None] + self._Q[None, start:stop, :rows, :rows]
-            ok = tolerance_statistic(P_j, self.args[0], self.test) < self.threshold
-            found = ok.any(axis=1)
-            out[todo[found]] = start + ok[found].argmax(axis=1)
-            todo = todo[~found]
-            start, chunk = stop, 2 * chunk
-        out[todo] = self.max_steps
-        return out
+
+def axis_escape_time(
+    a0, b0, c0, zeta, alpha: float, dt: float, q_r, q_c, test: str = "position", max_steps: int = 100_000
+) -> np.ndarray:
+    """Escape times (steps) from per-axis covariance entries at detection, each ``(n_ax, n)``
+    (``n_ax`` 1 or 2; ``q_r``, ``q_c`` shaped ``(n_ax, 1)``), vectorised over the ``n`` detections.
+    The same test as :func:`escape_time` on the covariance of :func:`axis_denied_covariance`."""
+    if test not in ESCAPE_TESTS:
+        raise ValueError(f"escape test must be one of {ESCAPE_TESTS}, got {test!r}")
+    zeta = np.asarray(zeta, dtype=float)
+    threshold = chi2_value(alpha, 2 if test == "position" else 4)
+    a0, b0, c0 = (np.asarray(x, dtype=float)[..., None] for x in (a0, b0, c0))  # (n_ax, n, 1)
+    q_r, q_c = (np.asarray(x, dtype=float)[..., None] for x in (q_r, q_c))
+    zr2 = (zeta[:2] ** 2)[:, None, None]
+    n = a0.shape[1]
+    out = np.full(n, max_steps, dtype=np.int64)
+    todo = np.arange(n)
+    start, chunk = 0, 256
+    while todo.size and start <= max_steps:
+        stop = min(start + chunk, max_steps + 1)
+        if test == "position":  # only a_j is needed: a0 + j (2 dt b0 + q_r) + dt^2 (j^2 c0 + q_c sum_{t<j} t^2)
+            j, j2, j3 = _powers(start, stop)
+            a = a0 + (2.0 * dt * b0 + q_r) * j + (dt * dt * c0) * j2 + (dt * dt * q_c) * j3
+            stat = zr2 / a
+        else:  # [zeta_r, zeta_v]' [[a, b], [b, c]]^-1 [zeta_r, zeta_v] per axis
+            zr, zv = zeta[:2, None, None], zeta[2:, None, None]
+            a, b, c = axis_denied_covariance(a0, b0, c0, np.arange(start, stop, dtype=float), dt, q_r, q_c)
+            stat = (c * zr * zr - 2.0 * b * zr * zv + a * zv * zv) / (a * c - b * b)
+        ok = (2.0 * stat[0] if len(stat) == 1 else stat[0] + stat[1]) < threshold  # sum over the axes
+        found = ok.any(axis=1)
+        out[todo[found]] = start + ok[found].argmax(axis=1)
+        keep = ~found
+        todo, a0, b0, c0 = todo[keep], a0[:, keep], b0[:, keep], c0[:, keep]
+        start, chunk = stop, 2 * chunk
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _powers(start: int, stop: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``j``, ``j^2`` and ``sum_{t<j} t^2`` for ``j`` in ``[start, stop)``."""
+    j = np.arange(start, stop, dtype=float)
+    return j, j * j, _cubic(j)

@@ -25,6 +25,33 @@ K_k        ``K``         (..., 4, 4)   ``[K^G, K^I]``
 \Sigma_w   ``Sigma_w``   4x4           process noise
 \Sigma_y   ``Sigma_y``   4x4           blockdiag(Sigma_G, Sigma_I)
 =========  ============  ============  =====================================
+
+**Per-axis closed form (what the simulation runs).** For the paper's double integrator (``C = I``,
+``M = CA - DC = [[I, dt I], [0, 0]]``) with diagonal ``Sigma_w``, ``Sigma_y`` and ``P0``, the x and
+y axes never couple: ``P`` stays ``blockdiag`` over the axes with one symmetric 2x2 block
+``[[a, b], [b, c]]`` (position variance, position-velocity covariance, velocity variance) per axis.
+Writing ``alpha = a + 2 dt b + dt^2 c`` and ``beta = b + dt c`` (the entries of ``A P A'``), the
+innovation covariance is diagonal and ``eq:K_law`` reduces to
+
+.. math::
+
+    k_r = \frac{\gamma(\alpha + q_r)}{\gamma(\alpha + q_r) + \sigma_G}, \quad
+    k_v = \frac{\gamma\beta}{\gamma(\alpha + q_r) + \sigma_G}, \quad
+    \kappa = \frac{q_v}{q_v + \sigma_I}
+
+(``K^G = [k_r, k_v]'`` and ``K^I = [0, \kappa]'`` per axis, ``gamma = 1`` where GPS is fused, 0 where
+denied; ``q_r, q_v`` the diagonal of ``Sigma_w``) and ``eq P_update`` to
+
+.. math::
+
+    a^+ &= (1-k_r)^2(\alpha + q_r) + k_r^2\sigma_G \\
+    b^+ &= (1-k_r)(\beta - k_v(\alpha + q_r)) + k_r k_v \sigma_G \\
+    c^+ &= c - 2k_v\beta + k_v^2(\alpha + q_r + \sigma_G) + (1-\kappa)^2 q_v + \kappa^2\sigma_I
+
+(expand ``F = A - KM``, ``G = I - K``; still the Joseph form, valid for any gain). The estimate is
+``r^+ = r^- + k_r (y^G - r^-)``, ``v^+ = v^- + k_v (y^G - r^-) + kappa (y^I - dt u)``. These
+``axis_*`` functions work on arrays of any shape, one entry per (env, agent, axis); the 4x4 matrix
+functions below are the general form they are tested against and what the offline tools use.
 """
 
 from __future__ import annotations
@@ -32,6 +59,46 @@ from __future__ import annotations
 import numpy as np
 
 from uavspoof_env.core.linalg import cmul, inv_spd, lcmul, sandwich
+
+
+def axis_prior(a, b, c, dt: float):
+    """``alpha, beta``: the position variance and position-velocity covariance of ``A P A'``."""
+    beta = b + dt * c
+    return a + dt * (b + beta), beta
+
+
+def axis_gain(alpha, beta, gamma, q_r, sigma_G):
+    """GPS column ``(k_r, k_v)`` of ``K_k`` (``eq:K_law``) per axis; ``gamma`` 1 (fused) or 0 (denied)."""
+    m = gamma * (alpha + q_r)
+    inv = 1.0 / (m + sigma_G)
+    return m * inv, gamma * beta * inv
+
+
+def axis_imu_gain(q_v, sigma_I):
+    """``kappa``, the IMU entry of ``K_k``: constant, since the IMU rows of ``M`` vanish (SPEC decision 1)."""
+    return q_v / (q_v + sigma_I)
+
+
+def axis_update_covariance(alpha, beta, c, k_r, k_v, kappa, q_r, q_v, sigma_G, sigma_I):
+    """``(a, b, c)`` of ``P_k`` per axis (``eq P_update``, Joseph form, any gain)."""
+    m = alpha + q_r
+    e = 1.0 - k_r
+    kg = k_r * sigma_G
+    a_new = e * e * m + k_r * kg
+    b_new = e * (beta - k_v * m) + k_v * kg
+    c_new = c + k_v * (k_v * (m + sigma_G) - 2.0 * beta) + ((1.0 - kappa) ** 2 * q_v + kappa**2 * sigma_I)
+    return a_new, b_new, c_new
+
+
+def axis_predict(r_hat, v_hat, u, dt: float):
+    """Prior ``A x_hat_{k-1} + B u_{k-1}`` per axis: ``(r^-, v^-)``."""
+    return r_hat + dt * v_hat, v_hat + dt * u
+
+
+def axis_update_estimate(r_prior, v_prior, innov_G, innov_I, k_r, k_v, kappa):
+    """``x_hat_k`` of ``eq x estim`` per axis from the prior and the innovations
+    ``y^G - r^-`` (the attack estimate ``d_hat``) and ``y^I - dt u``."""
+    return r_prior + k_r * innov_G, v_prior + k_v * innov_G + kappa * innov_I
 
 
 def measurement_mask(gps_used: np.ndarray) -> np.ndarray:

@@ -18,19 +18,24 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def in_zone(r: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray) -> np.ndarray:
-    """True where the position ``r`` is inside the effective range: ``||r - x^a|| <= r_effect``."""
-    diff = r - x_a
-    return np.einsum("...i,...i->...", diff, diff) <= r_effect**2
+from uavspoof_env.core.model import norm2
 
 
-def injected_bias(inside: np.ndarray, steps_inside: np.ndarray, bias: np.ndarray, ramp_steps: np.ndarray | float) -> np.ndarray:
-    """Bias ``d_k`` added to the GPS. Zero outside the zone.
+def in_zone(r: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray, axis: int = -1) -> np.ndarray:
+    """True where the position ``r`` (coordinates along ``axis``, 0 or -1) is inside the effective
+    range: ``||r - x^a|| <= r_effect``."""
+    return norm2(r - x_a, axis) <= r_effect**2
+
+
+def injected_bias(
+    inside: np.ndarray, steps_inside: np.ndarray, bias: np.ndarray, ramp_steps: np.ndarray | float, axis: int = -1
+) -> np.ndarray:
+    """Bias ``d_k`` added to the GPS (coordinates along ``axis``). Zero outside the zone.
 
     ``steps_inside`` counts steps since entering (1 at the first step inside). ``ramp_steps = 0``
     gives the paper's constant bias; ``ramp_steps > 0`` ramps linearly to ``bias``.
     """
     ramp_steps = np.asarray(ramp_steps, dtype=float)
     frac = np.where(ramp_steps > 0, np.minimum(1.0, steps_inside / np.maximum(ramp_steps, 1.0)), 1.0)
-    return np.where(inside[..., None], bias * frac[..., None], 0.0)
+    inside, frac = np.expand_dims(inside, axis), np.expand_dims(frac, axis)
+    return np.where(inside, bias * frac, 0.0)
