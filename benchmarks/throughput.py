@@ -2,8 +2,9 @@
 
 - PettingZoo env (3 agents, random actions) against mpe2 ``simple_spread_v3`` (3 agents,
   continuous actions), both through the parallel API.
-- The project's vector env (SB3 VecEnv over one batched world) at 1, 32 and 1024 worlds against
-  VMAS ``simple_spread`` (3 agents) on the CPU with the same numbers of environments.
+- The project's vector envs over one batched world (the Gymnasium ``VectorEnv`` and the SB3
+  ``VecEnv``, which must build a list of per-UAV info dicts) at 1, 32 and 1024 worlds against VMAS
+  ``simple_spread`` (3 agents) on the CPU with the same numbers of environments.
 
 Rounds alternate the contestants so that machine noise hits both; medians are reported, and each
 ratio is the median of the per-round ratios. Writes ``results/throughput.json`` and ``.md``.
@@ -71,10 +72,17 @@ def mpe2_parallel(seconds: float) -> float:
     return _timed(step, lambda: env.reset(seed=0), seconds)
 
 
-def ours_vector(n_worlds: int, seconds: float) -> float:
-    from uavspoof_env.vector import UAVSpoofVecEnv
+def ours_vector(n_worlds: int, seconds: float, kind: str = "gym") -> float:
+    if kind == "gym":
+        from uavspoof_env.gym_vector import UAVSpoofVectorEnv
 
-    vec = UAVSpoofVecEnv(n_worlds=n_worlds, seed=0)
+        vec = UAVSpoofVectorEnv(n_worlds=n_worlds, seed=0)
+        reset = lambda: vec.reset(seed=0)  # noqa: E731
+    else:
+        from uavspoof_env.vector import UAVSpoofVecEnv
+
+        vec = UAVSpoofVecEnv(n_worlds=n_worlds, seed=0)
+        reset = vec.reset
     acts = np.random.default_rng(0).uniform(-1, 1, (16, vec.num_envs, 3)).astype(np.float32)
     i = [0]
 
@@ -83,7 +91,7 @@ def ours_vector(n_worlds: int, seconds: float) -> float:
         i[0] += 1
         return False  # auto-resets inside
 
-    return _timed(step, vec.reset, seconds) * n_worlds
+    return _timed(step, reset, seconds) * n_worlds
 
 
 def vmas_vector(n_envs: int, seconds: float) -> float:
@@ -113,46 +121,60 @@ def main() -> None:
     import torch
 
     torch.set_num_threads(1)  # both contestants single-threaded numpy/torch on this 2-core machine
-    pairs = {"parallel": (ours_parallel, mpe2_parallel)}
+    # each case: contestants measured in turn (order reversed every other round); the peer is last
+    cases = {"parallel": {"ours": ours_parallel, "peer": mpe2_parallel}}
     for n in args.counts:
-        pairs[f"vector_{n}"] = (lambda s, n=n: ours_vector(n, s), lambda s, n=n: vmas_vector(n, s))
-    runs: dict[str, dict[str, list[float]]] = {k: {"ours": [], "peer": []} for k in pairs}
+        cases[f"vector_{n}"] = {
+            "ours": lambda s, n=n: ours_vector(n, s, "gym"),
+            "ours_sb3": lambda s, n=n: ours_vector(n, s, "sb3"),
+            "peer": lambda s, n=n: vmas_vector(n, s),
+        }
+    runs: dict[str, dict[str, list[float]]] = {k: {name: [] for name in c} for k, c in cases.items()}
     for r in range(args.rounds):
-        for key, (ours, peer) in pairs.items():
-            first, second = (ours, peer) if r % 2 == 0 else (peer, ours)
-            a = first(args.seconds)
-            b = second(args.seconds)
-            o, p = (a, b) if r % 2 == 0 else (b, a)
-            runs[key]["ours"].append(o)
-            runs[key]["peer"].append(p)
-            print(f"round {r} {key}: ours {o:,.0f} env-steps/s, peer {p:,.0f} (x{o / p:.2f})", flush=True)
-        _write(runs, args)
-    _write(runs, args)
+        for key, contestants in cases.items():
+            names = list(contestants) if r % 2 == 0 else list(contestants)[::-1]
+            for name in names:
+                runs[key][name].append(contestants[name](args.seconds))
+            line = ", ".join(f"{name} {runs[key][name][-1]:,.0f}" for name in contestants)
+            print(f"round {r} {key} (env-steps/s): {line}", flush=True)
+            _write(runs, args)  # an interruption keeps the finished rounds
 
 
 def _write(runs, args) -> None:
-    rows, table = (
-        {},
-        [
-            "| case | ours env-steps/s | ours agent-steps/s | peer | peer env-steps/s | ratio (median of rounds) |",
-            "|---|---|---|---|---|---|",
-        ],
-    )
+    rows = {}
+    table = [
+        "| case | ours env-steps/s | ours agent-steps/s | peer | peer env-steps/s | ratio (median of rounds) |",
+        "|---|---|---|---|---|---|",
+    ]
     for key, r in runs.items():
-        if not r["ours"]:
+        n = len(r["peer"])
+        if not n:
             continue
-        o, p = np.median(r["ours"]), np.median(r["peer"])
-        ratio = float(np.median(np.array(r["ours"]) / np.array(r["peer"])))
-        peer = "mpe2 simple_spread_v3" if key == "parallel" else f"VMAS simple_spread ({key.split('_')[1]} envs)"
-        name = "PettingZoo parallel env, 1 env" if key == "parallel" else f"vector env, {key.split('_')[1]} worlds"
-        rows[key] = {"ours": r["ours"], "peer": r["peer"], "ours_median": o, "peer_median": p, "ratio_median": ratio}
-        table.append(f"| {name} | {o:,.0f} | {3 * o:,.0f} | {peer} | {p:,.0f} | {ratio:.2f}x |")
+        peer = np.array(r["peer"][:n])
+        rows[key] = {"peer": r["peer"], "peer_median": float(np.median(peer))}
+        for name in (k for k in r if k != "peer"):
+            ours = np.array(r[name][:n])
+            if len(ours) < n:
+                continue
+            ratio = float(np.median(ours / peer))
+            rows[key][name] = r[name]
+            rows[key][f"{name}_median"] = float(np.median(ours))
+            rows[key][f"{name}_ratio_median"] = ratio
+            if key == "parallel":
+                label, peer_name = "PettingZoo parallel env, 1 env", "mpe2 simple_spread_v3"
+            else:
+                count = key.split("_")[1]
+                view = "Gymnasium VectorEnv" if name == "ours" else "SB3 VecEnv"
+                label, peer_name = f"{view}, {count} worlds", f"VMAS simple_spread ({count} envs)"
+            o = float(np.median(ours))
+            table.append(f"| {label} | {o:,.0f} | {3 * o:,.0f} | {peer_name} | {np.median(peer):,.0f} | {ratio:.2f}x |")
     meta = {
+        "command": "python benchmarks/throughput.py " + " ".join(f"--{k} {v}" for k, v in vars(args).items() if k != "counts"),
         "machine": platform.platform(),
         "processor": platform.processor(),
         "python": platform.python_version(),
         "seconds_per_measurement": args.seconds,
-        "rounds": len(next(iter(runs.values()))["ours"]),
+        "rounds": max(len(r["peer"]) for r in runs.values()),
         "agents": 3,
         "actions": "uniform random, pre-generated",
     }

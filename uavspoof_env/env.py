@@ -133,8 +133,9 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
 
     def _infos(self, out: dict) -> dict[str, dict]:
         w, n = self.world, self.num_agents
-        x, x_hat, x_gps, P = w.x[0], w.x_hat[0], w.x_hat_gps[0], w.P[0]
-        d, u = np.ascontiguousarray(w.d[:, 0].T), np.ascontiguousarray(w.u[:, 0].T)
+        states = np.concatenate([w.r, w.v, w.r_hat, w.v_hat, w.r_gps, w.v_gps, w.d, w.u])[:, 0].T.copy()  # (N, 16)
+        x, x_hat, x_gps, d, u = states[:, 0:4], states[:, 4:8], states[:, 8:12], states[:, 12:14], states[:, 14:16]
+        P = w.P[0]
         zero = [0.0] * n
         cost, cz, ce = ((out[key][0].tolist() if out else zero) for key in ("cost", "cost_zone", "cost_estimation"))
         S, s, z = w.S[0].tolist(), w.s[0].tolist(), w.z[0].tolist()

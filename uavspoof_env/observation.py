@@ -83,10 +83,10 @@ def build(world) -> np.ndarray:
     buf[i + 2] = world.S
     buf[i + 3] = world.alarm
     # P: upper triangle of the 4x4 [r^x, r^y, v^x, v^y] covariance, from the per-axis entries
-    a, b, c = world.Pa, world.Pb, world.Pc
+    a, b, c = world.Pa, world.Pb, world.Pc  # (n_ax, E, N): index -1 is the y axis (or the shared one)
     i = lay["P"].start
     buf[i + 0], buf[i + 2], buf[i + 4], buf[i + 6], buf[i + 7], buf[i + 9] = a[0], b[0], a[-1], b[-1], c[0], c[-1]
-    buf[i + 1] = buf[i + 3] = buf[i + 5] = buf[i + 8] = 0.0
+    buf[i + 1] = buf[i + 3] = buf[i + 5] = buf[i + 8] = 0.0  # no coupling between the axes
     i = lay["time_since_detection"].start
     detected = world.k_a >= 0
     if detected.any():

@@ -123,6 +123,7 @@ class World:
     def _allocate(self) -> None:
         E, N, n = self.E, self.N, self.n_ax
         self.k = np.zeros(E, dtype=np.int64)
+        self._k_synced = True
         for name in VECTORS:
             setattr(self, name, np.zeros((2, E, N)))
         self.Pa, self.Pb, self.Pc = np.zeros((n, E, N)), np.zeros((n, E, N)), np.zeros((n, E, N))
@@ -168,15 +169,9 @@ class World:
 
     @staticmethod
     def _P_matrix(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """4x4 covariances from per-axis entries shaped ``(n_ax, ...)``."""
-        a, b, c = (np.moveaxis(np.broadcast_to(x, (2,) + x.shape[1:]), 0, -1) for x in (a, b, c))
-        P = np.zeros(a.shape[:-1] + (4, 4))
-        ax = np.arange(2)
-        P[..., ax, ax] = a
-        P[..., ax + 2, ax + 2] = c
-        P[..., ax, ax + 2] = b
-        P[..., ax + 2, ax] = b
-        return P
+        """4x4 covariances ``(..., 4, 4)`` from per-axis entries shaped ``(n_ax, ...)``."""
+        entries = estimator.axis_covariance_entries(a, b, c)
+        return entries[estimator.P_FROM_AXIS_ENTRIES].transpose(*range(1, entries.ndim), 0).reshape(entries.shape[1:] + (4, 4))
 
     # reset / step --------------------------------------------------------------------------------
     def seed(self, seed: int | None) -> None:
@@ -186,6 +181,7 @@ class World:
         """Put the envs ``env_ids`` at the start of their mission: UAVs at rest on ``P^(0)``,
         estimate drawn from ``N(x_0, P0)``, detector cleared, coordination states at 0."""
         ids = np.arange(self.E)[env_ids]
+        self._k_synced = len(ids) == self.E  # every env at the same step: one Est. 1 gain
         start = self.ctrl[ids, :, 0].transpose(2, 0, 1)  # (2, n, N)
         e = self.rng.standard_normal((len(ids), self.N, 4)).transpose(2, 0, 1) * self.P0_scale
         self.k[ids] = 0
@@ -263,8 +259,8 @@ class World:
     def _step_gps_filter(self, u: np.ndarray, y_G: np.ndarray, innov_I: np.ndarray) -> None:
         """Est. 1 (always fuses GPS): the same update with the shared gain table."""
         L = len(self.K_gps)
-        k_min, k_max = self.k.min(), self.k.max()
-        if k_min >= L or k_min == k_max:  # one gain for all (after the table: the fixed point)
+        k_min = int(self.k[0]) if self._k_synced else int(self.k.min())
+        if self._k_synced or k_min >= L:  # one gain for all (after the table: the fixed point)
             k_r, k_v = self.K_gps[min(k_min, L) - 1][:, :, None, None]  # (n_ax, 1, 1) each
         else:
             K = self.K_gps[np.minimum(self.k - 1, L - 1)]  # (E, 2, n_ax)
@@ -302,15 +298,14 @@ class World:
         track_err = model.norm(self.g - r, axis=0)
         self.disagreement = dis = consensus.disagreement(self.s, self.adjacency, self.degree)
         at_goal = self.s >= 1.0
+        finished = None  # envs whose last UAV arrives now
         if at_goal.any():
-            at_goal &= model.norm2(r - self.goal, axis=0) <= c.arrival_radius**2
-            newly = at_goal & ~self.arrived
-            self.arrival_step[newly] = np.broadcast_to(k, newly.shape)[newly]
-            self.arrived |= at_goal
-            finished = newly.any(axis=1, keepdims=True)
-            self.terminated = self.arrived.all(axis=1)
-        else:
-            finished = False
+            newly = at_goal & (model.norm2(r - self.goal, axis=0) <= c.arrival_radius**2) & ~self.arrived
+            if newly.any():
+                self.arrival_step = np.where(newly, k, self.arrival_step)
+                self.arrived = self.arrived | newly
+                self.terminated = self.arrived.all(axis=1)
+                finished = self.terminated & newly.any(axis=1)
         terminated = self.terminated.copy()  # reset() clears the state in place
         truncated = (self.k >= self.max_steps) & ~terminated
         err = np.abs(r - self.r_hat) > self.zeta_r
@@ -325,9 +320,8 @@ class World:
             - wgt.coord * np.abs(dis)
             - (wgt.effort / c.u_max**2) * model.norm2(self.u, axis=0)
         )
-        finished = terminated[:, None] & finished
-        if wgt.arrival and np.any(finished):
-            reward = reward + wgt.arrival * finished
+        if finished is not None and wgt.arrival and finished.any():
+            reward = reward + wgt.arrival * finished[:, None]
         return {
             "reward": reward,
             "cost_zone": cost_zone,
