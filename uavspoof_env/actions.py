@@ -33,7 +33,7 @@ def validate(actions: np.ndarray, agents: list[str], dim: int) -> None:
     if not finite.all():
         bad = ~finite.all(axis=-1)
         idx = np.argwhere(bad)[0]
-        agent = agents[idx[-1]]
+        agent = agents[idx[-1]] + (f" (world {idx[0]})" if len(idx) > 1 else "")
         raise ValueError(f"{agent}: action must be finite, got {actions[tuple(idx)].tolist()}")
 
 

@@ -15,8 +15,15 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector import VectorEnv
 from gymnasium.vector.utils import batch_space
+
+try:  # gymnasium >= 1.1 names the autoreset modes
+    from gymnasium.vector import AutoresetMode
+
+    SAME_STEP: Any = AutoresetMode.SAME_STEP
+except ImportError:  # pragma: no cover
+    SAME_STEP = "SameStep"
 
 from uavspoof_env.batch import BatchedWorlds
 from uavspoof_env.config import ScenarioConfig
@@ -32,7 +39,7 @@ class UAVSpoofVectorEnv(VectorEnv):
     ``seed``, and any :class:`ScenarioConfig` field by keyword.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}
+    metadata = {"autoreset_mode": SAME_STEP}
 
     def __init__(
         self,
