@@ -131,3 +131,12 @@ def test_pd_only_error_grows_to_the_bias():
     env = uav_spoof_v0.parallel_env(r_effect=50.0)
     res = run_episode(env, baselines.make_policy("pd_only", env), seed=0)
     assert res["attacked"][0]["max_error_in_zone_m"] > 0.8 * np.hypot(10, 10)
+
+
+def test_episode_trace_shapes():
+    env = uav_spoof_v0.parallel_env(max_steps=30)
+    res = run_episode(env, baselines.make_policy("pd_detect", env), seed=0, trace=True)
+    tr = res["trace"]
+    assert tr["x"].shape == (30, 3, 4) and tr["d_hat"].shape == (30, 3, 2) and tr["S"].shape == (30, 3)
+    # d_hat is the GPS innovation of the estimate: zero-mean noise of a few metres outside the zone
+    assert np.all(np.abs(tr["d_hat"]) < 10.0)
