@@ -1,8 +1,8 @@
 """One batched simulation of ``num_envs`` missions of ``num_agents`` UAVs.
 
-Every array is shaped ``(num_envs, num_agents, ...)``. The PettingZoo env is this world with one
-env in it, the vector env is the same world with many: the physics, sensors, spoofer and on-board
-monitor exist only here, as a pipeline of :mod:`uavspoof_env.core` calls (:meth:`World.step`).
+The PettingZoo env is this world with one env in it, the vector envs are the same world with
+many: the physics, sensors, spoofer and on-board monitor exist only here, as a pipeline of
+:mod:`uavspoof_env.core` calls (:meth:`World.step`).
 
 The on-board monitor (estimator, detector, escape time) is part of the environment: a policy sees
 its outputs in the observation, never the true state (which is in the infos, for evaluation).
@@ -37,8 +37,6 @@ class World:
         self.config = c = config
         self.E, self.N = E, N = num_envs, c.num_agents
         self.dt = c.dt
-        m = model.system_matrices(c.dt)
-        self.A, self.C, self.D = m["A"], m["C"], m["D"]
         self.Sigma_w, self.Sigma_y, self.P0 = c.array("Sigma_w"), c.Sigma_y, c.array("P0")
         # per-axis parameters, shaped (n_ax, 1, 1): (x, y), or one value when both axes agree
         q, p0 = np.diag(self.Sigma_w), np.diag(self.P0)
@@ -55,7 +53,6 @@ class World:
         self.zeta = np.asarray(c.zeta)
         self.zeta_r = self.zeta[:2, None, None]
         self.adjacency = c.adjacency
-        self.adjacency_T = np.ascontiguousarray(self.adjacency.T)
         self.degree = self.adjacency.sum(axis=-1)
         self.others = np.array([[j for j in range(N) if j != i] for i in range(N)], dtype=int).reshape(N, N - 1)
         self.neighbour_mask = self.adjacency[np.arange(N)[:, None], self.others]
@@ -75,7 +72,6 @@ class World:
         self._x_a = np.empty((2, E, N))
         self._bias = np.empty((2, E, N))
         self._r_effect, self._r_deny, self._ramp, self._rho = (np.empty((E, N)) for _ in range(4))
-        self._ramping = np.zeros(E, dtype=bool)
         self._allocate()
         self.set_mission(c)
 
@@ -117,7 +113,7 @@ class World:
         self._r_deny[ids] = config.r_effect + self.config.known_zone_margin
         self._ramp[ids] = config.bias_ramp_time / config.dt
         self._rho[ids] = config.rho
-        self._ramping[ids] = config.bias_ramp_time > 0
+        self._w_progress = self.config.reward.progress / self._rho
         self.g[:, ids] = bezier.horner(self.coef[:, :, ids], self.s[ids])  # keep the virtual target on the new paths
 
     def _allocate(self) -> None:
@@ -315,7 +311,7 @@ class World:
         else:
             cost_zone = np.zeros_like(cost_estimation)
         reward = (
-            (wgt.progress / self._rho) * np.minimum(progress, self._rho)  # actual progress, capped at rho
+            self._w_progress * np.minimum(progress, self._rho)  # actual progress, capped at rho
             - wgt.track * track_err
             - wgt.coord * np.abs(dis)
             - (wgt.effort / c.u_max**2) * model.norm2(self.u, axis=0)
