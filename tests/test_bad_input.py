@@ -54,6 +54,9 @@ def test_out_of_range_actions_are_clipped_to_the_disk():
     u = env.world.u[:, 0].T
     assert np.all(np.linalg.norm(u, axis=1) <= env.config.u_max + 1e-12)
     assert np.allclose(env.world.z[0], env.config.z_top)
+    # huge finite values overflow a sum but are still valid, clipped actions
+    env.step({a: np.array([1e308, 1e308, -1e308]) for a in _ok()})
+    assert np.allclose(env.world.z[0], 0.0) and env.world.k[0] == 2
 
 
 @pytest.mark.parametrize(

@@ -6,6 +6,9 @@
   ``uavspoof/UAVSpoof-v0`` (``pettingzoo.make("parallel", "uavspoof/UAVSpoof-v0")``).
 - Gymnasium: ``UAVSpoof-Centralized-v0`` (all UAVs as one agent) and ``UAVSpoof-SingleAgent-v0``
   (one UAV learns, the others are flown by a given policy).
+- Vector envs with parameter sharing over one batched world (imported on demand):
+  ``uavspoof_env.gym_vector.UAVSpoofVectorEnv`` (Gymnasium) and
+  ``uavspoof_env.vector.UAVSpoofVecEnv`` (Stable-Baselines3).
 """
 
 from __future__ import annotations

@@ -29,9 +29,10 @@ def validate(actions: np.ndarray, agents: list[str], dim: int) -> None:
     """Raise ``ValueError`` naming the first agent whose action has a wrong shape or a NaN/inf."""
     if actions.shape[-1] != dim:
         raise ValueError(f"action: expected shape ({dim},) per agent, got {actions.shape[-1:]}")
-    finite = np.isfinite(actions)
-    if not finite.all():
-        bad = ~finite.all(axis=-1)
+    if not np.isfinite(actions.sum()):  # fast path: a NaN or inf anywhere makes the sum non-finite
+        bad = ~np.isfinite(actions).all(axis=-1)
+        if not bad.any():
+            return  # finite values whose sum overflowed
         idx = np.argwhere(bad)[0]
         agent = agents[idx[-1]] + (f" (world {idx[0]})" if len(idx) > 1 else "")
         raise ValueError(f"{agent}: action must be finite, got {actions[tuple(idx)].tolist()}")

@@ -62,7 +62,9 @@ class BatchedWorlds:
         """Step with ``(num_envs, action_dim)`` normalised actions. Returns the observations (of the
         fresh episode where a world was reset), the world's step outcome, which worlds ended, and
         the observations before those resets (``None`` when no world ended)."""
-        a = np.asarray(actions, dtype=float)
+        a = np.asarray(actions)
+        if a.dtype.kind != "f":
+            a = a.astype(float)
         if a.shape != (self.num_envs, self.action_dim):
             raise ValueError(f"actions: expected shape ({self.num_envs}, {self.action_dim}), got {a.shape}")
         a = a.reshape(self.n_worlds, self.n_agents, self.action_dim)
