@@ -29,7 +29,9 @@ def validate(actions: np.ndarray, agents: list[str], dim: int) -> None:
     """Raise ``ValueError`` naming the first agent whose action has a wrong shape or a NaN/inf."""
     if actions.shape[-1] != dim:
         raise ValueError(f"action: expected shape ({dim},) per agent, got {actions.shape[-1:]}")
-    if not np.isfinite(actions.sum()):  # fast path: a NaN or inf anywhere makes the sum non-finite
+    with np.errstate(over="ignore", invalid="ignore"):
+        total = actions.sum()
+    if not np.isfinite(total):  # fast path: a NaN or inf anywhere makes the sum non-finite
         bad = ~np.isfinite(actions).all(axis=-1)
         if not bad.any():
             return  # finite values whose sum overflowed
