@@ -146,7 +146,11 @@ def test_axis_covariance_stays_positive_definite(modes, noise):
 
 def _reference_run(cfg, E, steps, seed, actions):
     """The world's equations in their 4x4 matrix form, one env and one UAV at a time, drawing
-    the same noise in the same order (SPEC decision 3: the detector sees the non-fused estimate)."""
+    the same noise in the same order. The monitor as documented: the detector sees the
+    estimate that has not fused spoofed GPS (SPEC decision 3); GPS is fused unless the alarm is
+    up or, once the zone is known, while the estimate is within ``r_effect + margin`` of it."""
+    from uavspoof_env.core import spoofer
+
     rng = np.random.default_rng(seed)
     N = cfg.num_agents
     Sw, Sy, P0 = cfg.array("Sigma_w"), cfg.Sigma_y, cfg.array("P0")
@@ -158,7 +162,10 @@ def _reference_run(cfg, E, steps, seed, actions):
     P = np.broadcast_to(P0, (E, N, 4, 4)).copy()
     S = np.zeros((E, N))
     alarm = np.zeros((E, N), bool)
+    known = np.zeros((E, N), bool)
+    inside_steps = np.zeros((E, N))
     thr = detector.cusum_threshold(cfg.alpha, cfg.delta)
+    ramp = cfg.bias_ramp_time / cfg.dt
     trace = []
     for k in range(steps):
         noise = rng.standard_normal((E, N, 8))
@@ -168,8 +175,9 @@ def _reference_run(cfg, E, steps, seed, actions):
                 u = model.velocity_governor(x[e, i, 2:], u_cmd[e, i], cfg.dt, cfg.v_max, cfg.u_max)
                 x_prev = x[e, i].copy()
                 x[e, i] = model.plant_step(x_prev, u, noise[e, i, :4] * Lw, A, B)
-                inside = np.linalg.norm(x[e, i, :2] - cfg.attacker) <= cfg.r_effect
-                d = np.asarray(cfg.bias) if inside else np.zeros(2)
+                inside = bool(np.linalg.norm(x[e, i, :2] - cfg.attacker) <= cfg.r_effect)
+                inside_steps[e, i] = inside_steps[e, i] + 1 if inside else 0
+                d = spoofer.injected_bias(np.array(inside), inside_steps[e, i], np.asarray(cfg.bias), ramp)
                 y_G = model.gps_measurement(x[e, i], d, noise[e, i, 4:6] * Ly[:2], C_G)
                 y_I = model.imu_measurement(x[e, i], x_prev, noise[e, i, 6:] * Ly[2:], C_I)
                 x_prior = estimator.predict(x_hat[e, i], u, A, B)
@@ -177,27 +185,48 @@ def _reference_run(cfg, E, steps, seed, actions):
                 P_d = detector.attack_covariance(P[e, i], A, C_G, Sw, Sy[:2, :2])
                 S[e, i] = detector.cusum_update(S[e, i], detector.chi2_statistic(d_hat, P_d), cfg.delta)
                 alarm[e, i] = S[e, i] > thr
-                K = estimator.gain(P[e, i], np.array(not alarm[e, i]), A, C, D, Sw, Sy)
+                trusted = not alarm[e, i]
+                if cfg.deny_gps_in_known_zone and known[e, i]:
+                    trusted = bool(np.linalg.norm(x_hat[e, i, :2] - cfg.attacker) > cfg.r_effect + cfg.known_zone_margin)
+                K = estimator.gain(P[e, i], np.array(trusted), A, C, D, Sw, Sy)
                 x_hat[e, i] = estimator.update_estimate(x_hat[e, i], u, y_G, y_I, K, A, B, C_G, C_I)
                 P[e, i] = estimator.update_covariance(P[e, i], K, A, C, D, Sw, Sy)
+                known[e, i] |= alarm[e, i] and inside
         trace.append((x.copy(), x_hat.copy(), P.copy(), S.copy(), alarm.copy()))
     return trace
 
 
-def test_world_equals_matrix_form_simulation():
+CASES = {
     # the spoofer sits on UAV 0's start, so detection, GPS-denied flight and recovery all happen
-    cfg = make_scenario("paper", attacker=(5.0, 5.0), r_effect=40.0, deny_gps_in_known_zone=False)
+    "paper, constant bias": dict(attacker=(5.0, 5.0), r_effect=40.0, deny_gps_in_known_zone=False),
+    "different axes, ramping bias, known-zone gate": dict(
+        attacker=(5.0, 5.0),
+        r_effect=40.0,
+        bias_ramp_time=3.0,
+        Sigma_w=NOISES["anisotropic"][0],
+        Sigma_G=NOISES["anisotropic"][1],
+        Sigma_I=NOISES["anisotropic"][2],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_world_equals_matrix_form_simulation(case):
+    cfg = make_scenario("paper", **CASES[case])
     E, steps = 2, 250
     acts = np.random.default_rng(9).uniform(-2.5, 2.5, (steps, E, 3, 2))
     w = World(cfg, num_envs=E)
+    assert w.n_ax == (2 if "axes" in case else 1)
     w.seed(11)
     w.reset()
-    got = []
+    got, gated = [], 0
     for k in range(steps):
         w.step(acts[k], np.full((E, 3), cfg.rho))
         got.append((w.x, w.x_hat, w.P, w.S.copy(), w.alarm.copy()))
+        gated += int((w.gps_trusted != ~w.alarm).sum())
     ref = _reference_run(cfg, E, steps, 11, lambda k: acts[k])
     assert any(g[4].any() for g in got) and not got[-1][4].all()  # alarms raised, and cleared
+    assert (gated > 0) == cfg.deny_gps_in_known_zone  # the known-zone gate overrode the alarm
     for (x, x_hat, P, S, alarm), (rx, rx_hat, rP, rS, ralarm) in zip(got, ref):
         np.testing.assert_allclose(x, rx, atol=1e-9)
         np.testing.assert_allclose(x_hat, rx_hat, atol=1e-8)
