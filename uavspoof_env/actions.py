@@ -57,11 +57,11 @@ def to_physical(actions: np.ndarray, world) -> tuple[np.ndarray, np.ndarray]:
     """``(u, z)`` for the world from normalised actions ``(E, N, dim)``. ``u = u_max clip(a, -1, 1)``;
     the world's velocity governor then scales it into the disk ``||u|| <= u_max``."""
     c = world.config
-    a = np.moveaxis(actions, -1, 0)  # component-first, as the world stores vectors
+    a = actions.transpose(2, 0, 1)  # component-first, as the world stores vectors
     a = np.clip(a, -1.0, 1.0, out=np.empty(a.shape))
     u = c.u_max * a[:2]
     z = c.z_top * (a[2] + 1.0) / 2.0 if c.coordination == "policy" else env_coordination(world)  # z_from_action
-    return np.moveaxis(u, 0, -1), z
+    return u.transpose(1, 2, 0), z
 
 
 def env_coordination(world) -> np.ndarray:

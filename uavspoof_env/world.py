@@ -165,9 +165,14 @@ class World:
 
     @staticmethod
     def _P_matrix(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-        """4x4 covariances ``(..., 4, 4)`` from per-axis entries shaped ``(n_ax, ...)``."""
-        entries = estimator.axis_covariance_entries(a, b, c)
-        return entries[estimator.P_FROM_AXIS_ENTRIES].transpose(*range(1, entries.ndim), 0).reshape(entries.shape[1:] + (4, 4))
+        """4x4 covariances ``(..., 4, 4)`` from per-axis entries shaped ``(n_ax, ...)`` (index -1
+        is the y axis, or the entry both axes share)."""
+        P = np.zeros(a.shape[1:] + (4, 4))
+        for ax in (0, 1):  # position ax, velocity ax + 2; no coupling between the axes
+            P[..., ax, ax] = a[-ax]
+            P[..., ax + 2, ax + 2] = c[-ax]
+            P[..., ax, ax + 2] = P[..., ax + 2, ax] = b[-ax]
+        return P
 
     # reset / step --------------------------------------------------------------------------------
     def seed(self, seed: int | None) -> None:
@@ -214,7 +219,7 @@ class World:
         # one draw per step, (E, N, 8) as [w (4), v^G (2), v^I (2)] per UAV, scaled into (8, E, N)
         noise = np.multiply(self.rng.standard_normal((self.E, self.N, 8)).transpose(2, 0, 1), self.noise_scale, order="C")
         # plant (eq1 sys a per axis; B has no dt^2/2 position term, as printed) and coordination state
-        u = model.velocity_governor(self.v, np.moveaxis(u_cmd, -1, 0), dt, c.v_max, c.u_max, axis=0)
+        u = model.velocity_governor(self.v, np.asarray(u_cmd).transpose(2, 0, 1), dt, c.v_max, c.u_max, axis=0)
         v_prev = self.v
         self.r, self.v = model.axis_plant_step(self.r, v_prev, u, noise[0:2], noise[2:4], dt)
         s_prev = self.s

@@ -60,17 +60,6 @@ import numpy as np
 
 from uavspoof_env.core.linalg import cmul, inv_spd, lcmul, sandwich
 
-# the 4x4 P (row-major over [r^x, r^y, v^x, v^y]) from the entries [a_x, a_y, b_x, b_y, c_x, c_y, 0]
-P_FROM_AXIS_ENTRIES = np.array([0, 6, 2, 6, 6, 1, 6, 3, 2, 6, 4, 6, 6, 3, 6, 5])
-
-
-def axis_covariance_entries(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """``[a_x, a_y, b_x, b_y, c_x, c_y, 0]`` on a new first axis from per-axis entries shaped
-    ``(n_ax, ...)`` (``n_ax = 1``: both axes share them). Index it with
-    :data:`P_FROM_AXIS_ENTRIES` for the 4x4 matrix."""
-    shape = a.shape[1:]
-    return np.concatenate([np.broadcast_to(x, (2,) + shape) for x in (a, b, c)] + [np.zeros((1,) + shape)])
-
 
 def axis_prior(a, b, c, dt: float):
     """``alpha, beta``: the position variance and position-velocity covariance of ``A P A'``."""
