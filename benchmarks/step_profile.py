@@ -46,6 +46,8 @@ def profile(E: int) -> dict[str, float]:
         "reward, costs, flags": t(lambda: w._outcome(w.s * 0.0)),
         "Est. 1 update": t(lambda: w._step_gps_filter(w.u, w.r, w.v)),
         f"escape times for {int(onset.sum())} detections": t(lambda: w._detect(onset)),
+        "one numpy multiply, (E, N) by (E, N)": t(lambda: w.s * w.S),
+        "one numpy multiply, (2, E, N) by (E, N), broadcast": t(lambda: w.r * w.s),
     }
 
 
