@@ -46,7 +46,6 @@ class World:
         self.n_ax = per_axis.shape[1]
         self.q_r, self.q_v, self.sigma_G, self.sigma_I, self.a0, self.c0 = per_axis[:, :, None, None]
         self.kappa = estimator.axis_imu_gain(self.q_v, self.sigma_I)
-        self.P_d_noise = self.q_r + self.sigma_G  # the constant part of P^d
         self.noise_scale = np.sqrt(np.concatenate([q, np.diag(self.Sigma_y)]))[:, None, None]  # w (4), v^G, v^I
         self.P0_scale = np.sqrt(p0)[:, None, None]
         self.threshold = detector.cusum_threshold(c.alpha, c.delta, df=2)
@@ -239,7 +238,7 @@ class World:
         alpha, beta = axis_prior(self.Pa, self.Pb, self.Pc, dt)
         r_prior, v_prior = axis_predict(self.r_hat, self.v_hat, u, dt)
         self.d_hat = detector.axis_attack_estimate(y_G, r_prior)
-        P_d = alpha + self.P_d_noise  # detector.axis_attack_covariance, constant part folded
+        P_d = detector.axis_attack_covariance(alpha, self.q_r, self.sigma_G)
         self.S = detector.cusum_update(self.S, detector.chi2_statistic_diagonal(self.d_hat, P_d, axis=0), c.delta)
         alarm = self.S > self.threshold
         onset = alarm & ~self.alarm

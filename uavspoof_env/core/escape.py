@@ -122,7 +122,7 @@ def axis_escape_time(
             zr, zv = zeta[:2, None, None], zeta[2:, None, None]
             a, b, c = axis_denied_covariance(a0, b0, c0, np.arange(start, stop, dtype=float), dt, q_r, q_c)
             stat = (c * zr * zr - 2.0 * b * zr * zv + a * zv * zv) / (a * c - b * b)
-        ok = (2.0 * stat[0] if len(stat) == 1 else stat[0] + stat[1]) < threshold  # sum over the axes
+        ok = stat[0] + stat[1] < threshold  # sum over the two axes (zeta broadcasts a shared entry)
         found = ok.any(axis=1)
         out[todo[found]] = start + ok[found].argmax(axis=1)
         keep = ~found
