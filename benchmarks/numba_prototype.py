@@ -16,10 +16,7 @@ from pathlib import Path
 
 import numba as nb
 import numpy as np
-
-from uavspoof_env import actions as act
-from uavspoof_env.config import make_scenario
-from uavspoof_env.world import World
+from step_profile import warm_world  # same warm-up as the step profile
 
 OUT = Path(__file__).parent / "results"
 
@@ -152,14 +149,8 @@ def kernel(
 
 
 def run(E):
-    c = make_scenario("paper")
-    w = World(c, E)
-    w.seed(0)
-    w.reset()
-    A = np.random.default_rng(0).uniform(-1, 1, (16, E, 3, 3))
-    for i in range(400):
-        w.step(*act.to_physical(A[i % 16], w))
-    u, z = act.to_physical(A[0], w)
+    w, u, z = warm_world(E)
+    c = w.config
     st = [x.copy() for x in (w.r, w.v, w.r_hat, w.v_hat, w.r_gps, w.v_gps)]
     P = [w.Pa[0].copy(), w.Pb[0].copy(), w.Pc[0].copy()]
     S, alarm, s = w.S.copy(), w.alarm.copy(), w.s.copy()

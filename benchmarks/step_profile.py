@@ -22,7 +22,8 @@ from uavspoof_env.world import World
 OUT = Path(__file__).parent / "results"
 
 
-def profile(E: int) -> dict[str, float]:
+def warm_world(E: int) -> tuple[World, np.ndarray, np.ndarray]:
+    """A ``paper`` world of ``E`` envs after 400 random-action steps, and one step's ``(u, z)``."""
     w = World(make_scenario("paper"), E)
     w.seed(0)
     w.reset()
@@ -30,6 +31,12 @@ def profile(E: int) -> dict[str, float]:
     for i in range(400):
         w.step(*act.to_physical(A[i % 16], w))
     u, z = act.to_physical(A[0], w)
+    return w, u, z
+
+
+def profile(E: int) -> dict[str, float]:
+    w, u, z = warm_world(E)
+    A = np.random.default_rng(0).uniform(-1, 1, (E, 3, 3))
     onset = np.zeros((E, 3), bool)
     onset[::70, 0] = True  # about the false-alarm rate of 1024 worlds (0.5 % per UAV-step)
     n = 100 if E > 100 else 1000
@@ -40,7 +47,7 @@ def profile(E: int) -> dict[str, float]:
     return {
         "whole step (World.step)": t(lambda: w.step(u, z)),
         "observations": t(w.observations),
-        "action mapping (to_physical)": t(lambda: act.to_physical(A[0], w)),
+        "action mapping (to_physical)": t(lambda: act.to_physical(A, w)),
         "noise draw (8 normals per UAV)": t(lambda: w.rng.standard_normal((E, 3, 8))),
         "velocity governor": t(lambda: model.velocity_governor(w.v, np.moveaxis(u, -1, 0), 0.1, 5.0, 2.0, axis=0)),
         "reward, costs, flags": t(lambda: w._outcome(w.s * 0.0)),

@@ -60,7 +60,7 @@ def to_physical(actions: np.ndarray, world) -> tuple[np.ndarray, np.ndarray]:
     a = actions.transpose(2, 0, 1)  # component-first, as the world stores vectors
     a = np.clip(a, -1.0, 1.0, out=np.empty(a.shape))
     u = c.u_max * a[:2]
-    z = c.z_top * (a[2] + 1.0) / 2.0 if c.coordination == "policy" else env_coordination(world)  # z_from_action
+    z = z_from_action(a[2], c.z_top) if c.coordination == "policy" else env_coordination(world)
     return u.transpose(1, 2, 0), z
 
 
