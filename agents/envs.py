@@ -45,7 +45,7 @@ class FeatureVecEnv(VecEnvWrapper):
 
     def _obs(self, raw: np.ndarray) -> np.ndarray:
         self._raw = raw
-        feats = features(raw, self.n_agents)
+        feats = features(raw, self.n_agents, self.venv.config.max_degree)
         if not self.residual:
             return feats
         self._base = self.pool.act(raw)
@@ -68,7 +68,7 @@ class FeatureVecEnv(VecEnvWrapper):
         if self.residual and dones.any():
             self.pool.reset(np.flatnonzero(dones.reshape(self.venv.n_worlds, -1).any(axis=1)))
         for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = features(infos[i]["terminal_observation"], self.n_agents)
+            infos[i]["terminal_observation"] = features(infos[i]["terminal_observation"], self.n_agents, self.venv.config.max_degree)
             if self.residual:
                 infos[i]["terminal_observation"] = np.concatenate([infos[i]["terminal_observation"], self._base[i]])
         return self._obs(raw), rew, dones, infos

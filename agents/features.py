@@ -34,9 +34,10 @@ NAMES = (
 DIM = len(NAMES)
 
 
-def features(obs: np.ndarray, num_agents: int) -> np.ndarray:
-    """Map observations ``(..., obs_dim)`` to features ``(..., DIM)`` (float32)."""
-    L = layout(num_agents)
+def features(obs: np.ndarray, num_agents: int, num_neighbours: int | None = None) -> np.ndarray:
+    """Map observations ``(..., obs_dim)`` to features ``(..., DIM)`` (float32); ``num_neighbours``
+    is the observation's neighbour slots (the graph's maximum degree; default ``num_agents - 1``)."""
+    L = layout(num_agents, num_neighbours)
     f = lambda name: obs[..., L[name]]  # noqa: E731
     r_hat, v_hat = f("x_hat")[..., :2], f("x_hat")[..., 2:]
     known = f("attacker_known")

@@ -41,7 +41,7 @@ class LearnedPolicy(Policy):
         return self.base.stats() if self.base is not None else {}
 
     def act_array(self, obs: np.ndarray) -> np.ndarray:
-        x = features(obs, len(self.agents))
+        x = features(obs, len(self.agents), self.config.max_degree)
         if self.residual:
             base = self.base.act_array(obs)
             x = np.concatenate([x, base], axis=1)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavspoof_env.observation import layout
+from uavspoof_env.observation import config_layout
 
 
 class Policy:
@@ -21,7 +21,7 @@ class Policy:
         self.env = env
         self.config = env.config
         self.agents = list(env.possible_agents)
-        self.layout = layout(len(self.agents))
+        self.layout = config_layout(env.config)
 
     def reset(self, seed: int | None = None) -> None:
         """Clear internal state at the start of an episode."""

@@ -34,7 +34,7 @@ def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
             effort[i] += float(np.dot(infos[a]["u"], infos[a]["u"])) * env.config.dt
         for k in TRACE_KEYS:
             rec[k].append([infos[a][k] for a in agents])
-        rec["d_hat"].append(env.world.d_hat[:, 0].T.copy())  # (N, 2); the world is component-first
+        rec["d_hat"].append(env.world.d_hat[0].copy())  # (N, 2)
     wall = time.perf_counter() - t0
     arr = {k: np.asarray(v) for k, v in rec.items()}
     dt = env.config.dt

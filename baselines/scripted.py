@@ -37,11 +37,14 @@ class CoordinatedPD(Policy):
         err = np.linalg.norm(g - x_hat[:, :2], axis=-1)
         attacked = np.zeros(len(obs), dtype=bool)
         if self.use_attack_term:
+            x_a = self.field(obs, "attacker")
             attacked = consensus.attacked_indicator(
                 self.field(obs, "alarm")[:, 0] > 0.5,
                 self.field(obs, "attacker_known")[:, 0] > 0.5,
-                g,
-                self.field(obs, "attacker"),
+                g[:, 0],
+                g[:, 1],
+                x_a[:, 0],
+                x_a[:, 1],
                 self.field(obs, "r_effect")[:, 0],
             )
         return consensus.coordination_input(err, self.field(obs, "disagreement")[:, 0], attacked, c.rho, c.k_e, c.k_s)

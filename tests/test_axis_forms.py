@@ -7,7 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uavspoof_env import make_scenario
+from uavspoof_env.actions import z_to_action
 from uavspoof_env.core import detector, escape, estimator, model
+from uavspoof_env import kernel as K
 from uavspoof_env.world import World
 
 DT = 0.1
@@ -30,6 +32,11 @@ def _matrices(noise):
     return np.diag(q), np.diag(np.concatenate([g, i]))
 
 
+def _P(a, b, c):
+    """4x4 covariances from per-axis entries shaped (2, n)."""
+    return estimator.covariance_from_axes(a.T, b.T, c.T)
+
+
 def _random_axis_P(rng, n):
     a = rng.uniform(0.01, 50.0, (2, n))
     c = rng.uniform(1e-3, 5.0, (2, n))
@@ -43,7 +50,7 @@ def test_axis_gain_and_covariance_equal_matrix_form(noise, gps):
     q_r, q_v, sG, sI = (p[:, None] for p in _axis_params(NOISES[noise]))
     Sw, Sy = _matrices(NOISES[noise])
     a, b, c = _random_axis_P(np.random.default_rng(0), 40)
-    P = World._P_matrix(a, b, c)
+    P = _P(a, b, c)
     K = estimator.gain(P, np.full(40, gps), A, C, D, Sw, Sy)
     P_next = estimator.update_covariance(P, K, A, C, D, Sw, Sy)
     alpha, beta = estimator.axis_prior(a, b, c, DT)
@@ -54,7 +61,7 @@ def test_axis_gain_and_covariance_equal_matrix_form(noise, gps):
         K_axis[:, ax, ax], K_axis[:, ax + 2, ax], K_axis[:, ax + 2, ax + 2] = k_r[ax], k_v[ax], kappa[ax]
     np.testing.assert_allclose(K_axis, K, rtol=1e-12, atol=1e-15)
     new = estimator.axis_update_covariance(alpha, beta, c, k_r, k_v, kappa, q_r, q_v, sG, sI)
-    np.testing.assert_allclose(World._P_matrix(*new), P_next, rtol=1e-11, atol=1e-14)
+    np.testing.assert_allclose(_P(*new), P_next, rtol=1e-11, atol=1e-14)
 
 
 @pytest.mark.parametrize("noise", NOISES)
@@ -63,7 +70,7 @@ def test_axis_estimate_and_detector_equal_matrix_form(noise):
     q_r, q_v, sG, sI = (p[:, None] for p in _axis_params(NOISES[noise]))
     Sw, Sy = _matrices(NOISES[noise])
     a, b, c = _random_axis_P(rng, 30)
-    P = World._P_matrix(a, b, c)
+    P = _P(a, b, c)
     x_hat, u = rng.normal(size=(30, 4)) * 10, rng.normal(size=(30, 2))
     y_G, y_I = rng.normal(size=(30, 2)) * 10, rng.normal(size=(30, 2))
     gps = rng.random(30) < 0.5
@@ -84,7 +91,7 @@ def test_axis_estimate_and_detector_equal_matrix_form(noise):
     np.testing.assert_allclose(np.stack([P_d[:, 0, 0], P_d[:, 1, 1]]), P_d_axis, rtol=1e-12)
     assert np.allclose(P_d[:, 0, 1], 0.0)
     np.testing.assert_allclose(
-        detector.chi2_statistic_diagonal(d_hat, P_d_axis, axis=0), detector.chi2_statistic(d_hat.T, P_d), rtol=1e-12
+        detector.axis_chi2_statistic(d_hat[0], d_hat[1], P_d_axis[0], P_d_axis[1]), detector.chi2_statistic(d_hat.T, P_d), rtol=1e-12
     )
 
 
@@ -125,8 +132,13 @@ def test_axis_escape_time_equals_reference_loop(noise, test):
     a, b, c = _random_axis_P(np.random.default_rng(4), 25)
     a, c = a * 0.02, c * 0.02  # start inside the tolerance, so the escape times are > 0
     zeta = np.array([10.0, 10.0]) if test == "position" else np.array([10.0, 10.0, 3.0, 3.0])
-    ref = escape.escape_time(World._P_matrix(a, b, c), zeta, 0.01, A, C, D, Sw, Sy, test=test)
-    got = escape.axis_escape_time(a, b, c, zeta, 0.01, DT, q_r, q_c, test=test)
+    ref = escape.escape_time(_P(a, b, c), zeta, 0.01, A, C, D, Sw, Sy, test=test)
+    threshold = detector.chi2_value(0.01, 2 if test == "position" else 4)
+    zeta4 = np.resize(zeta, 4)
+    got = [
+        escape.axis_escape_time(a[:, n], b[:, n], c[:, n], zeta4, threshold, test == "full", DT, q_r[:, 0], q_c[:, 0])
+        for n in range(a.shape[1])
+    ]
     assert (ref > 0).sum() >= 10  # most start inside the tolerance
     np.testing.assert_array_equal(got, ref)
 
@@ -172,12 +184,12 @@ def _reference_run(cfg, E, steps, seed, actions):
         u_cmd = actions(k)
         for e in range(E):
             for i in range(N):
-                u = model.velocity_governor(x[e, i, 2:], u_cmd[e, i], cfg.dt, cfg.v_max, cfg.u_max)
+                u = np.array(model.velocity_governor(*x[e, i, 2:], *u_cmd[e, i], cfg.dt, cfg.v_max, cfg.u_max))
                 x_prev = x[e, i].copy()
                 x[e, i] = model.plant_step(x_prev, u, noise[e, i, :4] * Lw, A, B)
                 inside = bool(np.linalg.norm(x[e, i, :2] - cfg.attacker) <= cfg.r_effect)
                 inside_steps[e, i] = inside_steps[e, i] + 1 if inside else 0
-                d = spoofer.injected_bias(np.array(inside), inside_steps[e, i], np.asarray(cfg.bias), ramp)
+                d = np.asarray(cfg.bias) * spoofer.bias_fraction(inside_steps[e, i], ramp) if inside else np.zeros(2)
                 y_G = model.gps_measurement(x[e, i], d, noise[e, i, 4:6] * Ly[:2], C_G)
                 y_I = model.imu_measurement(x[e, i], x_prev, noise[e, i, 6:] * Ly[2:], C_I)
                 x_prior = estimator.predict(x_hat[e, i], u, A, B)
@@ -214,17 +226,18 @@ CASES = {
 def test_world_equals_matrix_form_simulation(case):
     cfg = make_scenario("paper", **CASES[case])
     E, steps = 2, 250
-    acts = np.random.default_rng(9).uniform(-2.5, 2.5, (steps, E, 3, 2))
+    acts = np.random.default_rng(9).uniform(-1.25, 1.25, (steps, E, 3, 3))  # normalised, beyond the box too
+    acts[..., 2] = z_to_action(cfg.rho, cfg.z_top)
     w = World(cfg, num_envs=E)
-    assert w.n_ax == (2 if "axes" in case else 1)
+    assert (w.Q[K.Q_R] != w.Q[K.Q_R + 1]) == ("axes" in case)
     w.seed(11)
     w.reset()
     got, gated = [], 0
     for k in range(steps):
-        w.step(acts[k], np.full((E, 3), cfg.rho))
+        w.step(acts[k])
         got.append((w.x, w.x_hat, w.P, w.S.copy(), w.alarm.copy()))
         gated += int((w.gps_trusted != ~w.alarm).sum())
-    ref = _reference_run(cfg, E, steps, 11, lambda k: acts[k])
+    ref = _reference_run(cfg, E, steps, 11, lambda k: cfg.u_max * np.clip(acts[k, ..., :2], -1, 1))
     assert any(g[4].any() for g in got) and not got[-1][4].all()  # alarms raised, and cleared
     assert (gated > 0) == cfg.deny_gps_in_known_zone  # the known-zone gate overrode the alarm
     for (x, x_hat, P, S, alarm), (rx, rx_hat, rP, rS, ralarm) in zip(got, ref):

@@ -91,7 +91,7 @@ def test_monte_carlo_error_covariance_matches_P():
     w.seed(0)
     w.reset()
     for _ in range(60):
-        w.step(np.zeros((w.E, 3, 2)), np.zeros((w.E, 3)))
+        w.step(np.zeros((w.E, 3, 3)))  # u = 0
     assert not w.alarm.any()
     assert np.allclose(w.P.reshape(-1, 4, 4), w.P[0, 0])  # the covariance does not depend on the data
     assert _close_to_covariance((w.x - w.x_hat).reshape(-1, 4), w.P[0, 0])
@@ -104,7 +104,7 @@ def test_monte_carlo_gps_denied_covariance_matches_P():
     w.seed(1)
     w.reset()
     for _ in range(80):
-        w.step(np.zeros((w.E, 3, 2)), np.zeros((w.E, 3)))
+        w.step(np.zeros((w.E, 3, 3)))  # u = 0
     assert w.alarm.all()
     assert _close_to_covariance((w.x - w.x_hat).reshape(-1, 4), w.P[0, 0])
 
@@ -116,8 +116,8 @@ def test_monte_carlo_attack_covariance_matches_P_d():
     w.reset()
     for _ in range(60):
         P_prev = w.P[0, 0].copy()
-        w.step(np.zeros((w.E, 3, 2)), np.zeros((w.E, 3)))
-    P_d = detector.attack_covariance(P_prev, A, C_G, w.Sigma_w, cfg.array("Sigma_G"))
+        w.step(np.zeros((w.E, 3, 3)))  # u = 0
+    P_d = detector.attack_covariance(P_prev, A, C_G, cfg.array("Sigma_w"), cfg.array("Sigma_G"))
     assert _close_to_covariance(w.d_hat.reshape(-1, 2), P_d)
     # and the normalised statistic is chi-square(2) under H0
     q = detector.chi2_statistic(w.d_hat.reshape(-1, 2), P_d)
@@ -186,6 +186,9 @@ def test_consensus_law_formula_and_agreement():
     err = np.array([1.0, 0.0, 2.0, 0.0, 100.0])
     att = np.array([False, False, True, False, False])
     z = consensus.coordination_input(err, consensus.disagreement(s, adj), att, 1 / 1500, 5e-5, 0.005)
+    nbrs = consensus.neighbour_lists(adj)
+    sparse = [consensus.neighbour_disagreement(s, nbrs, i) for i in range(5)]
+    np.testing.assert_allclose(sparse, consensus.disagreement(s, adj), atol=1e-15)
     by_hand = [
         max(
             -5e-5 * err[i]
@@ -218,7 +221,7 @@ def test_plant_sensors_and_governor():
     d = rng.normal(size=(50, 2))
     assert np.allclose(model.gps_measurement(x2, d, v, C_G), x2[:, :2] + d + v)
     vel = model.clip_norm(rng.normal(size=(50, 2)) * 5, 5.0)
-    ua = model.velocity_governor(vel, u, 0.1, 5.0, 2.0)
+    ua = np.stack(model.velocity_governor(vel[:, 0], vel[:, 1], u[:, 0], u[:, 1], 0.1, 5.0, 2.0), axis=-1)
     assert np.all(np.linalg.norm(vel + 0.1 * ua, axis=1) <= 5.0 + 1e-9)
     assert np.all(np.linalg.norm(ua, axis=1) <= np.minimum(np.linalg.norm(u, axis=1), 2.0) + 1e-9)
 
@@ -226,8 +229,6 @@ def test_plant_sensors_and_governor():
 def test_spoofer_bias_constant_and_ramp():
     from uavspoof_env.core import spoofer
 
-    inside = np.array([True, True, False])
-    steps = np.array([1.0, 50.0, 0.0])
-    bias = np.array([10.0, 10.0])
-    assert np.allclose(spoofer.injected_bias(inside, steps, bias, 0.0), [[10, 10], [10, 10], [0, 0]])
-    assert np.allclose(spoofer.injected_bias(inside, steps, bias, 100.0), [[0.1, 0.1], [5, 5], [0, 0]])
+    assert [spoofer.bias_fraction(k, 0.0) for k in (1.0, 50.0)] == [1.0, 1.0]  # the paper's constant bias
+    assert [spoofer.bias_fraction(k, 100.0) for k in (1.0, 50.0, 100.0, 150.0)] == [0.01, 0.5, 1.0, 1.0]
+    assert spoofer.in_zone(200.0, 229.9, 200.0, 200.0, 30.0) and not spoofer.in_zone(221.3, 221.3, 200.0, 200.0, 30.0)

@@ -8,7 +8,8 @@ Per agent, ``a = [a_x, a_y, a_z]`` in ``[-1, 1]`` (``a_z`` only with ``coordinat
   by default. :func:`z_to_action` is the inverse, for scripted policies.
 
 With ``coordination="env"`` the action is ``[a_x, a_y]`` and the environment applies the paper's
-law ``eq rb control`` on the on-board estimate.
+law ``eq rb control`` on the on-board estimate. The mapping runs inside the compiled world step
+(:mod:`uavspoof_env.kernel`).
 
 Values outside ``[-1, 1]`` are clipped; a NaN or infinite value, or a wrong shape, raises
 ``ValueError`` naming the agent.
@@ -17,8 +18,7 @@ Values outside ``[-1, 1]`` are clipped; a NaN or infinite value, or a wrong shap
 from __future__ import annotations
 
 import numpy as np
-
-from uavspoof_env.core import consensus, model
+from numba.extending import register_jitable
 
 
 def action_dim(coordination: str) -> int:
@@ -40,8 +40,17 @@ def validate(actions: np.ndarray, agents: list[str], dim: int) -> None:
         raise ValueError(f"{agent}: action must be finite, got {actions[tuple(idx)].tolist()}")
 
 
-def z_from_action(a_z: np.ndarray, z_top: float) -> np.ndarray:
-    return z_top * (np.clip(a_z, -1.0, 1.0) + 1.0) / 2.0
+@register_jitable
+def u_from_action(a, u_max: float):
+    """Commanded acceleration component ``u_max clip(a, -1, 1)``; the world's velocity governor
+    then scales ``u`` into the disk ``||u|| <= u_max``."""
+    return u_max * np.minimum(np.maximum(a, -1.0), 1.0)
+
+
+@register_jitable
+def z_from_action(a_z, z_top: float):
+    """Coordination input ``z = z_top (clip(a_z, -1, 1) + 1) / 2`` in ``[0, z_top]``."""
+    return z_top * (np.minimum(np.maximum(a_z, -1.0), 1.0) + 1.0) / 2.0
 
 
 def z_to_action(z: np.ndarray, z_top: float) -> np.ndarray:
@@ -51,23 +60,3 @@ def z_to_action(z: np.ndarray, z_top: float) -> np.ndarray:
 
 def u_to_action(u: np.ndarray, u_max: float) -> np.ndarray:
     return np.clip(np.asarray(u) / u_max, -1.0, 1.0)
-
-
-def to_physical(actions: np.ndarray, world) -> tuple[np.ndarray, np.ndarray]:
-    """``(u, z)`` for the world from normalised actions ``(E, N, dim)``. ``u = u_max clip(a, -1, 1)``;
-    the world's velocity governor then scales it into the disk ``||u|| <= u_max``."""
-    c = world.config
-    a = actions.transpose(2, 0, 1)  # component-first, as the world stores vectors
-    a = np.clip(a, -1.0, 1.0, out=np.empty(a.shape))
-    u = c.u_max * a[:2]
-    z = z_from_action(a[2], c.z_top) if c.coordination == "policy" else env_coordination(world)
-    return u.transpose(1, 2, 0), z
-
-
-def env_coordination(world) -> np.ndarray:
-    """The paper's law ``eq rb control`` on what the UAVs have on board (estimate, neighbours' s)."""
-    c = world.config
-    err = model.norm(world.g - world.r_hat, axis=0)
-    attacked = consensus.attacked_indicator(world.alarm, world.attacker_known, world.g, world._x_a, world._r_effect, axis=0)
-    dis = consensus.disagreement(world.s, world.adjacency, world.degree)
-    return consensus.coordination_input(err, dis, attacked, world._rho, c.k_e, c.k_s)

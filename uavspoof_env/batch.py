@@ -14,7 +14,6 @@ import numpy as np
 
 from uavspoof_env import actions as act
 from uavspoof_env.config import ScenarioConfig, make_scenario
-from uavspoof_env.observation import obs_dim
 from uavspoof_env.world import World
 
 
@@ -28,17 +27,18 @@ class BatchedWorlds:
         scenario: str | ScenarioConfig = "paper",
         scenario_sampler: Callable[[np.random.Generator], ScenarioConfig] | None = None,
         seed: int | None = None,
+        num_threads: int = 1,
         **overrides: Any,
     ):
         self.config = make_scenario(scenario, **overrides)
-        self.world = World(self.config, num_envs=n_worlds)
+        self.world = World(self.config, num_envs=n_worlds, num_threads=num_threads)
         self.world.seed(seed)
         self.sampler = scenario_sampler
         self.n_worlds, self.n_agents = n_worlds, self.config.num_agents
         self.num_envs = n_worlds * self.n_agents
         self.agent_names = [f"uav_{i}" for i in range(self.n_agents)]
         self.action_dim = act.action_dim(self.config.coordination)
-        self.obs_dim = obs_dim(self.n_agents)
+        self.obs_dim = self.world.obs_dim
         self.missions = [self.config] * n_worlds  # the mission each world flies
 
     def reset_worlds(self, ids: np.ndarray) -> None:
@@ -55,13 +55,14 @@ class BatchedWorlds:
         return self.observations()
 
     def observations(self) -> np.ndarray:
-        """``(num_envs, obs_dim)`` float32 (a view onto a fresh field-major buffer)."""
+        """``(num_envs, obs_dim)`` float32 (a view onto the world's fresh buffer)."""
         return self.world.observations().reshape(self.num_envs, self.obs_dim)
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray | None]:
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, dict[int, np.ndarray] | None]:
         """Step with ``(num_envs, action_dim)`` normalised actions. Returns the observations (of the
         fresh episode where a world was reset), the world's step outcome, which worlds ended, and
-        the observations before those resets (``None`` when no world ended)."""
+        the last observation of each sub-environment whose world ended, by sub-environment index
+        (``None`` when no world ended)."""
         a = np.asarray(actions)
         if a.dtype.kind != "f":
             a = a.astype(float)
@@ -69,11 +70,12 @@ class BatchedWorlds:
             raise ValueError(f"actions: expected shape ({self.num_envs}, {self.action_dim}), got {a.shape}")
         a = a.reshape(self.n_worlds, self.n_agents, self.action_dim)
         act.validate(a, self.agent_names, self.action_dim)
-        u, z = act.to_physical(a, self.world)
-        out = self.world.step(u, z)
+        out = self.world.step(a)
         obs = self.observations()
         done = out["terminated"] | out["truncated"]
         if not done.any():
             return obs, out, done, None
+        ended = np.flatnonzero(np.repeat(done, self.n_agents))
+        final = dict(zip(ended.tolist(), obs[ended]))  # copies: the reset rewrites those rows
         self.reset_worlds(np.flatnonzero(done))
-        return self.observations(), out, done, obs
+        return self.observations(), out, done, final

@@ -13,8 +13,8 @@ from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
 
 from uavspoof_env import actions as act
+from uavspoof_env import kernel as K
 from uavspoof_env.config import ScenarioConfig, make_scenario
-from uavspoof_env.observation import obs_dim
 from uavspoof_env.world import World
 
 
@@ -62,7 +62,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         self.possible_agents = [f"uav_{i}" for i in range(n)]
         self.agents: list[str] = []
         self._dim = act.action_dim(self.config.coordination)
-        self._obs_space = spaces.Box(-np.inf, np.inf, (obs_dim(n),), np.float32)
+        self._obs_space = spaces.Box(-np.inf, np.inf, (self.world.obs_dim,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (self._dim,), np.float32)
         self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
         self.action_spaces = {a: self._act_space for a in self.possible_agents}
@@ -92,8 +92,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         if not self.agents:
             raise RuntimeError("step() called on a finished episode; call reset() first")
         a = self._stack(actions)
-        u, z = act.to_physical(a[None], self.world)
-        out = self.world.step(u, z)
+        out = self.world.step(a[None])
         obs = self._observations()
         rewards = dict(zip(self.possible_agents, out["reward"][0].tolist()))
         term = bool(out["terminated"][0])
@@ -128,48 +127,43 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         return a
 
     def _observations(self) -> dict[str, np.ndarray]:
-        o = np.ascontiguousarray(self.world.observations()[0])  # (N, obs_dim), one row per agent
-        return dict(zip(self.possible_agents, o))
+        # rows of the step's fresh buffer, which no later step or reset writes again
+        return dict(zip(self.possible_agents, self.world.observations()[0]))
 
     def _infos(self, out: dict) -> dict[str, dict]:
-        w, n = self.world, self.num_agents
-        states = np.concatenate([w.r, w.v, w.r_hat, w.v_hat, w.r_gps, w.v_gps, w.d, w.u])[:, 0].T.copy()  # (N, 16)
-        x, x_hat, x_gps, d, u = states[:, 0:4], states[:, 4:8], states[:, 8:12], states[:, 12:14], states[:, 14:16]
-        P = w.P[0]
-        zero = [0.0] * n
+        w = self.world
+        X = w.X[0].copy()  # (N, NX): one copy; each agent's arrays are views of its row
+        x, x_hat, x_gps = X[:, K.R : K.R + 4], X[:, K.RH : K.RH + 4], X[:, K.RG : K.RG + 4]
+        d, u, P = X[:, K.D : K.D + 2], X[:, K.U : K.U + 2], w.P[0]
+        S, s, z = X[:, K.CUSUM].tolist(), X[:, K.S].tolist(), X[:, K.Z].tolist()
+        flags, counters = w.B[0].tolist(), w.I[0].tolist()
+        zero = [0.0] * self.num_agents
         cost, cz, ce = ((out[key][0].tolist() if out else zero) for key in ("cost", "cost_zone", "cost_estimation"))
-        S, s, z = w.S[0].tolist(), w.s[0].tolist(), w.z[0].tolist()
-        alarm, trusted, inside, arrived = (
-            w.alarm[0].tolist(),
-            w.gps_trusted[0].tolist(),
-            w.in_zone[0].tolist(),
-            w.arrived[0].tolist(),
-        )
-        k_a, k_esc, arrival = w.k_a[0].tolist(), w.k_esc[0].tolist(), w.arrival_step[0].tolist()
-        return {
-            a: {
+        infos = {}
+        for i, agent in enumerate(self.possible_agents):
+            b, c = flags[i], counters[i]
+            infos[agent] = {
                 "x": x[i],
                 "x_hat": x_hat[i],
                 "x_hat_gps": x_gps[i],
                 "P": P[i],
                 "S": S[i],
-                "alarm": alarm[i],
-                "gps_trusted": trusted[i],
-                "in_zone": inside[i],
+                "alarm": b[K.ALARM],
+                "gps_trusted": b[K.TRUSTED],
+                "in_zone": b[K.IN_ZONE],
                 "d": d[i],
-                "k_a": k_a[i],
-                "k_esc": k_esc[i],
+                "k_a": c[K.K_A],
+                "k_esc": c[K.K_ESC],
                 "s": s[i],
                 "z": z[i],
                 "u": u[i],
-                "arrived": arrived[i],
-                "arrival_step": arrival[i],
+                "arrived": b[K.ARRIVED],
+                "arrival_step": c[K.ARRIVAL],
                 "cost": cost[i],
                 "cost_zone": cz[i],
                 "cost_estimation": ce[i],
             }
-            for i, a in enumerate(self.possible_agents)
-        }
+        return infos
 
     def state(self) -> np.ndarray:
         """Global true state: every UAV's ``x`` then every ``s`` (for centralised critics)."""
@@ -191,6 +185,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         return self._renderer.draw()
 
     def close(self):
+        self.world.close()
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

@@ -47,9 +47,10 @@ class UAVSpoofVectorEnv(VectorEnv):
         scenario: str | ScenarioConfig = "paper",
         scenario_sampler: Callable[[np.random.Generator], ScenarioConfig] | None = None,
         seed: int | None = None,
+        num_threads: int = 1,
         **overrides: Any,
     ):
-        self.batch = b = BatchedWorlds(n_worlds, scenario, scenario_sampler, seed, **overrides)
+        self.batch = b = BatchedWorlds(n_worlds, scenario, scenario_sampler, seed, num_threads, **overrides)
         self.num_envs = b.num_envs
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (b.obs_dim,), np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (b.action_dim,), np.float32)
@@ -70,7 +71,7 @@ class UAVSpoofVectorEnv(VectorEnv):
             done = np.repeat(done_w, b.n_agents)
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(done):
-                final_obs[i] = final[i].copy()
+                final_obs[i] = final[i]
             infos["final_obs"], infos["_final_obs"] = final_obs, done
         terminated = np.repeat(out["terminated"], b.n_agents)
         truncated = np.repeat(out["truncated"], b.n_agents)

@@ -32,9 +32,10 @@ class UAVSpoofVecEnv(VecEnv):
         scenario: str | ScenarioConfig = "paper",
         scenario_sampler: Callable[[np.random.Generator], ScenarioConfig] | None = None,
         seed: int | None = None,
+        num_threads: int = 1,
         **overrides: Any,
     ):
-        self.batch = b = BatchedWorlds(n_worlds, scenario, scenario_sampler, seed, **overrides)
+        self.batch = b = BatchedWorlds(n_worlds, scenario, scenario_sampler, seed, num_threads, **overrides)
         self.config, self.world = b.config, b.world
         self.n_worlds, self.n_agents = b.n_worlds, b.n_agents
         super().__init__(
@@ -68,7 +69,7 @@ class UAVSpoofVecEnv(VecEnv):
         if final is not None:
             trunc = np.repeat(out["truncated"], self.n_agents)
             for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = final[i].copy()
+                infos[i]["terminal_observation"] = final[i]
                 infos[i]["TimeLimit.truncated"] = bool(trunc[i])
         return obs, rewards, dones, infos
 

@@ -10,6 +10,7 @@ r"""Cubic Bezier paths ``g_i(s)`` (eq:Bezier curve), their derivatives and arc l
 from __future__ import annotations
 
 import numpy as np
+from numba.extending import register_jitable
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(32)
 
@@ -22,12 +23,14 @@ def power_basis(ctrl: np.ndarray) -> np.ndarray:
     return np.stack([P0, 3.0 * (P1 - P0), 3.0 * (P0 - 2.0 * P1 + P2), P3 - 3.0 * P2 + 3.0 * P1 - P0], axis=-2)
 
 
+@register_jitable
 def horner(c, s):
     """``c_0 + c_1 s + c_2 s^2 + c_3 s^3`` for coefficients ``c`` (any sequence of 4 arrays that
     broadcast with ``s``; a simulation stores them component-first, ``(4, 2, ...)``)."""
     return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
 
 
+@register_jitable
 def horner_derivative(c, s):
     """``c_1 + 2 c_2 s + 3 c_3 s^2``."""
     return c[1] + s * (2.0 * c[2] + s * (3.0 * c[3]))

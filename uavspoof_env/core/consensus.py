@@ -25,7 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from uavspoof_env.core.model import norm2
+from numba.extending import register_jitable
+
+from uavspoof_env.core.spoofer import in_zone
 
 GRAPHS = ("complete", "ring", "line")
 
@@ -65,40 +67,58 @@ def is_connected(adjacency: np.ndarray) -> bool:
 
 
 def disagreement(s: np.ndarray, adjacency: np.ndarray, degree: np.ndarray | None = None) -> np.ndarray:
-    """``sum_{j in N(i)} (s_i - s_j)`` for every agent (last axis); ``degree`` is
-    ``adjacency.sum(-1)``, precomputed by callers that evaluate it every step."""
+    """``sum_{j in N(i)} (s_i - s_j)`` for every agent (last axis), from the dense adjacency: the
+    definition, and the oracle of :func:`neighbour_disagreement`."""
     if degree is None:
         degree = adjacency.sum(axis=-1)
     return s * degree - s @ adjacency.T
 
 
-def coordination_input(
-    tracking_error: np.ndarray,
-    disagreement: np.ndarray,
-    attacked: np.ndarray,
-    rho: float | np.ndarray,
-    k_e: float,
-    k_s: float,
-) -> np.ndarray:
-    """``z_{i,k}`` of ``eq rb control``.
+def neighbour_lists(adjacency: np.ndarray) -> np.ndarray:
+    """Neighbours of each agent in index order, ``(N, max_degree)`` int64 padded with -1."""
+    adjacency = np.asarray(adjacency)
+    degree = (adjacency != 0).sum(axis=1)
+    out = np.full((adjacency.shape[0], max(int(degree.max(initial=0)), 0)), -1, dtype=np.int64)
+    for i in range(adjacency.shape[0]):
+        nbrs = np.flatnonzero(adjacency[i])
+        out[i, : nbrs.size] = nbrs
+    return out
+
+
+@register_jitable
+def neighbour_disagreement(s, neighbours, i: int) -> float:
+    """``sum_{j in N(i)} (s_i - s_j)`` for agent ``i`` from its neighbour list (a row of
+    :func:`neighbour_lists`), written ``|N(i)| s_i - sum_j s_j``: O(degree), not O(N)."""
+    total, degree = 0.0, 0
+    for j in neighbours[i]:
+        if j < 0:
+            break
+        total += s[j]
+        degree += 1
+    return s[i] * degree - total
+
+
+@register_jitable
+def coordination_input(tracking_error, disagreement, attacked, rho, k_e: float, k_s: float):
+    """``z_{i,k}`` of ``eq rb control`` (scalars, or arrays over agents).
 
     ``tracking_error = ||g_i(s_i) - x_i||``; ``disagreement = sum_{j in N(i)} (s_i - s_j)`` (what
-    agent ``i`` computes from its neighbours' states, :func:`disagreement`).
+    agent ``i`` computes from its neighbours' states); ``attacked`` the indicator
+    :func:`attacked_indicator`.
     """
     z_hat = k_e * tracking_error  # lets the target move on while the attacked UAV detours
-    raw = -k_e * tracking_error - k_s * disagreement + rho + np.where(attacked, z_hat, 0.0)
+    raw = -k_e * tracking_error - k_s * disagreement + rho + attacked * z_hat
     return np.maximum(raw, 0.0)
 
 
-def coordination_step(s: np.ndarray, z: np.ndarray) -> np.ndarray:
+@register_jitable
+def coordination_step(s, z):
     """``s_{k+1} = s_k + z_k`` (eq consensus network), kept in ``[0, 1]``."""
     return np.minimum(s + z, 1.0)
 
 
-def attacked_indicator(
-    alarm: np.ndarray, attacker_known: np.ndarray, target: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray, axis: int = -1
-) -> np.ndarray:
+@register_jitable
+def attacked_indicator(alarm, attacker_known, target_x, target_y, x_a, y_a, r_effect):
     """``1_attacked`` of ``eq rb control``: the alarm is up, or the UAV knows the zone and its
-    virtual target is inside it, so the UAV must detour and the target moves on (SPEC decision 7).
-    ``target`` and ``x_a`` hold coordinates along ``axis`` (0 or -1)."""
-    return alarm | (attacker_known & (norm2(target - x_a, axis) <= r_effect**2))
+    virtual target is inside it, so the UAV must detour and the target moves on (SPEC decision 7)."""
+    return alarm | (attacker_known & in_zone(target_x, target_y, x_a, y_a, r_effect))

@@ -30,6 +30,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from numba.extending import register_jitable
 from scipy import stats
 
 from uavspoof_env.core.linalg import cmul, quad_inv, sandwich
@@ -57,19 +58,22 @@ def attack_covariance(P_prev: np.ndarray, A: np.ndarray, C_G: np.ndarray, Sigma_
     return sandwich(CA, P_prev) + (C_G @ Sigma_w @ C_G.T + Sigma_G)
 
 
+@register_jitable
 def axis_attack_estimate(y_G: np.ndarray, r_prior: np.ndarray) -> np.ndarray:
     """``d_hat_k = y^G_k - r^-`` (est d_k), with ``r^-`` the position of ``A x_hat_{k-1} + B u_{k-1}``."""
     return y_G - r_prior
 
 
+@register_jitable
 def axis_attack_covariance(alpha, q_r, sigma_G):
     """Diagonal of ``P^d_k`` per axis: ``[A P A']_rr + q_r + sigma_G``."""
     return alpha + (q_r + sigma_G)
 
 
-def chi2_statistic_diagonal(d_hat: np.ndarray, P_d_diag: np.ndarray, axis: int = -1) -> np.ndarray:
-    """``d_hat' (P^d)^-1 d_hat`` for a diagonal ``P^d`` (e003); sums over the coordinate ``axis``."""
-    return (d_hat * d_hat / P_d_diag).sum(axis=axis)
+@register_jitable
+def axis_chi2_statistic(d_x, d_y, P_d_x, P_d_y):
+    """``d_hat' (P^d)^-1 d_hat`` (e003) for the diagonal ``P^d`` of the per-axis form."""
+    return d_x * d_x / P_d_x + d_y * d_y / P_d_y
 
 
 def chi2_statistic(d_hat: np.ndarray, P_d: np.ndarray) -> np.ndarray:
@@ -77,6 +81,7 @@ def chi2_statistic(d_hat: np.ndarray, P_d: np.ndarray) -> np.ndarray:
     return quad_inv(d_hat, P_d)
 
 
+@register_jitable
 def cusum_update(S_prev: np.ndarray, statistic: np.ndarray, delta: float) -> np.ndarray:
     """``S_k = delta S_{k-1} + statistic`` (e003.1)."""
     return delta * S_prev + statistic

@@ -12,8 +12,9 @@ the position block of ``P`` with ``df = 2`` (SPEC decision 4); ``test="full"`` u
 with a 4-vector ``zeta`` and ``df = 4``.
 
 :func:`escape_time` is the definition, for any system, by propagating ``P``. The simulation uses
-:func:`axis_escape_time`: for the double integrator the GPS-denied recursion sums in closed form
-(:func:`axis_denied_covariance`), so a batch of detections is answered in a few array operations.
+:func:`axis_escape_time` (compiled into the step kernel): for the double integrator the
+GPS-denied recursion sums in closed form (:func:`axis_denied_covariance`), so each candidate step
+count costs a few flops and no covariance is propagated.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from numba.extending import register_jitable
 
 from uavspoof_env.core.detector import chi2_value
 from uavspoof_env.core.estimator import gain, update_covariance
@@ -71,6 +73,7 @@ def escape_time(
     return k_esc
 
 
+@register_jitable
 def axis_denied_covariance(a0, b0, c0, j, dt: float, q_r, q_c):
     """Per-axis entries of ``P_{k^a + j}`` after ``j`` GPS-denied steps, in closed form.
 
@@ -86,53 +89,36 @@ def axis_denied_covariance(a0, b0, c0, j, dt: float, q_r, q_c):
     """
     c = c0 + j * q_c
     b = b0 + dt * (j * c0 + q_c * (j * (j - 1.0)) / 2.0)
-    a = a0 + j * (2.0 * dt * b0 + q_r) + dt * dt * (j * j * c0 + q_c * _cubic(j))
+    a = a0 + (2.0 * dt * b0 + q_r) * j + (dt * dt * c0) * (j * j) + (dt * dt * q_c) * ((j * (j - 1.0) * (2.0 * j - 1.0)) / 6.0)
     return a, b, c
 
 
-def _cubic(j):
-    """``sum_{t<j} t^2 = j(j-1)(2j-1)/6``."""
-    return (j * (j - 1.0) * (2.0 * j - 1.0)) / 6.0
+@register_jitable
+def tolerance_statistic_axes(a, b, c, zeta, full: bool):
+    """``zeta' P^-1 zeta`` summed over the two axes, ``a, b, c`` each ``(2,)`` (x, y): the position
+    test ``sum zeta_r^2 / a``, or the full test on each axis's 2x2 block ``[[a, b], [b, c]]``."""
+    total = 0.0
+    for ax in range(2):
+        z_r = zeta[ax]
+        if full:
+            z_v = zeta[2 + ax]
+            total += (c[ax] * z_r * z_r - 2.0 * b[ax] * z_r * z_v + a[ax] * z_v * z_v) / (a[ax] * c[ax] - b[ax] * b[ax])
+        else:
+            total += z_r * z_r / a[ax]
+    return total
 
 
-def axis_escape_time(
-    a0, b0, c0, zeta, alpha: float, dt: float, q_r, q_c, test: str = "position", max_steps: int = 100_000
-) -> np.ndarray:
-    """Escape times (steps) from per-axis covariance entries at detection, each ``(n_ax, n)``
-    (``n_ax`` 1 or 2; ``q_r``, ``q_c`` shaped ``(n_ax, 1)``), vectorised over the ``n`` detections.
-    The same test as :func:`escape_time` on the covariance of :func:`axis_denied_covariance`."""
-    if test not in ESCAPE_TESTS:
-        raise ValueError(f"escape test must be one of {ESCAPE_TESTS}, got {test!r}")
-    zeta = np.asarray(zeta, dtype=float)
-    threshold = chi2_value(alpha, 2 if test == "position" else 4)
-    a0, b0, c0 = (np.asarray(x, dtype=float)[..., None] for x in (a0, b0, c0))  # (n_ax, n, 1)
-    q_r, q_c = (np.asarray(x, dtype=float)[..., None] for x in (q_r, q_c))
-    zr2 = (zeta[:2] ** 2)[:, None, None]
-    n = a0.shape[1]
-    out = np.full(n, max_steps, dtype=np.int64)
-    todo = np.arange(n)
-    start, chunk = 0, 256
-    while todo.size and start <= max_steps:
-        stop = min(start + chunk, max_steps + 1)
-        if test == "position":  # only a_j is needed: a0 + j (2 dt b0 + q_r) + dt^2 (j^2 c0 + q_c sum_{t<j} t^2)
-            j, j2, j3 = _powers(start, stop)
-            a = a0 + (2.0 * dt * b0 + q_r) * j + (dt * dt * c0) * j2 + (dt * dt * q_c) * j3
-            stat = zr2 / a
-        else:  # [zeta_r, zeta_v]' [[a, b], [b, c]]^-1 [zeta_r, zeta_v] per axis
-            zr, zv = zeta[:2, None, None], zeta[2:, None, None]
-            a, b, c = axis_denied_covariance(a0, b0, c0, np.arange(start, stop, dtype=float), dt, q_r, q_c)
-            stat = (c * zr * zr - 2.0 * b * zr * zv + a * zv * zv) / (a * c - b * b)
-        ok = stat[0] + stat[1] < threshold  # sum over the two axes (zeta broadcasts a shared entry)
-        found = ok.any(axis=1)
-        out[todo[found]] = start + ok[found].argmax(axis=1)
-        keep = ~found
-        todo, a0, b0, c0 = todo[keep], a0[:, keep], b0[:, keep], c0[:, keep]
-        start, chunk = stop, 2 * chunk
-    return out
-
-
-@functools.lru_cache(maxsize=32)
-def _powers(start: int, stop: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``j``, ``j^2`` and ``sum_{t<j} t^2`` for ``j`` in ``[start, stop)``."""
-    j = np.arange(start, stop, dtype=float)
-    return j, j * j, _cubic(j)
+@register_jitable
+def axis_escape_time(a0, b0, c0, zeta, threshold: float, full: bool, dt: float, q_r, q_c, max_steps: int = 100_000) -> int:
+    """Escape time in steps from the per-axis covariance entries at detection (``a0, b0, c0``,
+    ``q_r``, ``q_c`` each ``(2,)`` for the x and y axes): the first ``j`` at which
+    ``zeta' P_{k^a + j}^-1 zeta < chi^2_df(alpha)`` (``threshold``), with ``P`` from
+    :func:`axis_denied_covariance`; ``max_steps`` when the test never fails. The same test as
+    :func:`escape_time` (``full``: the 4-state test)."""
+    a, b, c = np.empty(2), np.empty(2), np.empty(2)
+    for j in range(max_steps + 1):
+        for ax in range(2):
+            a[ax], b[ax], c[ax] = axis_denied_covariance(a0[ax], b0[ax], c0[ax], float(j), dt, q_r[ax], q_c[ax])
+        if tolerance_statistic_axes(a, b, c, zeta, full) < threshold:
+            return j
+    return max_steps

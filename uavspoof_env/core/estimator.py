@@ -50,23 +50,27 @@ denied; ``q_r, q_v`` the diagonal of ``Sigma_w``) and ``eq P_update`` to
 
 (expand ``F = A - KM``, ``G = I - K``; still the Joseph form, valid for any gain). The estimate is
 ``r^+ = r^- + k_r (y^G - r^-)``, ``v^+ = v^- + k_v (y^G - r^-) + kappa (y^I - dt u)``. These
-``axis_*`` functions work on arrays of any shape, one entry per (env, agent, axis); the 4x4 matrix
-functions below are the general form they are tested against and what the offline tools use.
+``axis_*`` functions work on scalars (the compiled step, :mod:`uavspoof_env.kernel`) or elementwise
+on arrays; the 4x4 matrix functions below are the general form they are tested against and what
+the offline tools use.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba.extending import register_jitable
 
 from uavspoof_env.core.linalg import cmul, inv_spd, lcmul, sandwich
 
 
+@register_jitable
 def axis_prior(a, b, c, dt: float):
     """``alpha, beta``: the position variance and position-velocity covariance of ``A P A'``."""
     beta = b + dt * c
     return a + dt * (b + beta), beta
 
 
+@register_jitable
 def axis_gain(alpha, beta, gamma, q_r, sigma_G):
     """GPS column ``(k_r, k_v)`` of ``K_k`` (``eq:K_law``) per axis; ``gamma`` 1 (fused) or 0 (denied)."""
     m = gamma * (alpha + q_r)
@@ -74,11 +78,13 @@ def axis_gain(alpha, beta, gamma, q_r, sigma_G):
     return m * inv, gamma * beta * inv
 
 
+@register_jitable
 def axis_imu_gain(q_v, sigma_I):
     """``kappa``, the IMU entry of ``K_k``: constant, since the IMU rows of ``M`` vanish (SPEC decision 1)."""
     return q_v / (q_v + sigma_I)
 
 
+@register_jitable
 def axis_update_covariance(alpha, beta, c, k_r, k_v, kappa, q_r, q_v, sigma_G, sigma_I):
     """``(a, b, c)`` of ``P_k`` per axis (``eq P_update``, Joseph form, any gain)."""
     m = alpha + q_r
@@ -90,15 +96,29 @@ def axis_update_covariance(alpha, beta, c, k_r, k_v, kappa, q_r, q_v, sigma_G, s
     return a_new, b_new, c_new
 
 
+@register_jitable
 def axis_predict(r_hat, v_hat, u, dt: float):
     """Prior ``A x_hat_{k-1} + B u_{k-1}`` per axis: ``(r^-, v^-)``."""
     return r_hat + dt * v_hat, v_hat + dt * u
 
 
+@register_jitable
 def axis_update_estimate(r_prior, v_prior, innov_G, innov_I, k_r, k_v, kappa):
     """``x_hat_k`` of ``eq x estim`` per axis from the prior and the innovations
     ``y^G - r^-`` (the attack estimate ``d_hat``) and ``y^I - dt u``."""
     return r_prior + k_r * innov_G, v_prior + k_v * innov_G + kappa * innov_I
+
+
+def covariance_from_axes(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The 4x4 ``P`` (state order ``[r^x, r^y, v^x, v^y]``) from per-axis entries shaped ``(..., 2)``
+    (x, y): ``blockdiag`` over the axes of ``[[a, b], [b, c]]``."""
+    a, b, c = np.asarray(a), np.asarray(b), np.asarray(c)
+    P = np.zeros(a.shape[:-1] + (4, 4))
+    for ax in (0, 1):  # position ax, velocity ax + 2; no coupling between the axes
+        P[..., ax, ax] = a[..., ax]
+        P[..., ax + 2, ax + 2] = c[..., ax]
+        P[..., ax, ax + 2] = P[..., ax + 2, ax] = b[..., ax]
+    return P
 
 
 def measurement_mask(gps_used: np.ndarray) -> np.ndarray:

@@ -22,14 +22,17 @@ C       ``C``      4x4        stacked [C^G; C^I]
 D       ``D``      4x4        blockdiag(0, I) on the stacked measurement space
 ======  =========  =========  ======
 
-The ``axis_*`` functions are the same equations per axis on component-first arrays (what the
-simulation runs, :mod:`uavspoof_env.world`); the matrix functions are the general form they are
-tested against.
+The ``axis_*`` functions are the same equations per axis, on scalars (what the compiled world
+step runs, :mod:`uavspoof_env.kernel`) or elementwise on arrays; the matrix functions are the
+general form they are tested against. Functions marked ``register_jitable`` are plain Python when
+called from Python and are compiled into the step kernel when called from it.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from numba.extending import register_jitable
 
 from uavspoof_env.core.linalg import cmul
 
@@ -51,58 +54,56 @@ def system_matrices(dt: float) -> dict[str, np.ndarray]:
     return {"A": A, "B": B, "C_G": C_G, "C_I": C_I, "C": C, "D": D}
 
 
+@register_jitable
 def axis_plant_step(r, v, u, w_r, w_v, dt: float):
     """``x_{k+1} = A x_k + B u_k + w_k`` (eq1 sys a) per axis: ``(r + dt v + w_r, v + dt u + w_v)``."""
     return r + dt * v + w_r, v + dt * u + w_v
 
 
+@register_jitable
 def axis_gps_measurement(r, d, v_G):
     """``y^G_k = C^G x_k + d_k + v^G_k`` (eq1 sys b): position plus bias plus noise."""
     return r + d + v_G
 
 
+@register_jitable
 def axis_imu_measurement(v, v_prev, v_I):
     """``y^I_k = C^I (x_k - x_{k-1}) + v^I_k`` (eq1 sys c): velocity change plus noise."""
     return v - v_prev + v_I
 
 
-def norm2(v: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Squared Euclidean norm over ``axis`` (0 or -1); 2-vectors by components, which is several
-    times faster than a reduction over a length-2 axis."""
-    if v.shape[axis] == 2:
-        a, b = (v[0], v[1]) if axis == 0 else (v[..., 0], v[..., 1])
-        out = a * a
-        out += b * b
-        return out
-    return np.sum(v * v, axis=axis)
+@register_jitable
+def clip_norm_xy(x, y, bound):
+    """``(x, y)`` scaled into the disk ``||(x, y)|| <= bound``, direction kept (exactly unchanged
+    inside the disk). Scalars or arrays of components."""
+    n = np.sqrt(x * x + y * y)
+    scale = bound / np.maximum(n, bound)
+    return x * scale, y * scale
 
 
 def norm(v: np.ndarray, axis: int = -1) -> np.ndarray:
-    """Euclidean norm over ``axis`` (0 or -1)."""
-    out = norm2(v, axis)
-    return np.sqrt(out, out=out) if isinstance(out, np.ndarray) else np.sqrt(out)
+    """Euclidean norm over ``axis`` (for the offline tools and policies)."""
+    return np.sqrt(np.sum(v * v, axis=axis))
 
 
-def clip_norm(v: np.ndarray, bound: float, axis: int = -1) -> np.ndarray:
-    """Scale each vector (along ``axis``, 0 or -1) into the disk ``||v|| <= bound``, direction kept."""
-    n = norm(v, axis)
-    if isinstance(n, np.ndarray):
-        scale = np.divide(bound, np.maximum(n, bound, out=n), out=n)  # exactly 1 inside the disk
-        return v * (scale if axis == 0 else scale[..., None])
-    return v * (bound / max(float(n), bound))
+def clip_norm(v: np.ndarray, bound: float) -> np.ndarray:
+    """Stacks of 2-vectors ``(..., 2)`` scaled into the disk ``||v|| <= bound`` (:func:`clip_norm_xy`)."""
+    v = np.asarray(v, dtype=float)
+    return np.stack(clip_norm_xy(v[..., 0], v[..., 1], bound), axis=-1)
 
 
-def velocity_governor(v: np.ndarray, u: np.ndarray, dt: float, v_max: float, u_max: float, axis: int = -1) -> np.ndarray:
+@register_jitable
+def velocity_governor(v_x, v_y, u_x, u_y, dt: float, v_max: float, u_max: float):
     """Acceleration actually applied so that ``||v + dt u|| <= v_max`` and ``||u|| <= u_max``.
 
     The paper states the bounds ``||v|| <= 5``, ``||u|| <= 2`` as constraints; on the plant they
     are the flight controller's limits. Projecting ``v + dt u`` on the speed ball is
     non-expansive, so the applied acceleration never exceeds the commanded one (the last clip
-    only acts when process noise has pushed ``||v||`` past ``v_max``).
+    only acts when process noise has pushed ``||v||`` past ``v_max``). Components in, ``(u_x, u_y)`` out.
     """
-    u = clip_norm(u, u_max, axis)
-    v_next = clip_norm(v + dt * u, v_max, axis)
-    return clip_norm((v_next - v) / dt, u_max, axis)
+    u_x, u_y = clip_norm_xy(u_x, u_y, u_max)
+    n_x, n_y = clip_norm_xy(v_x + dt * u_x, v_y + dt * u_y, v_max)
+    return clip_norm_xy((n_x - v_x) / dt, (n_y - v_y) / dt, u_max)
 
 
 def plant_step(x: np.ndarray, u: np.ndarray, w: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:

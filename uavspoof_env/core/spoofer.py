@@ -16,26 +16,21 @@ d_k     ``d``         (..., 2)  m
 
 from __future__ import annotations
 
-import numpy as np
-
-from uavspoof_env.core.model import norm2
+from numba.extending import register_jitable
 
 
-def in_zone(r: np.ndarray, x_a: np.ndarray, r_effect: np.ndarray, axis: int = -1) -> np.ndarray:
-    """True where the position ``r`` (coordinates along ``axis``, 0 or -1) is inside the effective
-    range: ``||r - x^a|| <= r_effect``."""
-    return norm2(r - x_a, axis) <= r_effect**2
+@register_jitable
+def in_zone(x, y, x_a, y_a, r_effect):
+    """True where the position ``(x, y)`` is inside the effective range: ``||r - x^a|| <= r_effect``."""
+    dx, dy = x - x_a, y - y_a
+    return dx * dx + dy * dy <= r_effect * r_effect
 
 
-def injected_bias(
-    inside: np.ndarray, steps_inside: np.ndarray, bias: np.ndarray, ramp_steps: np.ndarray | float, axis: int = -1
-) -> np.ndarray:
-    """Bias ``d_k`` added to the GPS (coordinates along ``axis``). Zero outside the zone.
-
-    ``steps_inside`` counts steps since entering (1 at the first step inside). ``ramp_steps = 0``
-    gives the paper's constant bias; ``ramp_steps > 0`` ramps linearly to ``bias``.
-    """
-    ramp_steps = np.asarray(ramp_steps, dtype=float)
-    frac = np.where(ramp_steps > 0, np.minimum(1.0, steps_inside / np.maximum(ramp_steps, 1.0)), 1.0)
-    inside, frac = np.expand_dims(inside, axis), np.expand_dims(frac, axis)
-    return np.where(inside, bias * frac, 0.0)
+@register_jitable
+def bias_fraction(steps_inside: float, ramp_steps: float) -> float:
+    """Fraction of the bias ``d`` injected after ``steps_inside`` steps in the zone (1 at the first
+    step inside): ``d_k = d * min(1, t_in / T_ramp)``; ``ramp_steps = 0`` gives the paper's constant
+    bias. Zero bias outside the zone is the caller's ``in_zone`` test."""
+    if ramp_steps > 0:
+        return min(1.0, steps_inside / max(ramp_steps, 1.0))
+    return 1.0
