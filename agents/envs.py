@@ -68,7 +68,9 @@ class FeatureVecEnv(VecEnvWrapper):
         if self.residual and dones.any():
             self.pool.reset(np.flatnonzero(dones.reshape(self.venv.n_worlds, -1).any(axis=1)))
         for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = features(infos[i]["terminal_observation"], self.n_agents, self.venv.config.max_degree)
+            infos[i]["terminal_observation"] = features(
+                infos[i]["terminal_observation"], self.n_agents, self.venv.config.max_degree
+            )
             if self.residual:
                 infos[i]["terminal_observation"] = np.concatenate([infos[i]["terminal_observation"], self._base[i]])
         return self._obs(raw), rew, dones, infos

@@ -6,10 +6,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from uavspoof_env import kernel as K
 from uavspoof_env import make_scenario
 from uavspoof_env.actions import z_to_action
 from uavspoof_env.core import detector, escape, estimator, model
-from uavspoof_env import kernel as K
 from uavspoof_env.world import World
 
 DT = 0.1
@@ -91,7 +91,9 @@ def test_axis_estimate_and_detector_equal_matrix_form(noise):
     np.testing.assert_allclose(np.stack([P_d[:, 0, 0], P_d[:, 1, 1]]), P_d_axis, rtol=1e-12)
     assert np.allclose(P_d[:, 0, 1], 0.0)
     np.testing.assert_allclose(
-        detector.axis_chi2_statistic(d_hat[0], d_hat[1], P_d_axis[0], P_d_axis[1]), detector.chi2_statistic(d_hat.T, P_d), rtol=1e-12
+        detector.axis_chi2_statistic(d_hat[0], d_hat[1], P_d_axis[0], P_d_axis[1]),
+        detector.chi2_statistic(d_hat.T, P_d),
+        rtol=1e-12,
     )
 
 

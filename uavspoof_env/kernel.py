@@ -57,6 +57,7 @@ REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
 # observation layout (uavspoof_env.observation.FIELDS), M = number of neighbour slots
 OBS_FIXED = 38
+CHUNK_UAVS = 256  # UAVs per chunk of worlds in step_worlds
 
 
 def _source_hash() -> str:
@@ -75,8 +76,23 @@ def _compiled(fn):
 
 
 @_compiled
+def _coefs(C, e, i, offset):
+    """The four power-basis coefficients of one path axis, as a tuple (no array view: views cost
+    reference counting in the hot loop)."""
+    return C[e, i, offset], C[e, i, offset + 1], C[e, i, offset + 2], C[e, i, offset + 3]
+
+
+@_compiled
+def _step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated):
+    """One step of the worlds ``[e0, e1)`` (see the module docstring for the arrays)."""
+    for e in range(e0, e1):
+        _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated)
+
+
+@numba.njit(inline="always")
 def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated):
-    """One step of world ``e`` (see the module docstring for the arrays)."""
+    """One step of world ``e`` (inlined into :func:`_step_worlds`: a call per world would cost
+    reference counting on every array argument)."""
     N = X.shape[1]
     dt, u_max = Q[DT], Q[U_MAX]
     k[e] += 1
@@ -85,106 +101,109 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
     xa_x, xa_y, r_eff, r_deny = W[e, XA], W[e, XA + 1], W[e, R_EFF], W[e, R_DENY]
     any_new = False
     for i in range(N):
-        x, b, n = X[e, i], B[e, i], noise[e, i]
         # action mapping (uavspoof_env.actions) and the coordination input
         u_x, u_y = actions.u_from_action(a[e, i, 0], u_max), actions.u_from_action(a[e, i, 1], u_max)
         if Q[ENV_COORD] > 0:  # eq rb control on what the UAV has on board (disagreement of the last step)
-            err = np.sqrt((x[G] - x[RH]) ** 2 + (x[G + 1] - x[RH + 1]) ** 2)
-            attacked = consensus.attacked_indicator(b[ALARM], b[KNOWN], x[G], x[G + 1], xa_x, xa_y, r_eff)
-            z = consensus.coordination_input(err, x[DIS], attacked, W[e, RHO], Q[K_E], Q[K_S])
+            err = np.sqrt((X[e, i, G] - X[e, i, RH]) ** 2 + (X[e, i, G + 1] - X[e, i, RH + 1]) ** 2)
+            attacked = consensus.attacked_indicator(B[e, i, ALARM], B[e, i, KNOWN], X[e, i, G], X[e, i, G + 1], xa_x, xa_y, r_eff)
+            z = consensus.coordination_input(err, X[e, i, DIS], attacked, W[e, RHO], Q[K_E], Q[K_S])
         else:
             z = actions.z_from_action(a[e, i, 2], Q[Z_TOP])
         # plant (eq1 sys a; B has no dt^2/2 position term, as printed) behind the velocity governor
-        u_x, u_y = model.velocity_governor(x[V], x[V + 1], u_x, u_y, dt, Q[V_MAX], u_max)
-        v_prev_x, v_prev_y = x[V], x[V + 1]
-        w = n[0:4] * Q[NOISE_SCALE : NOISE_SCALE + 4]
-        x[R], x[V] = model.axis_plant_step(x[R], v_prev_x, u_x, w[0], w[2], dt)
-        x[R + 1], x[V + 1] = model.axis_plant_step(x[R + 1], v_prev_y, u_y, w[1], w[3], dt)
+        u_x, u_y = model.velocity_governor(X[e, i, V], X[e, i, V + 1], u_x, u_y, dt, Q[V_MAX], u_max)
+        v_prev_x, v_prev_y = X[e, i, V], X[e, i, V + 1]
+        w_r_x, w_r_y = noise[e, i, 0] * Q[NOISE_SCALE], noise[e, i, 1] * Q[NOISE_SCALE + 1]
+        w_v_x, w_v_y = noise[e, i, 2] * Q[NOISE_SCALE + 2], noise[e, i, 3] * Q[NOISE_SCALE + 3]
+        X[e, i, R], X[e, i, V] = model.axis_plant_step(X[e, i, R], v_prev_x, u_x, w_r_x, w_v_x, dt)
+        X[e, i, R + 1], X[e, i, V + 1] = model.axis_plant_step(X[e, i, R + 1], v_prev_y, u_y, w_r_y, w_v_y, dt)
         # coordination state (eq consensus network) and the virtual target g_i(s_i)
-        s_prev = x[S]
-        x[S] = consensus.coordination_step(s_prev, z)
-        x[Z] = z
-        x[G] = bezier.horner(C[e, i, COEF_X : COEF_X + 4], x[S])
-        x[G + 1] = bezier.horner(C[e, i, COEF_Y : COEF_Y + 4], x[S])
+        s_prev = X[e, i, S]
+        X[e, i, S] = consensus.coordination_step(s_prev, z)
+        X[e, i, Z] = z
+        X[e, i, G] = bezier.horner(_coefs(C, e, i, COEF_X), X[e, i, S])
+        X[e, i, G + 1] = bezier.horner(_coefs(C, e, i, COEF_Y), X[e, i, S])
         # spoofer: bias inside the effective range, constant or ramping
-        inside = spoofer.in_zone(x[R], x[R + 1], xa_x, xa_y, r_eff)
-        b[IN_ZONE] = inside
-        x[INSIDE] = x[INSIDE] + 1.0 if inside else 0.0
-        frac = spoofer.bias_fraction(x[INSIDE], W[e, RAMP]) if inside else 0.0
-        x[D], x[D + 1] = (W[e, BIAS] * frac, W[e, BIAS + 1] * frac) if inside else (0.0, 0.0)
+        inside = spoofer.in_zone(X[e, i, R], X[e, i, R + 1], xa_x, xa_y, r_eff)
+        B[e, i, IN_ZONE] = inside
+        X[e, i, INSIDE] = X[e, i, INSIDE] + 1.0 if inside else 0.0
+        frac = spoofer.bias_fraction(X[e, i, INSIDE], W[e, RAMP]) if inside else 0.0
+        X[e, i, D], X[e, i, D + 1] = (W[e, BIAS] * frac, W[e, BIAS + 1] * frac) if inside else (0.0, 0.0)
         # sensors (eq1 sys b, c); IMU innovation y^I - C^I (A x_hat + B u - x_hat) = y^I - dt u
-        v_G_x, v_G_y = n[4] * Q[NOISE_SCALE + 4], n[5] * Q[NOISE_SCALE + 5]
-        v_I_x, v_I_y = n[6] * Q[NOISE_SCALE + 6], n[7] * Q[NOISE_SCALE + 7]
-        y_G_x = model.axis_gps_measurement(x[R], x[D], v_G_x)
-        y_G_y = model.axis_gps_measurement(x[R + 1], x[D + 1], v_G_y)
-        innov_I_x = model.axis_imu_measurement(x[V], v_prev_x, v_I_x) - dt * u_x
-        innov_I_y = model.axis_imu_measurement(x[V + 1], v_prev_y, v_I_y) - dt * u_y
+        v_G_x, v_G_y = noise[e, i, 4] * Q[NOISE_SCALE + 4], noise[e, i, 5] * Q[NOISE_SCALE + 5]
+        v_I_x, v_I_y = noise[e, i, 6] * Q[NOISE_SCALE + 6], noise[e, i, 7] * Q[NOISE_SCALE + 7]
+        y_G_x = model.axis_gps_measurement(X[e, i, R], X[e, i, D], v_G_x)
+        y_G_y = model.axis_gps_measurement(X[e, i, R + 1], X[e, i, D + 1], v_G_y)
+        innov_I_x = model.axis_imu_measurement(X[e, i, V], v_prev_x, v_I_x) - dt * u_x
+        innov_I_y = model.axis_imu_measurement(X[e, i, V + 1], v_prev_y, v_I_y) - dt * u_y
         # detector (est d_k, e003, e003.1, e003.2) on the estimate that has not fused spoofed GPS
-        alpha_x, beta_x = estimator.axis_prior(x[PA], x[PB], x[PC], dt)
-        alpha_y, beta_y = estimator.axis_prior(x[PA + 1], x[PB + 1], x[PC + 1], dt)
-        r_prior_x, v_prior_x = estimator.axis_predict(x[RH], x[VH], u_x, dt)
-        r_prior_y, v_prior_y = estimator.axis_predict(x[RH + 1], x[VH + 1], u_y, dt)
-        x[DH] = detector.axis_attack_estimate(y_G_x, r_prior_x)
-        x[DH + 1] = detector.axis_attack_estimate(y_G_y, r_prior_y)
+        alpha_x, beta_x = estimator.axis_prior(X[e, i, PA], X[e, i, PB], X[e, i, PC], dt)
+        alpha_y, beta_y = estimator.axis_prior(X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1], dt)
+        r_prior_x, v_prior_x = estimator.axis_predict(X[e, i, RH], X[e, i, VH], u_x, dt)
+        r_prior_y, v_prior_y = estimator.axis_predict(X[e, i, RH + 1], X[e, i, VH + 1], u_y, dt)
+        X[e, i, DH] = detector.axis_attack_estimate(y_G_x, r_prior_x)
+        X[e, i, DH + 1] = detector.axis_attack_estimate(y_G_y, r_prior_y)
         P_d_x = detector.axis_attack_covariance(alpha_x, Q[Q_R], Q[SIGMA_G])
         P_d_y = detector.axis_attack_covariance(alpha_y, Q[Q_R + 1], Q[SIGMA_G + 1])
-        x[CUSUM] = detector.cusum_update(x[CUSUM], detector.axis_chi2_statistic(x[DH], x[DH + 1], P_d_x, P_d_y), Q[DELTA])
-        alarm = x[CUSUM] > Q[THRESHOLD]
-        onset = alarm and not b[ALARM]
-        b[ALARM] = alarm
+        X[e, i, CUSUM] = detector.cusum_update(
+            X[e, i, CUSUM], detector.axis_chi2_statistic(X[e, i, DH], X[e, i, DH + 1], P_d_x, P_d_y), Q[DELTA]
+        )
+        alarm = X[e, i, CUSUM] > Q[THRESHOLD]
+        onset = alarm and not B[e, i, ALARM]
+        B[e, i, ALARM] = alarm
         # GPS fused unless the alarm is up; once the zone is known, exactly outside r_effect + margin
         trusted = not alarm
-        if Q[DENY_KNOWN] > 0 and b[KNOWN]:
-            trusted = not spoofer.in_zone(x[RH], x[RH + 1], xa_x, xa_y, r_deny)
-        b[TRUSTED] = trusted
+        if Q[DENY_KNOWN] > 0 and B[e, i, KNOWN]:
+            trusted = not spoofer.in_zone(X[e, i, RH], X[e, i, RH + 1], xa_x, xa_y, r_deny)
+        B[e, i, TRUSTED] = trusted
         gamma = 1.0 if trusted else 0.0
         # estimator (eq:K_law, eq x estim, eq P_update), per axis
         k_r_x, k_v_x = estimator.axis_gain(alpha_x, beta_x, gamma, Q[Q_R], Q[SIGMA_G])
         k_r_y, k_v_y = estimator.axis_gain(alpha_y, beta_y, gamma, Q[Q_R + 1], Q[SIGMA_G + 1])
-        x[RH], x[VH] = estimator.axis_update_estimate(r_prior_x, v_prior_x, x[DH], innov_I_x, k_r_x, k_v_x, Q[KAPPA])
-        x[RH + 1], x[VH + 1] = estimator.axis_update_estimate(
-            r_prior_y, v_prior_y, x[DH + 1], innov_I_y, k_r_y, k_v_y, Q[KAPPA + 1]
+        X[e, i, RH], X[e, i, VH] = estimator.axis_update_estimate(
+            r_prior_x, v_prior_x, X[e, i, DH], innov_I_x, k_r_x, k_v_x, Q[KAPPA]
         )
-        x[PA], x[PB], x[PC] = estimator.axis_update_covariance(
-            alpha_x, beta_x, x[PC], k_r_x, k_v_x, Q[KAPPA], Q[Q_R], Q[Q_V], Q[SIGMA_G], Q[SIGMA_I]
+        X[e, i, RH + 1], X[e, i, VH + 1] = estimator.axis_update_estimate(
+            r_prior_y, v_prior_y, X[e, i, DH + 1], innov_I_y, k_r_y, k_v_y, Q[KAPPA + 1]
         )
-        x[PA + 1], x[PB + 1], x[PC + 1] = estimator.axis_update_covariance(
-            alpha_y, beta_y, x[PC + 1], k_r_y, k_v_y, Q[KAPPA + 1], Q[Q_R + 1], Q[Q_V + 1], Q[SIGMA_G + 1], Q[SIGMA_I + 1]
+        X[e, i, PA], X[e, i, PB], X[e, i, PC] = estimator.axis_update_covariance(
+            alpha_x, beta_x, X[e, i, PC], k_r_x, k_v_x, Q[KAPPA], Q[Q_R], Q[Q_V], Q[SIGMA_G], Q[SIGMA_I]
+        )
+        X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1] = estimator.axis_update_covariance(
+            alpha_y, beta_y, X[e, i, PC + 1], k_r_y, k_v_y, Q[KAPPA + 1], Q[Q_R + 1], Q[Q_V + 1], Q[SIGMA_G + 1], Q[SIGMA_I + 1]
         )
         # Est. 1 (always fuses GPS): the same update with the shared gain table
-        r_prior_x, v_prior_x = estimator.axis_predict(x[RG], x[VG], u_x, dt)
-        r_prior_y, v_prior_y = estimator.axis_predict(x[RG + 1], x[VG + 1], u_y, dt)
-        x[RG], x[VG] = estimator.axis_update_estimate(
+        r_prior_x, v_prior_x = estimator.axis_predict(X[e, i, RG], X[e, i, VG], u_x, dt)
+        r_prior_y, v_prior_y = estimator.axis_predict(X[e, i, RG + 1], X[e, i, VG + 1], u_y, dt)
+        X[e, i, RG], X[e, i, VG] = estimator.axis_update_estimate(
             r_prior_x, v_prior_x, y_G_x - r_prior_x, innov_I_x, K_gps[g_idx, 0], K_gps[g_idx, 2], Q[KAPPA]
         )
-        x[RG + 1], x[VG + 1] = estimator.axis_update_estimate(
+        X[e, i, RG + 1], X[e, i, VG + 1] = estimator.axis_update_estimate(
             r_prior_y, v_prior_y, y_G_y - r_prior_y, innov_I_y, K_gps[g_idx, 1], K_gps[g_idx, 3], Q[KAPPA + 1]
         )
-        x[U], x[U + 1] = u_x, u_y
+        X[e, i, U], X[e, i, U + 1] = u_x, u_y
         # detection: k^a and the escape time from P_{k^a} (Definition 1)
         if onset:
             I[e, i, K_A] = kk
             I[e, i, K_ESC] = escape.axis_escape_time(
-                x[PA : PA + 2], x[PB : PB + 2], x[PC : PC + 2], Q[ZETA : ZETA + 4], Q[ESC_THRESHOLD],
+                X[e, i, PA : PA + 2], X[e, i, PB : PB + 2], X[e, i, PC : PC + 2], Q[ZETA : ZETA + 4], Q[ESC_THRESHOLD],
                 Q[ESC_FULL] > 0, dt, Q[Q_R : Q_R + 2], Q[Q_C : Q_C + 2], int(Q[ESC_MAX]),
             )  # fmt: skip
-        b[KNOWN] = b[KNOWN] or (alarm and inside)  # SPEC decision 8
+        B[e, i, KNOWN] = B[e, i, KNOWN] or (alarm and inside)  # SPEC decision 8
         out[TRACKING_ERROR, e, i] = s_prev  # progress needs s_{k}; overwritten below
     # outcome: needs every UAV's new s (disagreement) and arrivals
     s = X[e, :, S]
     for i in range(N):
-        x, b = X[e, i], B[e, i]
-        progress = x[S] - out[TRACKING_ERROR, e, i]
-        track_err = np.sqrt((x[G] - x[R]) ** 2 + (x[G + 1] - x[R + 1]) ** 2)
-        x[DIS] = consensus.neighbour_disagreement(s, neighbours, i)
-        if x[S] >= 1.0 and not b[ARRIVED]:
-            dx, dy = x[R] - C[e, i, GOAL], x[R + 1] - C[e, i, GOAL + 1]
+        progress = X[e, i, S] - out[TRACKING_ERROR, e, i]
+        track_err = np.sqrt((X[e, i, G] - X[e, i, R]) ** 2 + (X[e, i, G + 1] - X[e, i, R + 1]) ** 2)
+        X[e, i, DIS] = consensus.neighbour_disagreement(s, neighbours, i)
+        if X[e, i, S] >= 1.0 and not B[e, i, ARRIVED]:
+            dx, dy = X[e, i, R] - C[e, i, GOAL], X[e, i, R + 1] - C[e, i, GOAL + 1]
             if dx * dx + dy * dy <= Q[ARRIVAL_R2]:
-                b[ARRIVED] = True
+                B[e, i, ARRIVED] = True
                 I[e, i, ARRIVAL] = kk
                 any_new = True
-        err = abs(x[R] - x[RH]) > Q[ZETA] or abs(x[R + 1] - x[RH + 1]) > Q[ZETA + 1]
-        late = b[IN_ZONE] and b[KNOWN] and I[e, i, K_A] >= 0 and kk > I[e, i, K_A] + I[e, i, K_ESC]
+        err = abs(X[e, i, R] - X[e, i, RH]) > Q[ZETA] or abs(X[e, i, R + 1] - X[e, i, RH + 1]) > Q[ZETA + 1]
+        late = B[e, i, IN_ZONE] and B[e, i, KNOWN] and I[e, i, K_A] >= 0 and kk > I[e, i, K_A] + I[e, i, K_ESC]
         out[COST_ZONE, e, i] = 1.0 if late else 0.0
         out[COST_ESTIMATION, e, i] = 1.0 if err else 0.0
         out[COST, e, i] = out[COST_ZONE, e, i] + out[COST_ESTIMATION, e, i]
@@ -192,8 +211,8 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
         out[REWARD, e, i] = (
             W[e, W_PROGRESS] * min(progress, W[e, RHO])  # actual progress, capped at rho
             - Q[W_TRACK] * track_err
-            - Q[W_COORD] * abs(x[DIS])
-            - Q[W_EFFORT] * (x[U] * x[U] + x[U + 1] * x[U + 1])
+            - Q[W_COORD] * abs(X[e, i, DIS])
+            - Q[W_EFFORT] * (X[e, i, U] * X[e, i, U] + X[e, i, U + 1] * X[e, i, U + 1])
         )
     finished = False  # the last UAV of the world arrived this step
     if any_new:
@@ -217,44 +236,51 @@ def write_observations(e0, e1, X, B, I, k, C, W, Q, neighbours, obs):
     for e in range(e0, e1):
         t = k[e] * dt
         for i in range(N):
-            x, b, o = X[e, i], B[e, i], obs[e, i]
             for j in range(8):  # x_hat, x_hat_gps: [r^x, r^y, v^x, v^y]
-                o[j] = x[(RH, RH + 1, VH, VH + 1, RG, RG + 1, VG, VG + 1)[j]]
-            o[8], o[9] = x[G], x[G + 1]
-            vel = x[Z] / dt  # target velocity g_i'(s_i) z_{i,k-1} / dt (SPEC decision 2)
-            o[10] = bezier.horner_derivative(C[e, i, COEF_X : COEF_X + 4], x[S]) * vel
-            o[11] = bezier.horner_derivative(C[e, i, COEF_Y : COEF_Y + 4], x[S]) * vel
-            o[12], o[13] = C[e, i, GOAL], C[e, i, GOAL + 1]
-            o[14], o[15], o[16] = x[S], x[Z], x[DIS]
+                obs[e, i, j] = X[e, i, (RH, RH + 1, VH, VH + 1, RG, RG + 1, VG, VG + 1)[j]]
+            obs[e, i, 8], obs[e, i, 9] = X[e, i, G], X[e, i, G + 1]
+            vel = X[e, i, Z] / dt  # target velocity g_i'(s_i) z_{i,k-1} / dt (SPEC decision 2)
+            obs[e, i, 10] = bezier.horner_derivative(_coefs(C, e, i, COEF_X), X[e, i, S]) * vel
+            obs[e, i, 11] = bezier.horner_derivative(_coefs(C, e, i, COEF_Y), X[e, i, S]) * vel
+            obs[e, i, 12], obs[e, i, 13] = C[e, i, GOAL], C[e, i, GOAL + 1]
+            obs[e, i, 14], obs[e, i, 15], obs[e, i, 16] = X[e, i, S], X[e, i, Z], X[e, i, DIS]
             for m in range(M):  # neighbour slot m: the m-th neighbour in index order, or padding
                 j = neighbours[i, m]
-                o[17 + m] = X[e, j, S] if j >= 0 else 0.0
-                o[17 + M + m] = 1.0 if j >= 0 else 0.0
+                obs[e, i, 17 + m] = X[e, j, S] if j >= 0 else 0.0
+                obs[e, i, 17 + M + m] = 1.0 if j >= 0 else 0.0
             p = 17 + 2 * M
-            o[p], o[p + 1], o[p + 2], o[p + 3] = x[DH], x[DH + 1], x[CUSUM], 1.0 if b[ALARM] else 0.0
+            obs[e, i, p], obs[e, i, p + 1], obs[e, i, p + 2], obs[e, i, p + 3] = (
+                X[e, i, DH],
+                X[e, i, DH + 1],
+                X[e, i, CUSUM],
+                1.0 if B[e, i, ALARM] else 0.0,
+            )
             # upper triangle of the 4x4 P in the order [r^x, r^y, v^x, v^y]; the axes never couple
             p += 4
-            o[p], o[p + 1], o[p + 2], o[p + 3] = x[PA], 0.0, x[PB], 0.0
-            o[p + 4], o[p + 5], o[p + 6] = x[PA + 1], 0.0, x[PB + 1]
-            o[p + 7], o[p + 8], o[p + 9] = x[PC], 0.0, x[PC + 1]
+            obs[e, i, p], obs[e, i, p + 1], obs[e, i, p + 2], obs[e, i, p + 3] = X[e, i, PA], 0.0, X[e, i, PB], 0.0
+            obs[e, i, p + 4], obs[e, i, p + 5], obs[e, i, p + 6] = X[e, i, PA + 1], 0.0, X[e, i, PB + 1]
+            obs[e, i, p + 7], obs[e, i, p + 8], obs[e, i, p + 9] = X[e, i, PC], 0.0, X[e, i, PC + 1]
             p += 10
             detected = I[e, i, K_A] >= 0
-            o[p] = (k[e] - I[e, i, K_A]) * dt if detected else -1.0
-            o[p + 1] = I[e, i, K_ESC] * dt if detected else -1.0
-            known = b[KNOWN]
-            o[p + 2] = 1.0 if known else 0.0
-            o[p + 3] = W[e, XA] if known else 0.0
-            o[p + 4] = W[e, XA + 1] if known else 0.0
-            o[p + 5] = W[e, R_EFF] if known else 0.0
-            o[p + 6] = t
+            obs[e, i, p] = (k[e] - I[e, i, K_A]) * dt if detected else -1.0
+            obs[e, i, p + 1] = I[e, i, K_ESC] * dt if detected else -1.0
+            known = B[e, i, KNOWN]
+            obs[e, i, p + 2] = 1.0 if known else 0.0
+            obs[e, i, p + 3] = W[e, XA] if known else 0.0
+            obs[e, i, p + 4] = W[e, XA + 1] if known else 0.0
+            obs[e, i, p + 5] = W[e, R_EFF] if known else 0.0
+            obs[e, i, p + 6] = t
 
 
 @_compiled
 def step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated, obs):
-    """The world step for worlds ``[e0, e1)``, then their observations (while the worlds are in cache)."""
-    for e in range(e0, e1):
-        _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated)
-    write_observations(e0, e1, X, B, I, k, C, W, Q, neighbours, obs)
+    """The world step for worlds ``[e0, e1)``, then their observations, a chunk of worlds at a time
+    (so the observations are written while the chunk's state is still in cache)."""
+    chunk = max(1, CHUNK_UAVS // X.shape[1])
+    for c0 in range(e0, e1, chunk):
+        c1 = min(c0 + chunk, e1)
+        _step_worlds(c0, c1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated)
+        write_observations(c0, c1, X, B, I, k, C, W, Q, neighbours, obs)
 
 
 @_compiled

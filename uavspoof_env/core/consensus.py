@@ -24,7 +24,6 @@ k_e, k_s    ``k_e, k_s``    scalar    coordination gains
 from __future__ import annotations
 
 import numpy as np
-
 from numba.extending import register_jitable
 
 from uavspoof_env.core.spoofer import in_zone
@@ -90,7 +89,8 @@ def neighbour_disagreement(s, neighbours, i: int) -> float:
     """``sum_{j in N(i)} (s_i - s_j)`` for agent ``i`` from its neighbour list (a row of
     :func:`neighbour_lists`), written ``|N(i)| s_i - sum_j s_j``: O(degree), not O(N)."""
     total, degree = 0.0, 0
-    for j in neighbours[i]:
+    for m in range(neighbours.shape[1]):
+        j = neighbours[i, m]
         if j < 0:
             break
         total += s[j]

@@ -19,8 +19,6 @@ count costs a few flops and no covariance is propagated.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 from numba.extending import register_jitable
 

@@ -31,7 +31,6 @@ called from Python and are compiled into the step kernel when called from it.
 from __future__ import annotations
 
 import numpy as np
-
 from numba.extending import register_jitable
 
 from uavspoof_env.core.linalg import cmul

@@ -1,0 +1,129 @@
+"""The compiled world step: the noise stream, threads, processes, sparse graphs and large teams."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from uavspoof_env import kernel as K
+from uavspoof_env import make_scenario, uav_spoof_v0
+from uavspoof_env.batch import BatchedWorlds
+from uavspoof_env.core import consensus
+from uavspoof_env.observation import layout
+from uavspoof_env.world import World
+
+
+def test_compiled_noise_draw_is_numpys_stream():
+    a, b = np.random.default_rng(42), np.random.default_rng(42)
+    out = np.empty((37, 5, 8))
+    K.standard_normal(a, out)
+    np.testing.assert_array_equal(out, b.standard_normal((37, 5, 8)))
+    np.testing.assert_array_equal(a.standard_normal(3), b.standard_normal(3))  # both generators advanced alike
+
+
+def _run(num_threads, n_worlds=9, steps=120, **kw):
+    b = BatchedWorlds(n_worlds, "paper", seed=3, num_threads=num_threads, attacker=(5.0, 5.0), r_effect=40.0, max_steps=50, **kw)
+    rng = np.random.default_rng(0)
+    trace = [b.reset(seed=3).copy()]
+    for _ in range(steps):
+        obs, out, done, final = b.step(rng.uniform(-1.2, 1.2, (b.num_envs, b.action_dim)))
+        trace += [obs.copy(), out["reward"].copy(), out["cost"].copy(), done.copy()]
+    b.world.close()
+    return trace
+
+
+@pytest.mark.parametrize("num_threads", [2, 4])
+def test_results_do_not_depend_on_the_number_of_threads(num_threads):
+    for a, b in zip(_run(1), _run(num_threads)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_compiled_noise_and_numpy_noise_give_the_same_world(monkeypatch):
+    ref = _run(1)
+    monkeypatch.setattr("uavspoof_env.world.COMPILED_NOISE_MIN", 1)  # always the compiled draw
+    for a, b in zip(ref, _run(1)):
+        np.testing.assert_array_equal(a, b)
+
+
+_EPISODE = """
+import hashlib, json, numpy as np
+from uavspoof_env import uav_spoof_v0
+env = uav_spoof_v0.parallel_env(attacker=(200.0, 20.0), r_effect=40.0)
+obs, _ = env.reset(seed=11)
+rng = np.random.default_rng(5)
+h = hashlib.sha256()
+while env.agents:
+    obs, rew, term, trunc, infos = env.step({a: rng.uniform(-1, 1, 3) for a in env.agents})
+    for a in env.possible_agents:
+        h.update(obs[a].tobytes()); h.update(np.float64(rew[a]).tobytes()); h.update(infos[a]["x"].tobytes())
+print(json.dumps([h.hexdigest(), int(env.world.k[0])]))
+"""
+
+
+def test_full_episode_identical_across_processes():
+    runs = [
+        json.loads(subprocess.run([sys.executable, "-c", _EPISODE], capture_output=True, text=True, check=True, env=env).stdout)
+        for env in ({"PYTHONHASHSEED": "0"}, {"PYTHONHASHSEED": "123", "NUMBA_NUM_THREADS": "1"})
+    ]
+    assert runs[0] == runs[1] and runs[0][1] > 100
+
+
+def test_sparse_graph_observation_is_sized_by_the_maximum_degree():
+    env = uav_spoof_v0.parallel_env(scenario="random", scenario_seed=0, num_agents=40, graph="ring")
+    obs, _ = env.reset(seed=0)
+    lay = layout(40, 2)
+    assert env.observation_space("uav_0").shape == (lay["time"].stop,) == (38 + 2 * 2,)
+    acts = {a: np.zeros(3, np.float32) for a in env.agents}
+    for _ in range(5):
+        obs, *_ = env.step(acts)
+    s = env.world.s[0]
+    nbrs = consensus.neighbour_lists(env.config.adjacency)
+    for i in (0, 17, 39):
+        o = obs[f"uav_{i}"]
+        np.testing.assert_array_equal(o[lay["neighbour_s"]], s[nbrs[i]].astype(np.float32))
+        np.testing.assert_array_equal(o[lay["neighbour_mask"]], [1.0, 1.0])
+        dense = consensus.disagreement(s, env.config.adjacency)[i]
+        assert o[lay["disagreement"]] == pytest.approx(dense, abs=1e-9)
+    # a line graph: the end agents have one neighbour and a padded slot
+    env = uav_spoof_v0.parallel_env(graph="line")
+    obs, _ = env.reset(seed=0)
+    lay = layout(3, 2)
+    np.testing.assert_array_equal(obs["uav_0"][lay["neighbour_mask"]], [1.0, 0.0])
+    np.testing.assert_array_equal(obs["uav_1"][lay["neighbour_mask"]], [1.0, 1.0])
+
+
+def test_a_thousand_uavs_per_world_step():
+    cfg = make_scenario("random", scenario_seed=1, num_agents=1000, graph="ring")
+    w = World(cfg, num_envs=2)
+    w.seed(0)
+    w.reset()
+    for _ in range(3):
+        out = w.step(np.zeros((2, 1000, 3)))
+    obs = w.observations()
+    assert obs.shape == (2, 1000, 38 + 4) and np.isfinite(obs).all()
+    assert out["reward"].shape == (2, 1000) and np.isfinite(out["reward"]).all()
+
+
+def test_bad_thread_count_is_refused():
+    with pytest.raises(ValueError, match="num_threads"):
+        World(make_scenario("paper"), num_envs=2, num_threads=0)
+
+
+def test_import_compiles_nothing_and_a_new_process_loads_the_kernel_from_the_cache():
+    code = (
+        "import numpy as np\n"
+        "import uavspoof_env\n"
+        "from uavspoof_env import kernel as K\n"
+        "assert not K.step_worlds.signatures  # nothing compiled or loaded at import\n"
+        "from uavspoof_env import uav_spoof_v0\n"
+        "env = uav_spoof_v0.parallel_env(); env.reset(seed=0)\n"
+        "env.step({a: np.zeros(3) for a in env.agents})\n"
+        "print(sum(K.step_worlds.stats.cache_hits.values()), sum(K.step_worlds.stats.cache_misses.values()))"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # fills the cache if needed
+    hits, misses = map(
+        int, subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split()
+    )
+    assert hits == 1 and misses == 0
