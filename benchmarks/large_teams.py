@@ -5,7 +5,7 @@ graph, and on the ``complete`` graph up to ``--complete-max`` UAVs) to the end: 
 
 Per mission: steps, ``max_steps``, whether every UAV arrived and how many did, the arrival spread
 and mission time (s), how many UAVs entered the spoofer's zone, the escape controller's solves and
-failures, the scenario's ``rho / k_e`` and ``k_s``, the wall time of the mission (split into the env's
+failures, the scenario's ``rho / k_e`` and ``k_s``, where the UAVs that did not arrive ended, the wall time of the mission (split into the env's
 ``step`` and the policy's ``act``), env-steps/s and agent-steps/s, and the time to generate the
 scenario. Writes ``large_teams.json`` and ``.md`` to ``--out`` after every mission, so an
 interruption keeps the finished ones; ``--resume`` skips the missions already in the JSON.
@@ -74,6 +74,16 @@ def fly(num_agents: int, scenario_seed: int, graph: str, policy_name: str = "bil
     s_final = np.array([infos[a]["s"] for a in agents], dtype=float)
     all_arrived = bool((arrival >= 0).all())
     stats = policy.stats() if hasattr(policy, "stats") else {}
+    goals = np.asarray(cfg.control_points)[:, 3]
+    missing = [  # the UAVs that did not arrive: where they ended
+        {
+            "uav": int(i),
+            "final_s": float(s_final[i]),
+            "distance_to_goal_m": float(np.linalg.norm(np.asarray(infos[agents[i]]["x"])[:2] - goals[i])),
+            "entered_zone": bool(entered[i]),
+        }
+        for i in np.flatnonzero(arrival < 0)
+    ]
     return {
         "num_agents": num_agents,
         "graph": graph,
@@ -88,6 +98,7 @@ def fly(num_agents: int, scenario_seed: int, graph: str, policy_name: str = "bil
         "mission_time_s": float(arrival.max() * cfg.dt) if all_arrived else None,
         "final_s_min": float(s_final.min()),
         "uavs_in_zone": int(entered.sum()),
+        "not_arrived": missing,
         **{k: stats.get(k) for k in ESC_KEYS},
         "rho": cfg.rho,
         "rho_over_k_e_m": cfg.rho / cfg.k_e,

@@ -187,7 +187,7 @@ def test_consensus_law_formula_and_agreement():
     att = np.array([False, False, True, False, False])
     z = consensus.coordination_input(err, consensus.disagreement(s, adj), att, 1 / 1500, 5e-5, 0.005)
     nbrs = consensus.neighbour_lists(adj)
-    sparse = [consensus.neighbour_disagreement(s, nbrs, i) for i in range(5)]
+    sparse = [consensus.neighbour_disagreement(s[i], s[nbrs[i][nbrs[i] >= 0]].sum(), (nbrs[i] >= 0).sum()) for i in range(5)]
     np.testing.assert_allclose(sparse, consensus.disagreement(s, adj), atol=1e-15)
     by_hand = [
         max(
@@ -221,7 +221,7 @@ def test_plant_sensors_and_governor():
     d = rng.normal(size=(50, 2))
     assert np.allclose(model.gps_measurement(x2, d, v, C_G), x2[:, :2] + d + v)
     vel = model.clip_norm(rng.normal(size=(50, 2)) * 5, 5.0)
-    ua = np.stack(model.velocity_governor(vel[:, 0], vel[:, 1], u[:, 0], u[:, 1], 0.1, 5.0, 2.0), axis=-1)
+    ua = np.array([model.velocity_governor(*vel[j], *u[j], 0.1, 5.0, 2.0) for j in range(len(u))])
     assert np.all(np.linalg.norm(vel + 0.1 * ua, axis=1) <= 5.0 + 1e-9)
     assert np.all(np.linalg.norm(ua, axis=1) <= np.minimum(np.linalg.norm(u, axis=1), 2.0) + 1e-9)
 

@@ -33,6 +33,7 @@ def test_covariance_stays_symmetric_positive_definite(modes, sw, sg, si):
 def test_clip_norm_bound_and_direction(v, bound):
     v = np.array(v)
     c = model.clip_norm(v, bound)
+    assert np.array_equal(c, model.clip_norm_xy(*v, bound))  # the array form is the scalar one, elementwise
     assert np.linalg.norm(c) <= bound * (1 + 1e-12)
     if np.linalg.norm(v) > 1e-9:
         assert np.dot(c, v) >= 0

@@ -326,15 +326,15 @@ def random_scenario(
       on a shared goal line ``L = 400 + 4 n`` m north. It widens as ``60 (n - 1)`` m, so the paths,
       and ``max |g'|``, grow with the team. Its worst case over the random draws (at a corner of
       the draw box, ``|g'|`` being convex in them) is ``rho / k_e = 13.8 m`` at 6 UAVs, 13.28 m
-      at 7 and 11.8 m at 10, and 2.1 m at 100, where the virtual targets stall.
+      at 7 and 11.8 m at 10; at 100 it is about 2.1 m and the virtual targets stall.
     - **From 7 UAVs**: a lattice (:func:`_lattice_layout`), at most 4 rows of 60 m spacing
       (``ceil(n / 4)`` columns at 16 UAVs and more: 15 km wide at 1,000), flown as a formation
       that moves ``D = 400 m + depth`` north (at most 580 m) to the same lattice: every path has
       the same length at any team size, and the peak path speed, ``rho``, the mission's length in
       steps and the number of UAVs that fly through the zone (a few columns times the rows)
-      stay bounded. A square lattice was not used: with its paths in trail a column's zone
-      covers other UAVs' goals (which they can then never reach), and with the starts and goals
-      apart its paths grow as ``60 sqrt(n)`` m.
+      stay bounded. A square lattice was not used: flown 400 m north, its columns share lanes in
+      trail, and a zone on a lane covers other UAVs' goals, which they then never reach (3 of 12
+      UAVs, tried); with the start and goal lattices apart, its paths grow as ``60 sqrt(n)`` m.
     - **Paths**: ``P1 = start + (U(-60, 60), U(0.2, 0.4) L)``, ``P2 = goal + (U(-60, 60),
       -U(0.2, 0.4) L)``, ``L`` the north distance (``D`` for the lattice); ``y`` climbs
       monotonically along every path.
@@ -347,8 +347,9 @@ def random_scenario(
       ``v_max``, leaving headroom to catch up after a detour. ``max_steps = int(2 / rho)`` (the
       nominal mission takes ``1 / rho`` steps).
     - ``k_e = min(5e-5, rho / 13.3 m)``: a target stops only once its UAV's tracking error reaches
-      ``rho / k_e``, at least the paper preset's 13.3 m. 5e-5 (the paper preset's) on the line;
-      on the lattice, whose longer paths give a smaller ``rho``, it is ``rho / 13.3 m``.
+      ``rho / k_e``, at least the paper preset's 13.3 m. It is 5e-5 (the paper preset's) on the
+      line, where ``rho / k_e >= 13.8 m``; on the lattice, whose longer paths (460-580 m) give a
+      smaller ``rho``, it is mostly ``rho / 13.3 m`` (about 4.2e-5).
     - ``k_s = min(0.02, 1 / lambda_max)``, ``lambda_max`` the graph Laplacian's largest eigenvalue
       (:func:`_laplacian_bound`): the consensus step ``s_i -= k_s sum_j (s_i - s_j)`` does not
       overshoot in any mode (it diverges once ``k_s lambda_max >= 2``). It is 0.02 except on

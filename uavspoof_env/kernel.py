@@ -75,7 +75,7 @@ def _compiled(fn):
     return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 
-@_compiled
+@numba.njit(inline="always")
 def _coefs(C, e, i, offset):
     """The four power-basis coefficients of one path axis, as a tuple (no array view: views cost
     reference counting in the hot loop)."""
@@ -92,95 +92,101 @@ def _step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K
 @numba.njit(inline="always")
 def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated):
     """One step of world ``e`` (inlined into :func:`_step_worlds`: a call per world would cost
-    reference counting on every array argument)."""
+    reference counting on every array argument). Each UAV's state is read into local variables
+    named after the paper's symbols, advanced, and written back."""
     N = X.shape[1]
-    dt, u_max = Q[DT], Q[U_MAX]
+    dt, v_max, u_max, delta, threshold = Q[DT], Q[V_MAX], Q[U_MAX], Q[DELTA], Q[THRESHOLD]
+    q_r_x, q_r_y, q_v_x, q_v_y = Q[Q_R], Q[Q_R + 1], Q[Q_V], Q[Q_V + 1]
+    sigma_G_x, sigma_G_y, sigma_I_x, sigma_I_y = Q[SIGMA_G], Q[SIGMA_G + 1], Q[SIGMA_I], Q[SIGMA_I + 1]
+    kappa_x, kappa_y = Q[KAPPA], Q[KAPPA + 1]
+    env_coord, deny_known = Q[ENV_COORD] > 0, Q[DENY_KNOWN] > 0
     k[e] += 1
     kk = k[e]
     g_idx = min(kk - 1, K_gps.shape[0] - 1)  # Est. 1 gains by steps since reset (last: the fixed point)
+    kg_r_x, kg_r_y, kg_v_x, kg_v_y = K_gps[g_idx, 0], K_gps[g_idx, 1], K_gps[g_idx, 2], K_gps[g_idx, 3]
     xa_x, xa_y, r_eff, r_deny = W[e, XA], W[e, XA + 1], W[e, R_EFF], W[e, R_DENY]
     any_new = False
     for i in range(N):
+        r_x, r_y, v_x, v_y = X[e, i, R], X[e, i, R + 1], X[e, i, V], X[e, i, V + 1]
+        rh_x, rh_y, vh_x, vh_y = X[e, i, RH], X[e, i, RH + 1], X[e, i, VH], X[e, i, VH + 1]
         # action mapping (uavspoof_env.actions) and the coordination input
         u_x, u_y = actions.u_from_action(a[e, i, 0], u_max), actions.u_from_action(a[e, i, 1], u_max)
-        if Q[ENV_COORD] > 0:  # eq rb control on what the UAV has on board (disagreement of the last step)
-            err = np.sqrt((X[e, i, G] - X[e, i, RH]) ** 2 + (X[e, i, G + 1] - X[e, i, RH + 1]) ** 2)
-            attacked = consensus.attacked_indicator(B[e, i, ALARM], B[e, i, KNOWN], X[e, i, G], X[e, i, G + 1], xa_x, xa_y, r_eff)
+        if env_coord:  # eq rb control on what the UAV has on board (disagreement of the last step)
+            g_x, g_y = X[e, i, G], X[e, i, G + 1]
+            err = np.sqrt((g_x - rh_x) ** 2 + (g_y - rh_y) ** 2)
+            attacked = consensus.attacked_indicator(B[e, i, ALARM], B[e, i, KNOWN], g_x, g_y, xa_x, xa_y, r_eff)
             z = consensus.coordination_input(err, X[e, i, DIS], attacked, W[e, RHO], Q[K_E], Q[K_S])
         else:
             z = actions.z_from_action(a[e, i, 2], Q[Z_TOP])
         # plant (eq1 sys a; B has no dt^2/2 position term, as printed) behind the velocity governor
-        u_x, u_y = model.velocity_governor(X[e, i, V], X[e, i, V + 1], u_x, u_y, dt, Q[V_MAX], u_max)
-        v_prev_x, v_prev_y = X[e, i, V], X[e, i, V + 1]
+        u_x, u_y = model.velocity_governor(v_x, v_y, u_x, u_y, dt, v_max, u_max)
+        v_prev_x, v_prev_y = v_x, v_y
         w_r_x, w_r_y = noise[e, i, 0] * Q[NOISE_SCALE], noise[e, i, 1] * Q[NOISE_SCALE + 1]
         w_v_x, w_v_y = noise[e, i, 2] * Q[NOISE_SCALE + 2], noise[e, i, 3] * Q[NOISE_SCALE + 3]
-        X[e, i, R], X[e, i, V] = model.axis_plant_step(X[e, i, R], v_prev_x, u_x, w_r_x, w_v_x, dt)
-        X[e, i, R + 1], X[e, i, V + 1] = model.axis_plant_step(X[e, i, R + 1], v_prev_y, u_y, w_r_y, w_v_y, dt)
+        r_x, v_x = model.axis_plant_step(r_x, v_prev_x, u_x, w_r_x, w_v_x, dt)
+        r_y, v_y = model.axis_plant_step(r_y, v_prev_y, u_y, w_r_y, w_v_y, dt)
         # coordination state (eq consensus network) and the virtual target g_i(s_i)
         s_prev = X[e, i, S]
-        X[e, i, S] = consensus.coordination_step(s_prev, z)
-        X[e, i, Z] = z
-        X[e, i, G] = bezier.horner(_coefs(C, e, i, COEF_X), X[e, i, S])
-        X[e, i, G + 1] = bezier.horner(_coefs(C, e, i, COEF_Y), X[e, i, S])
+        s = consensus.coordination_step(s_prev, z)
         # spoofer: bias inside the effective range, constant or ramping
-        inside = spoofer.in_zone(X[e, i, R], X[e, i, R + 1], xa_x, xa_y, r_eff)
-        B[e, i, IN_ZONE] = inside
-        X[e, i, INSIDE] = X[e, i, INSIDE] + 1.0 if inside else 0.0
-        frac = spoofer.bias_fraction(X[e, i, INSIDE], W[e, RAMP]) if inside else 0.0
-        X[e, i, D], X[e, i, D + 1] = (W[e, BIAS] * frac, W[e, BIAS + 1] * frac) if inside else (0.0, 0.0)
+        inside = spoofer.in_zone(r_x, r_y, xa_x, xa_y, r_eff)
+        steps_inside = X[e, i, INSIDE] + 1.0 if inside else 0.0
+        frac = spoofer.bias_fraction(steps_inside, W[e, RAMP]) if inside else 0.0
+        d_x, d_y = (W[e, BIAS] * frac, W[e, BIAS + 1] * frac) if inside else (0.0, 0.0)
         # sensors (eq1 sys b, c); IMU innovation y^I - C^I (A x_hat + B u - x_hat) = y^I - dt u
-        v_G_x, v_G_y = noise[e, i, 4] * Q[NOISE_SCALE + 4], noise[e, i, 5] * Q[NOISE_SCALE + 5]
-        v_I_x, v_I_y = noise[e, i, 6] * Q[NOISE_SCALE + 6], noise[e, i, 7] * Q[NOISE_SCALE + 7]
-        y_G_x = model.axis_gps_measurement(X[e, i, R], X[e, i, D], v_G_x)
-        y_G_y = model.axis_gps_measurement(X[e, i, R + 1], X[e, i, D + 1], v_G_y)
-        innov_I_x = model.axis_imu_measurement(X[e, i, V], v_prev_x, v_I_x) - dt * u_x
-        innov_I_y = model.axis_imu_measurement(X[e, i, V + 1], v_prev_y, v_I_y) - dt * u_y
+        y_G_x = model.axis_gps_measurement(r_x, d_x, noise[e, i, 4] * Q[NOISE_SCALE + 4])
+        y_G_y = model.axis_gps_measurement(r_y, d_y, noise[e, i, 5] * Q[NOISE_SCALE + 5])
+        innov_I_x = model.axis_imu_measurement(v_x, v_prev_x, noise[e, i, 6] * Q[NOISE_SCALE + 6]) - dt * u_x
+        innov_I_y = model.axis_imu_measurement(v_y, v_prev_y, noise[e, i, 7] * Q[NOISE_SCALE + 7]) - dt * u_y
         # detector (est d_k, e003, e003.1, e003.2) on the estimate that has not fused spoofed GPS
-        alpha_x, beta_x = estimator.axis_prior(X[e, i, PA], X[e, i, PB], X[e, i, PC], dt)
-        alpha_y, beta_y = estimator.axis_prior(X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1], dt)
-        r_prior_x, v_prior_x = estimator.axis_predict(X[e, i, RH], X[e, i, VH], u_x, dt)
-        r_prior_y, v_prior_y = estimator.axis_predict(X[e, i, RH + 1], X[e, i, VH + 1], u_y, dt)
-        X[e, i, DH] = detector.axis_attack_estimate(y_G_x, r_prior_x)
-        X[e, i, DH + 1] = detector.axis_attack_estimate(y_G_y, r_prior_y)
-        P_d_x = detector.axis_attack_covariance(alpha_x, Q[Q_R], Q[SIGMA_G])
-        P_d_y = detector.axis_attack_covariance(alpha_y, Q[Q_R + 1], Q[SIGMA_G + 1])
-        X[e, i, CUSUM] = detector.cusum_update(
-            X[e, i, CUSUM], detector.axis_chi2_statistic(X[e, i, DH], X[e, i, DH + 1], P_d_x, P_d_y), Q[DELTA]
-        )
-        alarm = X[e, i, CUSUM] > Q[THRESHOLD]
+        a_x, b_x, c_x = X[e, i, PA], X[e, i, PB], X[e, i, PC]
+        a_y, b_y, c_y = X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1]
+        alpha_x, beta_x = estimator.axis_prior(a_x, b_x, c_x, dt)
+        alpha_y, beta_y = estimator.axis_prior(a_y, b_y, c_y, dt)
+        r_prior_x, v_prior_x = estimator.axis_predict(rh_x, vh_x, u_x, dt)
+        r_prior_y, v_prior_y = estimator.axis_predict(rh_y, vh_y, u_y, dt)
+        d_hat_x = detector.axis_attack_estimate(y_G_x, r_prior_x)
+        d_hat_y = detector.axis_attack_estimate(y_G_y, r_prior_y)
+        P_d_x = detector.axis_attack_covariance(alpha_x, q_r_x, sigma_G_x)
+        P_d_y = detector.axis_attack_covariance(alpha_y, q_r_y, sigma_G_y)
+        S_k = detector.cusum_update(X[e, i, CUSUM], detector.axis_chi2_statistic(d_hat_x, d_hat_y, P_d_x, P_d_y), delta)
+        alarm = S_k > threshold
         onset = alarm and not B[e, i, ALARM]
-        B[e, i, ALARM] = alarm
+        known = B[e, i, KNOWN]
         # GPS fused unless the alarm is up; once the zone is known, exactly outside r_effect + margin
         trusted = not alarm
-        if Q[DENY_KNOWN] > 0 and B[e, i, KNOWN]:
-            trusted = not spoofer.in_zone(X[e, i, RH], X[e, i, RH + 1], xa_x, xa_y, r_deny)
-        B[e, i, TRUSTED] = trusted
+        if deny_known and known:
+            trusted = not spoofer.in_zone(rh_x, rh_y, xa_x, xa_y, r_deny)
         gamma = 1.0 if trusted else 0.0
         # estimator (eq:K_law, eq x estim, eq P_update), per axis
-        k_r_x, k_v_x = estimator.axis_gain(alpha_x, beta_x, gamma, Q[Q_R], Q[SIGMA_G])
-        k_r_y, k_v_y = estimator.axis_gain(alpha_y, beta_y, gamma, Q[Q_R + 1], Q[SIGMA_G + 1])
-        X[e, i, RH], X[e, i, VH] = estimator.axis_update_estimate(
-            r_prior_x, v_prior_x, X[e, i, DH], innov_I_x, k_r_x, k_v_x, Q[KAPPA]
+        k_r_x, k_v_x = estimator.axis_gain(alpha_x, beta_x, gamma, q_r_x, sigma_G_x)
+        k_r_y, k_v_y = estimator.axis_gain(alpha_y, beta_y, gamma, q_r_y, sigma_G_y)
+        rh_x, vh_x = estimator.axis_update_estimate(r_prior_x, v_prior_x, d_hat_x, innov_I_x, k_r_x, k_v_x, kappa_x)
+        rh_y, vh_y = estimator.axis_update_estimate(r_prior_y, v_prior_y, d_hat_y, innov_I_y, k_r_y, k_v_y, kappa_y)
+        a_x, b_x, c_x = estimator.axis_update_covariance(
+            alpha_x, beta_x, c_x, k_r_x, k_v_x, kappa_x, q_r_x, q_v_x, sigma_G_x, sigma_I_x
         )
-        X[e, i, RH + 1], X[e, i, VH + 1] = estimator.axis_update_estimate(
-            r_prior_y, v_prior_y, X[e, i, DH + 1], innov_I_y, k_r_y, k_v_y, Q[KAPPA + 1]
-        )
-        X[e, i, PA], X[e, i, PB], X[e, i, PC] = estimator.axis_update_covariance(
-            alpha_x, beta_x, X[e, i, PC], k_r_x, k_v_x, Q[KAPPA], Q[Q_R], Q[Q_V], Q[SIGMA_G], Q[SIGMA_I]
-        )
-        X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1] = estimator.axis_update_covariance(
-            alpha_y, beta_y, X[e, i, PC + 1], k_r_y, k_v_y, Q[KAPPA + 1], Q[Q_R + 1], Q[Q_V + 1], Q[SIGMA_G + 1], Q[SIGMA_I + 1]
+        a_y, b_y, c_y = estimator.axis_update_covariance(
+            alpha_y, beta_y, c_y, k_r_y, k_v_y, kappa_y, q_r_y, q_v_y, sigma_G_y, sigma_I_y
         )
         # Est. 1 (always fuses GPS): the same update with the shared gain table
         r_prior_x, v_prior_x = estimator.axis_predict(X[e, i, RG], X[e, i, VG], u_x, dt)
         r_prior_y, v_prior_y = estimator.axis_predict(X[e, i, RG + 1], X[e, i, VG + 1], u_y, dt)
-        X[e, i, RG], X[e, i, VG] = estimator.axis_update_estimate(
-            r_prior_x, v_prior_x, y_G_x - r_prior_x, innov_I_x, K_gps[g_idx, 0], K_gps[g_idx, 2], Q[KAPPA]
-        )
-        X[e, i, RG + 1], X[e, i, VG + 1] = estimator.axis_update_estimate(
-            r_prior_y, v_prior_y, y_G_y - r_prior_y, innov_I_y, K_gps[g_idx, 1], K_gps[g_idx, 3], Q[KAPPA + 1]
-        )
-        X[e, i, U], X[e, i, U + 1] = u_x, u_y
+        rg_x, vg_x = estimator.axis_update_estimate(r_prior_x, v_prior_x, y_G_x - r_prior_x, innov_I_x, kg_r_x, kg_v_x, kappa_x)
+        rg_y, vg_y = estimator.axis_update_estimate(r_prior_y, v_prior_y, y_G_y - r_prior_y, innov_I_y, kg_r_y, kg_v_y, kappa_y)
+        # write the UAV back
+        X[e, i, R], X[e, i, R + 1], X[e, i, V], X[e, i, V + 1] = r_x, r_y, v_x, v_y
+        X[e, i, RH], X[e, i, RH + 1], X[e, i, VH], X[e, i, VH + 1] = rh_x, rh_y, vh_x, vh_y
+        X[e, i, RG], X[e, i, RG + 1], X[e, i, VG], X[e, i, VG + 1] = rg_x, rg_y, vg_x, vg_y
+        X[e, i, U], X[e, i, U + 1], X[e, i, D], X[e, i, D + 1] = u_x, u_y, d_x, d_y
+        X[e, i, G] = bezier.horner(_coefs(C, e, i, COEF_X), s)
+        X[e, i, G + 1] = bezier.horner(_coefs(C, e, i, COEF_Y), s)
+        X[e, i, DH], X[e, i, DH + 1] = d_hat_x, d_hat_y
+        X[e, i, PA], X[e, i, PB], X[e, i, PC] = a_x, b_x, c_x
+        X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1] = a_y, b_y, c_y
+        X[e, i, S], X[e, i, Z], X[e, i, CUSUM], X[e, i, INSIDE] = s, z, S_k, steps_inside
+        B[e, i, ALARM], B[e, i, TRUSTED], B[e, i, IN_ZONE] = alarm, trusted, inside
+        B[e, i, KNOWN] = known or (alarm and inside)  # SPEC decision 8
         # detection: k^a and the escape time from P_{k^a} (Definition 1)
         if onset:
             I[e, i, K_A] = kk
@@ -188,31 +194,41 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
                 X[e, i, PA : PA + 2], X[e, i, PB : PB + 2], X[e, i, PC : PC + 2], Q[ZETA : ZETA + 4], Q[ESC_THRESHOLD],
                 Q[ESC_FULL] > 0, dt, Q[Q_R : Q_R + 2], Q[Q_C : Q_C + 2], int(Q[ESC_MAX]),
             )  # fmt: skip
-        B[e, i, KNOWN] = B[e, i, KNOWN] or (alarm and inside)  # SPEC decision 8
         out[TRACKING_ERROR, e, i] = s_prev  # progress needs s_{k}; overwritten below
     # outcome: needs every UAV's new s (disagreement) and arrivals
-    s = X[e, :, S]
+    zeta_x, zeta_y = Q[ZETA], Q[ZETA + 1]
     for i in range(N):
-        progress = X[e, i, S] - out[TRACKING_ERROR, e, i]
-        track_err = np.sqrt((X[e, i, G] - X[e, i, R]) ** 2 + (X[e, i, G + 1] - X[e, i, R + 1]) ** 2)
-        X[e, i, DIS] = consensus.neighbour_disagreement(s, neighbours, i)
-        if X[e, i, S] >= 1.0 and not B[e, i, ARRIVED]:
-            dx, dy = X[e, i, R] - C[e, i, GOAL], X[e, i, R + 1] - C[e, i, GOAL + 1]
+        r_x, r_y, s = X[e, i, R], X[e, i, R + 1], X[e, i, S]
+        progress = s - out[TRACKING_ERROR, e, i]
+        track_err = np.sqrt((X[e, i, G] - r_x) ** 2 + (X[e, i, G + 1] - r_y) ** 2)
+        neighbour_sum, degree = 0.0, 0
+        for m in range(neighbours.shape[1]):  # neighbour list, padded with -1
+            j = neighbours[i, m]
+            if j < 0:
+                break
+            neighbour_sum += X[e, j, S]
+            degree += 1
+        dis = consensus.neighbour_disagreement(s, neighbour_sum, degree)
+        X[e, i, DIS] = dis
+        if s >= 1.0 and not B[e, i, ARRIVED]:
+            dx, dy = r_x - C[e, i, GOAL], r_y - C[e, i, GOAL + 1]
             if dx * dx + dy * dy <= Q[ARRIVAL_R2]:
                 B[e, i, ARRIVED] = True
                 I[e, i, ARRIVAL] = kk
                 any_new = True
-        err = abs(X[e, i, R] - X[e, i, RH]) > Q[ZETA] or abs(X[e, i, R + 1] - X[e, i, RH + 1]) > Q[ZETA + 1]
-        late = B[e, i, IN_ZONE] and B[e, i, KNOWN] and I[e, i, K_A] >= 0 and kk > I[e, i, K_A] + I[e, i, K_ESC]
-        out[COST_ZONE, e, i] = 1.0 if late else 0.0
-        out[COST_ESTIMATION, e, i] = 1.0 if err else 0.0
-        out[COST, e, i] = out[COST_ZONE, e, i] + out[COST_ESTIMATION, e, i]
+        err = abs(r_x - X[e, i, RH]) > zeta_x or abs(r_y - X[e, i, RH + 1]) > zeta_y
+        k_a = I[e, i, K_A]
+        late = B[e, i, IN_ZONE] and B[e, i, KNOWN] and k_a >= 0 and kk > k_a + I[e, i, K_ESC]
+        cost_zone, cost_estimation = 1.0 if late else 0.0, 1.0 if err else 0.0
+        u_x, u_y = X[e, i, U], X[e, i, U + 1]
+        out[COST_ZONE, e, i], out[COST_ESTIMATION, e, i] = cost_zone, cost_estimation
+        out[COST, e, i] = cost_zone + cost_estimation
         out[TRACKING_ERROR, e, i] = track_err
         out[REWARD, e, i] = (
             W[e, W_PROGRESS] * min(progress, W[e, RHO])  # actual progress, capped at rho
             - Q[W_TRACK] * track_err
-            - Q[W_COORD] * abs(X[e, i, DIS])
-            - Q[W_EFFORT] * (X[e, i, U] * X[e, i, U] + X[e, i, U + 1] * X[e, i, U + 1])
+            - Q[W_COORD] * abs(dis)
+            - Q[W_EFFORT] * (u_x * u_x + u_y * u_y)
         )
     finished = False  # the last UAV of the world arrived this step
     if any_new:

@@ -85,17 +85,11 @@ def neighbour_lists(adjacency: np.ndarray) -> np.ndarray:
 
 
 @register_jitable
-def neighbour_disagreement(s, neighbours, i: int) -> float:
-    """``sum_{j in N(i)} (s_i - s_j)`` for agent ``i`` from its neighbour list (a row of
-    :func:`neighbour_lists`), written ``|N(i)| s_i - sum_j s_j``: O(degree), not O(N)."""
-    total, degree = 0.0, 0
-    for m in range(neighbours.shape[1]):
-        j = neighbours[i, m]
-        if j < 0:
-            break
-        total += s[j]
-        degree += 1
-    return s[i] * degree - total
+def neighbour_disagreement(s_i, neighbour_sum, degree):
+    """``sum_{j in N(i)} (s_i - s_j)`` written ``|N(i)| s_i - sum_{j in N(i)} s_j``, from the sum of
+    the neighbours' states over the neighbour list (a row of :func:`neighbour_lists`): O(degree)
+    per agent, not O(N). :func:`disagreement` is the dense form."""
+    return s_i * degree - neighbour_sum
 
 
 @register_jitable

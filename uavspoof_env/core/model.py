@@ -72,12 +72,14 @@ def axis_imu_measurement(v, v_prev, v_I):
 
 
 @register_jitable
-def clip_norm_xy(x, y, bound):
+def clip_norm_xy(x: float, y: float, bound: float):
     """``(x, y)`` scaled into the disk ``||(x, y)|| <= bound``, direction kept (exactly unchanged
-    inside the disk). Scalars or arrays of components."""
+    inside the disk): ``(x, y) * bound / max(||(x, y)||, bound)``. Scalars; :func:`clip_norm` for arrays."""
     n = np.sqrt(x * x + y * y)
-    scale = bound / np.maximum(n, bound)
-    return x * scale, y * scale
+    if n > bound:  # the division only where the bound acts (inside, bound / bound = 1 exactly)
+        scale = bound / n
+        return x * scale, y * scale
+    return x, y
 
 
 def norm(v: np.ndarray, axis: int = -1) -> np.ndarray:
@@ -86,9 +88,11 @@ def norm(v: np.ndarray, axis: int = -1) -> np.ndarray:
 
 
 def clip_norm(v: np.ndarray, bound: float) -> np.ndarray:
-    """Stacks of 2-vectors ``(..., 2)`` scaled into the disk ``||v|| <= bound`` (:func:`clip_norm_xy`)."""
+    """Stacks of 2-vectors ``(..., 2)`` scaled into the disk ``||v|| <= bound``: :func:`clip_norm_xy`
+    elementwise (``bound / max(||v||, bound)`` is exactly 1 inside the disk)."""
     v = np.asarray(v, dtype=float)
-    return np.stack(clip_norm_xy(v[..., 0], v[..., 1], bound), axis=-1)
+    n = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1])
+    return v * (bound / np.maximum(n, bound))[..., None]
 
 
 @register_jitable
