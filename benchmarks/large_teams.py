@@ -5,7 +5,7 @@ graph, and on the ``complete`` graph up to ``--complete-max`` UAVs) to the end: 
 
 Per mission: steps, ``max_steps``, whether every UAV arrived and how many did, the arrival spread
 and mission time (s), how many UAVs entered the spoofer's zone, the escape controller's solves and
-failures, the scenario's ``rho / k_e`` and ``k_s``, where the UAVs that did not arrive ended, the wall time of the mission (split into the env's
+failures, the scenario's ``rho / k_e`` and ``k_s``, where the UAVs that did not arrive ended and which arrived last, the wall time of the mission (split into the env's
 ``step`` and the policy's ``act``), env-steps/s and agent-steps/s, and the time to generate the
 scenario. Writes ``large_teams.json`` and ``.md`` to ``--out`` after every mission, so an
 interruption keeps the finished ones; ``--resume`` skips the missions already in the JSON.
@@ -84,6 +84,12 @@ def fly(num_agents: int, scenario_seed: int, graph: str, policy_name: str = "bil
         }
         for i in np.flatnonzero(arrival < 0)
     ]
+    order = np.argsort(np.where(arrival >= 0, arrival, np.iinfo(np.int64).max), kind="stable")
+    latest = [  # the last three to arrive: how long after the median arrival, and were they spoofed
+        {"uav": int(i), "after_median_s": float((arrival[i] - np.median(arrival)) * cfg.dt), "entered_zone": bool(entered[i])}
+        for i in order[-3:]
+        if arrival[i] >= 0
+    ]
     return {
         "num_agents": num_agents,
         "graph": graph,
@@ -99,6 +105,7 @@ def fly(num_agents: int, scenario_seed: int, graph: str, policy_name: str = "bil
         "final_s_min": float(s_final.min()),
         "uavs_in_zone": int(entered.sum()),
         "not_arrived": missing,
+        "latest_arrivals": latest,
         **{k: stats.get(k) for k in ESC_KEYS},
         "rho": cfg.rho,
         "rho_over_k_e_m": cfg.rho / cfg.k_e,
@@ -133,7 +140,9 @@ def _meta(argv: list[str]) -> dict:
         "numpy": np.__version__,
         "git_commit": commit,
         "uavspoof_env": str(Path(uavspoof_env.__file__).parent),
-        "threads": {v: os.environ.get(v) for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")},
+        "threads": {
+            v: os.environ.get(v) for v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+        },
     }
 
 

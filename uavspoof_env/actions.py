@@ -29,15 +29,13 @@ def validate(actions: np.ndarray, agents: list[str], dim: int) -> None:
     """Raise ``ValueError`` naming the first agent whose action has a wrong shape or a NaN/inf."""
     if actions.shape[-1] != dim:
         raise ValueError(f"action: expected shape ({dim},) per agent, got {actions.shape[-1:]}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        total = actions.sum()
-    if not np.isfinite(total):  # fast path: a NaN or inf anywhere makes the sum non-finite
-        bad = ~np.isfinite(actions).all(axis=-1)
-        if not bad.any():
-            return  # finite values whose sum overflowed
-        idx = np.argwhere(bad)[0]
+    from uavspoof_env.kernel import first_non_finite  # compiled; imported late (the kernel imports this module)
+
+    flat = first_non_finite(actions)
+    if flat >= 0:
+        idx = np.unravel_index(flat, actions.shape)[:-1]
         agent = agents[idx[-1]] + (f" (world {idx[0]})" if len(idx) > 1 else "")
-        raise ValueError(f"{agent}: action must be finite, got {actions[tuple(idx)].tolist()}")
+        raise ValueError(f"{agent}: action must be finite, got {actions[idx].tolist()}")
 
 
 @register_jitable

@@ -111,14 +111,16 @@ def axis_update_estimate(r_prior, v_prior, innov_G, innov_I, k_r, k_v, kappa):
 
 def covariance_from_axes(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     """The 4x4 ``P`` (state order ``[r^x, r^y, v^x, v^y]``) from per-axis entries shaped ``(..., 2)``
-    (x, y): ``blockdiag`` over the axes of ``[[a, b], [b, c]]``."""
+    (x, y): ``blockdiag`` over the axes of ``[[a, b], [b, c]]`` (position ax, velocity ax + 2; the
+    axes never couple)."""
     a, b, c = np.asarray(a), np.asarray(b), np.asarray(c)
-    P = np.zeros(a.shape[:-1] + (4, 4))
-    for ax in (0, 1):  # position ax, velocity ax + 2; no coupling between the axes
-        P[..., ax, ax] = a[..., ax]
-        P[..., ax + 2, ax + 2] = c[..., ax]
-        P[..., ax, ax + 2] = P[..., ax + 2, ax] = b[..., ax]
-    return P
+    P = np.zeros(a.shape[:-1] + (16,))
+    P[..., _P_FLAT] = np.concatenate([a, c, b, b], axis=-1)
+    return P.reshape(a.shape[:-1] + (4, 4))
+
+
+# flat indices of P's entries for [a_x, a_y, c_x, c_y, b_x, b_y, b_x, b_y]: (0,0) (1,1) (2,2) (3,3) (0,2) (1,3) (2,0) (3,1)
+_P_FLAT = np.array([0, 5, 10, 15, 2, 7, 8, 13])
 
 
 def measurement_mask(gps_used: np.ndarray) -> np.ndarray:
