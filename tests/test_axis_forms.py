@@ -34,7 +34,7 @@ def _matrices(noise):
 
 def _P(a, b, c):
     """4x4 covariances from per-axis entries shaped (2, n)."""
-    return estimator.covariance_from_axes(a.T, b.T, c.T)
+    return K.covariance_matrices(np.concatenate([a.T, b.T, c.T], axis=-1))
 
 
 def _random_axis_P(rng, n):

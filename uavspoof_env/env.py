@@ -132,30 +132,34 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
 
     def _infos(self, out: dict) -> dict[str, dict]:
         w = self.world
-        X = w.X[0].copy()  # (N, NX): one copy; each agent's arrays are views of its row
-        x, x_hat, x_gps = X[:, K.R : K.R + 4], X[:, K.RH : K.RH + 4], X[:, K.RG : K.RG + 4]
-        d, u, P = X[:, K.D : K.D + 2], X[:, K.U : K.U + 2], w.P[0]
-        S, s, z = X[:, K.CUSUM].tolist(), X[:, K.S].tolist(), X[:, K.Z].tolist()
+        X = w.X[0, :, : K.D + 2].copy()  # (N, 18): one copy; each agent's arrays are views of its row
+        x, x_hat, x_gps = list(X[:, K.R : K.R + 4]), list(X[:, K.RH : K.RH + 4]), list(X[:, K.RG : K.RG + 4])
+        d, u, P = (
+            list(X[:, K.D : K.D + 2]),
+            list(X[:, K.U : K.U + 2]),
+            list(K.covariance_matrices(w.X[0, :, K.PA : K.PC + 2])),
+        )
+        scalars = w.X[0, :, K.S : K.CUSUM + 1].tolist()  # s, z, S per agent
         flags, counters = w.B[0].tolist(), w.I[0].tolist()
         zero = [0.0] * self.num_agents
         cost, cz, ce = ((out[key][0].tolist() if out else zero) for key in ("cost", "cost_zone", "cost_estimation"))
         infos = {}
         for i, agent in enumerate(self.possible_agents):
-            b, c = flags[i], counters[i]
+            b, c, (s_i, z_i, S_i) = flags[i], counters[i], scalars[i]
             infos[agent] = {
                 "x": x[i],
                 "x_hat": x_hat[i],
                 "x_hat_gps": x_gps[i],
                 "P": P[i],
-                "S": S[i],
+                "S": S_i,
                 "alarm": b[K.ALARM],
                 "gps_trusted": b[K.TRUSTED],
                 "in_zone": b[K.IN_ZONE],
                 "d": d[i],
                 "k_a": c[K.K_A],
                 "k_esc": c[K.K_ESC],
-                "s": s[i],
-                "z": z[i],
+                "s": s_i,
+                "z": z_i,
                 "u": u[i],
                 "arrived": b[K.ARRIVED],
                 "arrival_step": c[K.ARRIVAL],

@@ -308,6 +308,12 @@ def standard_normal(rng, out):
         flat[j] = rng.standard_normal()
 
 
+@_compiled
+def covariance_matrices(abc):
+    """:func:`uavspoof_env.core.estimator.covariance_from_axes`, compiled: ``(n, 6) -> (n, 4, 4)``."""
+    return estimator.covariance_from_axes(abc)
+
+
 def first_non_finite(a: np.ndarray) -> int:
     """Flat index of the first non-finite entry of ``a``, or -1."""
     return int(_first_non_finite(a.reshape(-1)))

@@ -184,7 +184,7 @@ class World:
     @property
     def P(self) -> np.ndarray:
         """``P_k`` as ``(E, N, 4, 4)`` in the state order ``[r^x, r^y, v^x, v^y]``."""
-        return estimator.covariance_from_axes(self.Pa, self.Pb, self.Pc)
+        return K.covariance_matrices(self.X[..., K.PA : K.PC + 2].reshape(-1, 6)).reshape(self.E, self.N, 4, 4)
 
     # reset / step --------------------------------------------------------------------------------
     def seed(self, seed: int | None) -> None:

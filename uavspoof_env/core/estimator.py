@@ -109,18 +109,19 @@ def axis_update_estimate(r_prior, v_prior, innov_G, innov_I, k_r, k_v, kappa):
     return r_prior + k_r * innov_G, v_prior + k_v * innov_G + kappa * innov_I
 
 
-def covariance_from_axes(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """The 4x4 ``P`` (state order ``[r^x, r^y, v^x, v^y]``) from per-axis entries shaped ``(..., 2)``
-    (x, y): ``blockdiag`` over the axes of ``[[a, b], [b, c]]`` (position ax, velocity ax + 2; the
-    axes never couple)."""
-    a, b, c = np.asarray(a), np.asarray(b), np.asarray(c)
-    P = np.zeros(a.shape[:-1] + (16,))
-    P[..., _P_FLAT] = np.concatenate([a, c, b, b], axis=-1)
-    return P.reshape(a.shape[:-1] + (4, 4))
-
-
-# flat indices of P's entries for [a_x, a_y, c_x, c_y, b_x, b_y, b_x, b_y]: (0,0) (1,1) (2,2) (3,3) (0,2) (1,3) (2,0) (3,1)
-_P_FLAT = np.array([0, 5, 10, 15, 2, 7, 8, 13])
+@register_jitable
+def covariance_from_axes(abc):
+    """The 4x4 ``P`` (state order ``[r^x, r^y, v^x, v^y]``) of each row of per-axis entries
+    ``abc = [a_x, a_y, b_x, b_y, c_x, c_y]``, shape ``(n, 6)`` -> ``(n, 4, 4)``: ``blockdiag`` over
+    the axes of ``[[a, b], [b, c]]`` (position ax, velocity ax + 2; the axes never couple).
+    :func:`uavspoof_env.kernel.covariance_matrices` is the compiled call."""
+    P = np.zeros((abc.shape[0], 4, 4))
+    for j in range(abc.shape[0]):
+        for ax in range(2):
+            P[j, ax, ax] = abc[j, ax]
+            P[j, ax + 2, ax + 2] = abc[j, 4 + ax]
+            P[j, ax, ax + 2] = P[j, ax + 2, ax] = abc[j, 2 + ax]
+    return P
 
 
 def measurement_mask(gps_used: np.ndarray) -> np.ndarray:
