@@ -1,0 +1,80 @@
+"""Where a vector-env step spends its time: the Gymnasium ``VectorEnv`` step, ``World.step``, the
+compiled kernel alone (physics, reward and observations), the observation writer alone, and the
+noise draw (compiled and numpy), at each ``--worlds`` count. Minimum over repeats of the mean of a
+block of steps (the machine is shared). Writes ``results/kernel_profile.json`` and ``.md``.
+
+    python benchmarks/kernel_profile.py [--worlds 1 1024 8192]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path(__file__).parent / "results"
+
+
+def _best(fn, steps: int, repeats: int = 7) -> float:
+    """Microseconds per call: the best of ``repeats`` blocks of ``steps`` calls."""
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for i in range(steps):
+            fn(i)
+        best = min(best, (time.perf_counter() - t0) / steps * 1e6)
+    return best
+
+
+def profile(n_worlds: int) -> dict[str, float]:
+    from uavspoof_env import kernel as K
+    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+
+    vec = UAVSpoofVectorEnv(n_worlds=n_worlds, seed=0)
+    vec.reset(seed=0)
+    acts = np.random.default_rng(0).uniform(-1, 1, (8, vec.num_envs, 3)).astype(np.float32)
+    for i in range(3):
+        vec.step(acts[i])
+    w = vec.batch.world
+    a = acts[0].reshape(n_worlds, w.N, 3).astype(np.float64)
+    E, N = w.E, w.N
+    out, truncated = np.empty((len(K.OUTCOME_KEYS), E, N)), np.empty(E, dtype=bool)
+    obs = np.empty((E, N, w.obs_dim), dtype=np.float32)
+    state = (w.X, w.B, w.I, w.k, w.terminated, w.C, w.W, w.max_steps, w.Q, w.K_gps, w.neighbours)
+    steps = max(5, 20_000 // (n_worlds * N))
+    rows = {
+        "Gymnasium VectorEnv.step": _best(lambda i: vec.step(acts[i % 8]), steps),
+        "World.step": _best(lambda i: w.step(a), steps),
+        "kernel: step_worlds (physics, reward, observations)": _best(
+            lambda i: K.step_worlds(0, E, a, w._noise, *state, out, truncated, obs), steps
+        ),
+        "kernel: write_observations alone": _best(
+            lambda i: K.write_observations(0, E, w.X, w.B, w.I, w.k, w.C, w.W, w.Q, w.neighbours, obs), steps
+        ),
+        "noise, compiled draw (8 normals per UAV)": _best(lambda i: K.standard_normal(w.rng, w._noise), steps),
+        "noise, numpy draw": _best(lambda i: w.rng.standard_normal(out=w._noise), steps),
+    }
+    return {k: round(v, 2) for k, v in rows.items()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--worlds", type=int, nargs="+", default=[1, 1024, 8192])
+    args = ap.parse_args()
+    res = {str(n): profile(n) for n in args.worlds}
+    names = list(next(iter(res.values())))
+    head = "| stage | " + " | ".join(f"{n} worlds (µs)" for n in res) + " |"
+    rows = [head, "|---" * (len(res) + 1) + "|"]
+    rows += ["| " + name + " | " + " | ".join(f"{res[n][name]:,.1f}" for n in res) + " |" for name in names]
+    meta = {"command": "python benchmarks/kernel_profile.py --worlds " + " ".join(map(str, args.worlds)), "agents": 3}
+    OUT.mkdir(exist_ok=True)
+    (OUT / "kernel_profile.json").write_text(json.dumps({"meta": meta, "results": res}, indent=2))
+    (OUT / "kernel_profile.md").write_text("\n".join(rows) + "\n")
+    print("\n".join(rows))
+
+
+if __name__ == "__main__":
+    main()
