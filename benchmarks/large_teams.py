@@ -180,6 +180,16 @@ def write(runs: list[dict], meta: dict, out: Path) -> None:
         )
     done = [r for r in runs if r["all_arrived"]]
     lines += ["", f"{len(done)} of {len(runs)} missions: every UAV arrived."]
+    missed = [r for r in runs if r.get("not_arrived")]
+    if missed:
+        lines += ["", "UAVs that did not arrive (arrival radius 5 m), where they ended:", ""]
+        for r in missed:
+            where = "; ".join(
+                f"UAV {m['uav']}: s = {m['final_s']:.3f}, {m['distance_to_goal_m']:.1f} m from its goal, "
+                + ("spoofed" if m["entered_zone"] else "never in the zone")
+                for m in r["not_arrived"]
+            )
+            lines.append(f"- N = {r['num_agents']}, {r['graph']}, scenario seed {r['scenario_seed']}: {where}")
     (out / "large_teams.md").write_text("\n".join(lines) + "\n")
 
 

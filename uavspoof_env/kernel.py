@@ -255,7 +255,9 @@ def write_observations(e0, e1, X, B, I, k, C, W, Q, neighbours, obs):
             for j in range(8):  # x_hat, x_hat_gps: [r^x, r^y, v^x, v^y]
                 obs[e, i, j] = X[e, i, (RH, RH + 1, VH, VH + 1, RG, RG + 1, VG, VG + 1)[j]]
             obs[e, i, 8], obs[e, i, 9] = X[e, i, G], X[e, i, G + 1]
-            vel = X[e, i, Z] / dt  # target velocity g_i'(s_i) z_{i,k-1} / dt (SPEC decision 2)
+            # target velocity g_i'(s_i) z_{i,k-1} / dt (SPEC decision 2); 0 once s_i = 1, where the
+            # target stops at the goal (s is clipped), or a PD that follows it overshoots the goal
+            vel = X[e, i, Z] / dt if X[e, i, S] < 1.0 else 0.0
             obs[e, i, 10] = bezier.horner_derivative(_coefs(C, e, i, COEF_X), X[e, i, S]) * vel
             obs[e, i, 11] = bezier.horner_derivative(_coefs(C, e, i, COEF_Y), X[e, i, S]) * vel
             obs[e, i, 12], obs[e, i, 13] = C[e, i, GOAL], C[e, i, GOAL + 1]

@@ -17,7 +17,7 @@ FIELDS: tuple[tuple[str, int | str, str], ...] = (
     ("x_hat", 4, "on-board estimate [r^x, r^y, v^x, v^y] (m, m/s), never the true state"),
     ("x_hat_gps", 4, "estimate that always fuses GPS (the paper's Est. 1): what a GPS-trusting UAV believes"),
     ("target", 2, "virtual target g_i(s_i) (m)"),
-    ("target_velocity", 2, "g_i'(s_i) z_{i,k-1} / dt (m/s)"),
+    ("target_velocity", 2, "g_i'(s_i) z_{i,k-1} / dt (m/s); 0 once s_i = 1 (the target stops at the goal)"),
     ("goal", 2, "end of the path g_i(1) (m)"),
     ("s", 1, "own coordination state s_i"),
     ("z_prev", 1, "last coordination input z_{i,k-1}"),
