@@ -127,3 +127,42 @@ def test_import_compiles_nothing_and_a_new_process_loads_the_kernel_from_the_cac
         int, subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True).stdout.split()
     )
     assert hits == 1 and misses == 0
+
+
+def test_every_observation_field_is_where_the_layout_says():
+    """The kernel writes the observation at fixed offsets; check each field of
+    :data:`observation.FIELDS` against the world's state after detections in the zone."""
+    from uavspoof_env.core import bezier
+
+    env = uav_spoof_v0.parallel_env(attacker=(5.0, 5.0), r_effect=40.0, graph="line")
+    env.reset(seed=4)
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        obs, *_ = env.step({a: rng.uniform(-1, 1, 3) for a in env.agents})
+    w, c = env.world, env.config
+    lay = layout(3, c.max_degree)
+    assert w.k_a[0].max() >= 0 and w.attacker_known[0].any()  # detections happened, the zone is known
+    f32 = lambda v: np.asarray(v, dtype=np.float32)  # noqa: E731
+    for i, agent in enumerate(env.possible_agents):
+        o = obs[agent]
+        get = lambda name, o=o: o[lay[name]]  # noqa: E731
+        np.testing.assert_array_equal(get("x_hat"), f32(w.x_hat[0, i]))
+        np.testing.assert_array_equal(get("x_hat_gps"), f32(w.x_hat_gps[0, i]))
+        np.testing.assert_array_equal(get("target"), f32(w.g[0, i]))
+        g_dot = bezier.derivative(w.ctrl[0, i], w.s[0, i]) * w.z[0, i] / c.dt
+        np.testing.assert_allclose(get("target_velocity"), g_dot, rtol=1e-5, atol=1e-6)
+        np.testing.assert_array_equal(get("goal"), f32(w.ctrl[0, i, 3]))
+        assert get("s")[0] == f32(w.s[0, i]) and get("z_prev")[0] == f32(w.z[0, i])
+        assert get("disagreement")[0] == f32(w.disagreement[0, i])
+        np.testing.assert_array_equal(get("d_hat"), f32(w.d_hat[0, i]))
+        assert get("S")[0] == f32(w.S[0, i]) and get("alarm")[0] == float(w.alarm[0, i])
+        np.testing.assert_array_equal(get("P"), f32(w.P[0, i][np.triu_indices(4)]))
+        detected = w.k_a[0, i] >= 0
+        assert get("time_since_detection")[0] == (f32((w.k[0] - w.k_a[0, i]) * c.dt) if detected else -1.0)
+        assert get("escape_time")[0] == (f32(w.k_esc[0, i] * c.dt) if detected else -1.0)
+        known = bool(w.attacker_known[0, i])
+        assert get("attacker_known")[0] == float(known)
+        np.testing.assert_array_equal(get("attacker"), f32(c.attacker) if known else [0.0, 0.0])
+        assert get("r_effect")[0] == (f32(c.r_effect) if known else 0.0)
+        assert get("time")[0] == f32(w.k[0] * c.dt)
+    assert lay["time"].stop == env.observation_space("uav_0").shape[0]

@@ -87,7 +87,7 @@ class World:
         self._obs: np.ndarray | None = None
         self.num_threads = min(int(num_threads), E)
         self._chunks = np.linspace(0, E, self.num_threads + 1).astype(int)
-        self._pool = ThreadPoolExecutor(self.num_threads, thread_name_prefix="uavspoof") if self.num_threads > 1 else None
+        self._pool = ThreadPoolExecutor(self.num_threads - 1, thread_name_prefix="uavspoof") if self.num_threads > 1 else None
         self.B[..., K.TRUSTED] = True
         self.set_mission(c)
 
@@ -246,8 +246,9 @@ class World:
         if self._pool is None:
             K.step_worlds(0, E, *args)
         else:
-            bounds = self._chunks
-            jobs = [self._pool.submit(K.step_worlds, bounds[t], bounds[t + 1], *args) for t in range(self.num_threads)]
+            bounds = self._chunks  # the calling thread steps the first chunk, the pool the others
+            jobs = [self._pool.submit(K.step_worlds, bounds[t], bounds[t + 1], *args) for t in range(1, self.num_threads)]
+            K.step_worlds(bounds[0], bounds[1], *args)
             for job in jobs:
                 job.result()
         self._obs = obs

@@ -1,0 +1,87 @@
+"""Serial against threaded stepping of the Gymnasium ``VectorEnv``, with the machine idle and with
+another process holding a core (a busy loop), in alternating rounds in one process. The threaded
+step splits the worlds into ``num_threads`` chunks on a thread pool (the compiled kernel runs
+without the GIL); a threading layer that spins, as OpenMP's does, collapses when a core is taken.
+Reports world-steps/s, medians of rounds, and the threaded/serial ratio per condition. Writes
+``results/threads.json`` and ``.md``.
+
+    python benchmarks/threads.py [--worlds 1024 8192] [--threads 2] [--seconds 1] [--rounds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+OUT = Path(__file__).parent / "results"
+
+
+def rate(vec, acts, seconds: float) -> float:
+    """World-steps per second of ``vec`` over about ``seconds``."""
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        vec.step(acts[n % len(acts)])
+        n += 1
+    return n * vec.batch.n_worlds / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--worlds", type=int, nargs="+", default=[1024, 8192])
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--seconds", type=float, default=1.0)
+    ap.add_argument("--rounds", type=int, default=3)
+    args = ap.parse_args()
+    envs = {}
+    for n in args.worlds:
+        for t in (1, args.threads):
+            vec = UAVSpoofVectorEnv(n_worlds=n, seed=0, num_threads=t)
+            vec.reset(seed=0)
+            acts = np.random.default_rng(0).uniform(-1, 1, (8, vec.num_envs, 3)).astype(np.float32)
+            for i in range(3):
+                vec.step(acts[i])
+            envs[(n, t)] = (vec, acts)
+    runs: dict[str, list[float]] = {}
+    for r in range(args.rounds):
+        for busy in (False, True):
+            hog = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if busy else None
+            try:
+                time.sleep(0.2 if busy else 0.0)
+                keys = list(envs) if r % 2 == 0 else list(envs)[::-1]
+                for n, t in keys:
+                    vec, acts = envs[(n, t)]
+                    runs.setdefault(f"{n}/{t}/{'busy' if busy else 'idle'}", []).append(rate(vec, acts, args.seconds))
+            finally:
+                if hog is not None:
+                    hog.kill()
+                    hog.wait()
+        print(f"round {r} done", flush=True)
+    rows = [
+        f"| worlds | condition | serial (world-steps/s) | {args.threads} threads (world-steps/s) | threaded / serial |",
+        "|---|---|---|---|---|",
+    ]
+    res = {}
+    for n in args.worlds:
+        for cond in ("idle", "busy"):
+            s, p = np.array(runs[f"{n}/1/{cond}"]), np.array(runs[f"{n}/{args.threads}/{cond}"])
+            ratio = float(np.median(p / s))
+            res[f"{n}/{cond}"] = {"serial": s.tolist(), "threaded": p.tolist(), "ratio_median": ratio}
+            label = "idle" if cond == "idle" else "another process busy-loops on a core"
+            rows.append(f"| {n} | {label} | {np.median(s):,.0f} | {np.median(p):,.0f} | {ratio:.2f}x |")
+    meta = {"command": "python benchmarks/threads.py " + " ".join(sys.argv[1:]), "threads": args.threads, "rounds": args.rounds}
+    OUT.mkdir(exist_ok=True)
+    (OUT / "threads.json").write_text(json.dumps({"meta": meta, "results": res}, indent=2))
+    (OUT / "threads.md").write_text("\n".join(rows) + "\n")
+    print("\n".join(rows))
+
+
+if __name__ == "__main__":
+    main()
