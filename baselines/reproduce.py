@@ -2,7 +2,10 @@
 
 Runs ``bilevel``, ``pd_only`` and ``pd_detect`` on the ``paper`` preset for ``r_effect`` in
 {15, 30, 50, 60, 70} and ``--seeds`` seeds, in parallel processes, appending each finished episode
-to ``DIR/episodes.jsonl`` (a rerun skips what is there, so an interruption loses nothing). Then
+to ``DIR/episodes.jsonl`` (a rerun skips what is there, so an interruption loses nothing). The
+scripted PD policies fly all seeds of a case at once in one batched world with a generator per
+world (:func:`baselines.rollout.run_episodes_batched`: the same episodes as one at a time); the
+bi-level policy, whose escape controller keeps state per UAV, flies one episode per task. Then
 writes the figures (PNG), ``metrics.json`` and ``metrics.md``.
 """
 
@@ -30,6 +33,35 @@ def _episode(task: dict) -> dict:
     res.update({k: task[k] for k in ("key", "policy", "scenario")})
     res["r_effect"] = env.config.r_effect
     return res
+
+
+BATCHED = ("pd_only", "pd_detect")  # stateless per UAV: all seeds of a case in one batched world
+
+
+def _batch(task: dict) -> list[dict]:
+    import baselines
+    from baselines.rollout import run_episodes_batched
+    from uavspoof_env import uav_spoof_v0
+
+    env = uav_spoof_v0.parallel_env(scenario=task["scenario"], **task.get("overrides", {}))
+    policy = baselines.make_policy(task["policy"], env)
+    records = run_episodes_batched(env, policy, [t["seed"] for t in task["episodes"]])
+    for rec, t in zip(records, task["episodes"]):
+        rec.update({k: t[k] for k in ("key", "policy", "scenario")})
+        rec["r_effect"] = env.config.r_effect
+    return records
+
+
+def _batched_tasks(tasks: list[dict]) -> list[dict]:
+    """Group the scripted policies' episodes by case (policy, scenario, settings)."""
+    groups: dict[str, dict] = {}
+    for t in tasks:
+        key = json.dumps([t["policy"], t["scenario"], t.get("overrides", {})], sort_keys=True)
+        g = groups.setdefault(
+            key, {k: t[k] for k in ("policy", "scenario")} | {"overrides": t.get("overrides", {}), "episodes": []}
+        )
+        g["episodes"].append(t)
+    return list(groups.values())
 
 
 def _tasks(seeds: int) -> list[dict]:
@@ -93,16 +125,22 @@ def main(args) -> int:
     fig_tasks = _figure_tasks()
     traces = {}
     t0 = time.perf_counter()
+    single = [t for t in tasks if t["policy"] not in BATCHED]
+    batches = _batched_tasks([t for t in tasks if t["policy"] in BATCHED])
     with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool, log.open("a") as fh:
-        futures = [pool.submit(_episode, t) for t in fig_tasks + tasks]
-        for fut in tqdm(as_completed(futures), total=len(futures), desc="episodes", unit="ep"):
-            res = fut.result()
-            if "trace" in res:
-                traces[res["key"]] = res
-            else:
-                done[res["key"]] = res
-                fh.write(json.dumps(res) + "\n")
-                fh.flush()
+        futures = {pool.submit(_batch, b): len(b["episodes"]) for b in batches}  # the long bilevel tasks after these
+        futures |= {pool.submit(_episode, t): 1 for t in fig_tasks + single}
+        with tqdm(total=sum(futures.values()), desc="episodes", unit="ep") as bar:
+            for fut in as_completed(futures):
+                res = fut.result()
+                for rec in res if isinstance(res, list) else [res]:
+                    if "trace" in rec:
+                        traces[rec["key"]] = rec
+                    else:
+                        done[rec["key"]] = rec
+                        fh.write(json.dumps(rec) + "\n")
+                        fh.flush()
+                bar.update(futures[fut])
     wall = time.perf_counter() - t0
     from baselines import figures
 

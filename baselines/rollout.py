@@ -31,16 +31,27 @@ def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
         for i, a in enumerate(agents):
             cost_zone[i] += infos[a]["cost_zone"]
             cost_est[i] += infos[a]["cost_estimation"]
-            effort[i] += float(np.dot(infos[a]["u"], infos[a]["u"])) * env.config.dt
+            u = infos[a]["u"]
+            effort[i] += (u[0] * u[0] + u[1] * u[1]) * env.config.dt
         for k in TRACE_KEYS:
             rec[k].append([infos[a][k] for a in agents])
         rec["d_hat"].append(env.world.d_hat[0].copy())  # (N, 2)
     wall = time.perf_counter() - t0
     arr = {k: np.asarray(v) for k, v in rec.items()}
-    dt = env.config.dt
     arrival = np.array([infos[a]["arrival_step"] for a in agents])
+    out = _record(
+        seed, steps, arrival, cost_zone, cost_est, effort, wall, arr, env.config.dt, getattr(policy, "estimate", "x_hat")
+    )
+    out["policy_stats"] = policy.stats()
+    if trace:
+        out["trace"] = arr
+    return out
+
+
+def _record(seed, steps, arrival, cost_zone, cost_est, effort, wall, trace, dt, estimate) -> dict:
+    """One episode's metrics from its per-step trace (``trace[key]`` shaped ``(steps, N, ...)``)."""
     all_arrived = bool((arrival >= 0).all())
-    out = {
+    return {
         "seed": seed,
         "steps": steps,
         "terminated": all_arrived,
@@ -51,14 +62,65 @@ def run_episode(env, policy, seed: int, trace: bool = False) -> dict:
         "cost_estimation_steps": cost_est.tolist(),
         "control_effort": effort.tolist(),
         "wall_s": wall,
-        "attacked": [
-            attack_metrics(arr, i, getattr(policy, "estimate", "x_hat")) for i in range(n) if arr["in_zone"][:, i].any()
-        ],
-        "policy_stats": policy.stats(),
+        "attacked": [attack_metrics(trace, i, estimate) for i in range(len(arrival)) if trace["in_zone"][:, i].any()],
     }
-    if trace:
-        out["trace"] = arr
-    return out
+
+
+BATCH_TRACE = {  # trace key: the world's (E, N, ...) attribute it is read from
+    "x": "x",
+    "x_hat": "x_hat",
+    "x_hat_gps": "x_hat_gps",
+    "alarm": "alarm",
+    "in_zone": "in_zone",
+    "gps_trusted": "gps_trusted",
+    "k_a": "k_a",
+    "k_esc": "k_esc",
+}
+
+
+def run_episodes_batched(env, policy, seeds: list[int]) -> list[dict]:
+    """Fly one episode per seed at once, one world per seed in a batched world with a generator
+    per world, and return the same records as :func:`run_episode` for each seed (the episode of
+    world ``e`` is exactly that of a one-env world seeded with ``seeds[e]``; ``wall_s`` is the
+    batch's wall time shared out). ``policy`` must be stateless per UAV (the scripted PD policies):
+    it acts on all worlds' UAVs as one stack of rows."""
+    from uavspoof_env.world import World
+
+    c = env.config
+    E, N = len(seeds), c.num_agents
+    world = World(c, num_envs=E)
+    world.seed(list(seeds))
+    world.reset()
+    policy.reset(None)
+    rec = {k: [] for k in BATCH_TRACE}
+    cost_zone, cost_est, effort = np.zeros((E, N)), np.zeros((E, N)), np.zeros((E, N))
+    steps = np.zeros(E, dtype=np.int64)
+    active = np.ones(E, dtype=bool)
+    t0 = time.perf_counter()
+    while active.any():
+        obs = world.observations().reshape(E * N, -1).astype(float)
+        out = world.step(policy.act_array(obs).astype(np.float32).reshape(E, N, -1))  # float32, as Policy.act
+        u = world.u
+        cost_zone[active] += out["cost_zone"][active]
+        cost_est[active] += out["cost_estimation"][active]
+        effort[active] += (u[active, :, 0] * u[active, :, 0] + u[active, :, 1] * u[active, :, 1]) * c.dt
+        steps[active] += 1
+        for k, attr in BATCH_TRACE.items():
+            rec[k].append(np.asarray(getattr(world, attr)).copy())
+        active &= ~(out["terminated"] | out["truncated"])
+    wall = (time.perf_counter() - t0) / E
+    arr = {k: np.asarray(v) for k, v in rec.items()}  # (steps, E, N, ...)
+    records = []
+    for e, seed in enumerate(seeds):
+        n = int(steps[e])
+        trace = {k: v[:n, e] for k, v in arr.items()}
+        records.append(
+            _record(
+                seed, n, world.arrival_step[e].copy(), cost_zone[e], cost_est[e], effort[e], wall, trace, c.dt, policy.estimate
+            )
+        )
+        records[-1]["policy_stats"] = policy.stats()
+    return records
 
 
 def attack_metrics(tr: dict, i: int, estimate: str = "x_hat") -> dict:

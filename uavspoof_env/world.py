@@ -73,6 +73,8 @@ class World:
         self.K_gps = self._gps_gain_table()
         self.Q = self._parameters()
         self.rng = np.random.default_rng()
+        self.rngs: list[np.random.Generator] | None = None  # one generator per env (seed a sequence)
+        self._all = np.arange(E)
         # state (kernel layout), mission data
         self.X = np.zeros((E, N, K.NX))
         self.B = np.zeros((E, N, K.NB), dtype=bool)
@@ -187,8 +189,27 @@ class World:
         return K.covariance_matrices(self.X[..., K.PA : K.PC + 2].reshape(-1, 6)).reshape(self.E, self.N, 4, 4)
 
     # reset / step --------------------------------------------------------------------------------
-    def seed(self, seed: int | None) -> None:
-        self.rng = np.random.default_rng(seed)
+    def seed(self, seed) -> None:
+        """One generator for all envs (``seed`` an int or None), or one per env (``seed`` a sequence
+        of ``num_envs`` seeds): then env ``e`` flies exactly the episode of a one-env world seeded
+        with ``seed[e]``, which batched evaluation uses."""
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            if len(seed) != self.E:
+                raise ValueError(f"seed: expected one seed per env ({self.E}), got {len(seed)}")
+            self.rngs = [np.random.default_rng(s) for s in seed]
+            self.rng = self.rngs[0]
+        else:
+            self.rngs = None
+            self.rng = np.random.default_rng(seed)
+
+    def _normals(self, out: np.ndarray, ids: np.ndarray) -> None:
+        """Standard normals for the envs ``ids`` into ``out`` (``(len(ids), N, m)``), from each env's
+        own generator when there is one per env."""
+        if self.rngs is None:
+            self.rng.standard_normal(out=out)
+        else:
+            for j, e in enumerate(ids):
+                self.rngs[e].standard_normal(out=out[j])
 
     def reset(self, env_ids=slice(None)) -> None:
         """Put the envs ``env_ids`` at the start of their mission: UAVs at rest on ``P^(0)``,
@@ -198,7 +219,9 @@ class World:
         envs' autoreset) rewrites their rows in the current one."""
         ids = np.arange(self.E)[env_ids]
         start = self.ctrl[ids, :, 0]  # (n, N, 2)
-        e = self.rng.standard_normal((len(ids), self.N, 4)) * self.P0_scale
+        e = np.empty((len(ids), self.N, 4))
+        self._normals(e, ids)
+        e *= self.P0_scale
         X = np.zeros((len(ids), self.N, K.NX))
         X[..., K.R : K.R + 2] = X[..., K.G : K.G + 2] = start  # g_i(0)
         X[..., K.RH : K.RH + 2] = X[..., K.RG : K.RG + 2] = start + e[..., :2]
@@ -234,10 +257,10 @@ class World:
         E, N = self.E, self.N
         if a.ndim != 3 or a.shape[:2] != (E, N) or a.shape[2] != (2 if self.config.coordination == "env" else 3):
             raise ValueError(f"actions: expected shape ({E}, {N}, action_dim), got {a.shape}")
-        if self._noise.size >= COMPILED_NOISE_MIN:  # one stream either way: rng.standard_normal((E, N, 8))
+        if self._noise.size >= COMPILED_NOISE_MIN and self.rngs is None:  # one stream either way
             K.standard_normal(self.rng, self._noise)
         else:
-            self.rng.standard_normal(out=self._noise)
+            self._normals(self._noise, self._all)
         out = np.empty((len(K.OUTCOME_KEYS), E, N))
         truncated = np.empty(E, dtype=bool)
         obs = np.empty((E, N, self.obs_dim), dtype=np.float32)
