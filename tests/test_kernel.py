@@ -166,3 +166,19 @@ def test_every_observation_field_is_where_the_layout_says():
         assert get("r_effect")[0] == (f32(c.r_effect) if known else 0.0)
         assert get("time")[0] == f32(w.k[0] * c.dt)
     assert lay["time"].stop == env.observation_space("uav_0").shape[0]
+
+
+def test_observations_and_rewards_a_caller_holds_are_never_written_again():
+    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+
+    vec = UAVSpoofVectorEnv(n_worlds=4, seed=0, max_steps=7)
+    obs0, _ = vec.reset(seed=0)
+    held = [(obs0, obs0.copy())]
+    rng = np.random.default_rng(1)
+    for k in range(20):  # with autoresets (max_steps 7) and buffer reuse
+        obs, rew, *_ = vec.step(rng.uniform(-1, 1, (vec.num_envs, 3)))
+        if k % 3 == 0:
+            held.append((obs, obs.copy()))
+            held.append((rew, rew.copy()))
+    for got, want in held:
+        np.testing.assert_array_equal(got, want)

@@ -18,6 +18,7 @@ entries ``(a, b, c)`` (see :mod:`uavspoof_env.core.estimator`), each ``(E, N, 2)
 from __future__ import annotations
 
 import os
+import sys
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -30,6 +31,19 @@ from uavspoof_env.observation import obs_dim
 
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
+
+
+def _recycled(pool: list[np.ndarray], shape: tuple, dtype) -> np.ndarray:
+    """A buffer for a step's outputs: one of ``pool`` that nothing outside the pool refers to any
+    more (no array, view or row of it is alive), else a new one. Reuse avoids the page faults of
+    fresh large allocations, and a buffer a caller still holds is never written again."""
+    for buf in pool:
+        if sys.getrefcount(buf) == 3:  # the pool, the loop variable and getrefcount's argument
+            return buf
+    buf = np.empty(shape, dtype=dtype)
+    if len(pool) < 4:
+        pool.append(buf)
+    return buf
 
 
 def _field(offset: int, width: int = 2, array: str = "X"):
@@ -87,6 +101,8 @@ class World:
         self.ctrl = np.zeros((E, N, 4, 2))
         self._noise = np.empty((E, N, 8))
         self._obs: np.ndarray | None = None
+        self._obs_pool: list[np.ndarray] = []  # step buffers, reused once nothing else refers to them
+        self._out_pool: list[np.ndarray] = []
         self.num_threads = min(int(num_threads), E)
         self._chunks = np.linspace(0, E, self.num_threads + 1).astype(int)
         self._pool = ThreadPoolExecutor(self.num_threads - 1, thread_name_prefix="uavspoof") if self.num_threads > 1 else None
@@ -261,9 +277,9 @@ class World:
             K.standard_normal(self.rng, self._noise)
         else:
             self._normals(self._noise, self._all)
-        out = np.empty((len(K.OUTCOME_KEYS), E, N))
+        out = _recycled(self._out_pool, (len(K.OUTCOME_KEYS), E, N), np.float64)
         truncated = np.empty(E, dtype=bool)
-        obs = np.empty((E, N, self.obs_dim), dtype=np.float32)
+        obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
         args = (a, self._noise, self.X, self.B, self.I, self.k, self.terminated, self.C, self.W, self.max_steps, self.Q)
         args += (self.K_gps, self.neighbours, out, truncated, obs)
         if self._pool is None:
