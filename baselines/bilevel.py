@@ -8,9 +8,10 @@ Safety-critical level, per UAV, switched by the detector's alarm:
   attacker's zone is known its reference walks around the zone (:mod:`baselines.avoid`, SPEC
   decision 7), so the UAV does not re-enter it;
 - escape controller (ESC, :mod:`baselines.esc`) while the alarm is up and the attacker is known:
-  Program mpc04 with horizon ``N = k_esc + 50`` and the deadline ``k_a + k_esc`` fixed in absolute
-  time, re-solved every step, warm-started. A failed solve never raises: the UAV accelerates
-  straight away from the attacker for that step and the failure is counted.
+  Program mpc04 with horizon ``N = k_esc + 50`` (any length: 40 blocked stages, built once per
+  process) and the deadline ``k_a + k_esc`` fixed in absolute time, re-solved every step,
+  warm-started, by FATROP (``solver="ipopt"`` for the reference). A failed solve never raises: the
+  UAV accelerates straight away from the attacker for that step and the failure is counted.
 """
 
 from __future__ import annotations
@@ -32,7 +33,9 @@ class BiLevel(CoordinatedPD):
         env,
         weights: ESCWeights = ESCWeights(),  # noqa: B008  (frozen dataclass)
         horizon_extra: int = 50,
-        ipopt_options: dict | None = None,
+        solver: str = "fatrop",
+        stages: int = 40,
+        solver_options: dict | None = None,
         avoid_margin: float = 20.0,
         **kw,
     ):
@@ -40,7 +43,8 @@ class BiLevel(CoordinatedPD):
         c = self.config
         m = model.system_matrices(c.dt)
         self.A, self.B = m["A"], m["B"]
-        self.weights, self.horizon_extra, self.ipopt_options = weights, horizon_extra, ipopt_options
+        self.weights, self.horizon_extra = weights, horizon_extra
+        self.esc_settings = {"solver": solver, "stages": stages, "solver_options": solver_options}
         # the robust controller circles the zone outside the radius where the monitor denies GPS
         # (r_effect + known_zone_margin), or its estimate drifts while it circles
         self.avoid_margin = max(avoid_margin, self.config.known_zone_margin + 5.0)
@@ -49,6 +53,7 @@ class BiLevel(CoordinatedPD):
         self._escaping = np.zeros(len(self.agents), dtype=bool)
         self.solve_times: list[float] = []
         self.failures = 0
+        self.fallbacks = 0
         self.solves = 0
 
     def set_mission(self, config) -> None:
@@ -63,13 +68,14 @@ class BiLevel(CoordinatedPD):
         for esc in self._esc.values():
             esc.reset()
         self._escaping[:] = False
-        self.solve_times, self.failures, self.solves = [], 0, 0
+        self.solve_times, self.failures, self.fallbacks, self.solves = [], 0, 0, 0
 
     def stats(self) -> dict:
         t = np.asarray(self.solve_times) * 1e3
         return {
             "esc_solves": self.solves,
             "esc_failures": self.failures,
+            "esc_fallbacks": self.fallbacks,  # solves whose first call failed and Ipopt finished (or failed)
             "esc_solve_ms_median": float(np.median(t)) if t.size else None,
             "esc_solve_ms_p95": float(np.percentile(t, 95)) if t.size else None,
             "esc_solve_ms_max": float(t.max()) if t.size else None,
@@ -77,10 +83,11 @@ class BiLevel(CoordinatedPD):
         }
 
     def _controller(self, i: int, horizon: int) -> EscapeController:
+        """UAV ``i``'s ESC; one built for ``stages`` serves every horizon ``N >= stages``."""
         esc = self._esc.get(i)
-        if esc is None or esc.N != horizon:
+        if esc is None or esc.M != min(self.esc_settings["stages"], horizon):
             c = self.config
-            esc = EscapeController(self.A, self.B, horizon, c.v_max, c.u_max, self.weights, self.ipopt_options)
+            esc = EscapeController(self.A, self.B, horizon, c.v_max, c.u_max, self.weights, **self.esc_settings)
             self._esc[i] = esc
         return esc
 
@@ -110,15 +117,21 @@ class BiLevel(CoordinatedPD):
         steps_left = int(round((self.field(obs, "escape_time")[0] - self.field(obs, "time_since_detection")[0]) / c.dt))
         N = k_esc + self.horizon_extra
         esc = self._controller(i, N)
-        j = np.arange(N + 1)
-        s = np.minimum(self.field(obs, "s")[0] + c.rho * j, 1.0)  # the target moves on at rho (z_hat)
+        # the goal: the virtual target moving on at rho (z_hat) until it reaches the end of its path
+        # (s = 1) and waiting there; computed up to then, the wait repeated
+        s0 = self.field(obs, "s")[0]
+        n_move = min(N, int(np.ceil((1.0 - s0) / c.rho)) + 1)
+        s = np.minimum(s0 + c.rho * np.arange(n_move + 1), 1.0)
         moving = (s < 1.0).astype(float)[:, None]
         goal = np.hstack(
             [bezier.point(self.ctrl_points[i], s), bezier.derivative(self.ctrl_points[i], s) * moving * c.rho / c.dt]
         ).T
+        goal = np.pad(goal, ((0, 0), (0, N - n_move)), mode="edge")
+        j = np.arange(N + 1)
         mask = (j >= steps_left).astype(float)  # deadline k_a + k_esc fixed in absolute time
         res = esc.solve(x_hat, goal, mask, x_a, r_eff)
         self.solves += 1
+        self.fallbacks += res.fallback
         self.solve_times.append(res.solve_time)
         if res.success:
             return res.u

@@ -1,40 +1,80 @@
-"""ESC solve time inside the closed loop, against the same problem as a plain ``casadi.Opti``
-model solved cold.
+"""ESC solve time per solver and formulation, on the same recorded closed-loop problems.
 
 1. Fly the ``paper`` scenario (``r_effect`` 50, seed 0) with the bi-level policy and record every
-   ESC problem it solves (estimate, goal trajectory, deadline mask, attacker, radius) with its wall
-   time: warm-started SX/Ipopt, horizon ``N = k_esc + 50``.
-2. Solve the same recorded problems, in the same process, with a plain ``casadi.Opti`` (MX)
-   formulation of Program mpc04, built once, Ipopt defaults, no warm start.
+   ESC problem it solves (estimate, goal trajectory, deadline mask, attacker, radius), in order.
+2. Replay them, in one process, through every configuration below, in alternating order (forward
+   on even problems, backward on odd ones), twice: **cold** (every problem from the coasting guess,
+   as the first solve of an escape) and **warm** (the sequence, each solve warm-started from the
+   configuration's own previous plan; the first solve of each escape is cold and left out).
+3. Fly the episode itself with the default ESC and with the reference (closed loop).
 
-Writes ``results/esc_speed.json``. ``python benchmarks/esc_speed.py [--opti-solves 60]``
+Configurations: the controller before issue 9 (``baselines/esc.py`` at commit 16883fa, read from
+git: Ipopt on Program mpc04 at every step, a hard speed bound; it times the solver call only);
+Ipopt on the same program in the current code (``stages = N``, the reference: same options, a
+speed bound that equals ``v_max`` unless the estimate is faster); FATROP on it; and both on ``M``
+move-blocked stages (default 40). Reports median / p95 / max wall time of
+``EscapeController.solve`` (everything it does per step), iterations, and the difference of the
+first control from the reference's and from Ipopt's on the same stages.
+
+Writes ``results/esc_speed.json`` and ``results/esc_speed.md``.
+``python benchmarks/esc_speed.py [--r-effect 50] [--seed 0] [--stages 20 40 80]``
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+import os
+import platform
+import subprocess
+import sys
 import time
+import types
 from pathlib import Path
 
-import casadi as ca
 import numpy as np
 
 import baselines
 from baselines import esc as esc_mod
+from baselines.esc import EscapeController
+from baselines.rollout import run_episode
 from uavspoof_env import uav_spoof_v0
 from uavspoof_env.core import model
 
 OUT = Path(__file__).parent / "results"
+REFERENCE = "ipopt, every step"
+BEFORE = "before issue 9: ipopt, every step"
+BEFORE_COMMIT = "16883fa"
 
 
-def record(r_effect: float, seed: int):
+@functools.cache
+def controller_before_issue_9():
+    """``EscapeController`` as it was at ``BEFORE_COMMIT``, from git; None where git has no history."""
+    try:
+        src = subprocess.run(
+            ["git", "show", f"{BEFORE_COMMIT}:baselines/esc.py"],
+            cwd=Path(__file__).parent,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    mod = sys.modules.setdefault("esc_before_issue_9", types.ModuleType("esc_before_issue_9"))  # dataclasses look it up
+    exec(compile(src, "esc_before_issue_9.py", "exec"), mod.__dict__)
+    return mod.EscapeController
+
+
+def record(r_effect: float, seed: int) -> tuple[object, list[dict]]:
+    """The ESC problems of one closed-loop episode, in order; ``start`` marks an escape's first."""
     env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=r_effect)
     pol = baselines.make_policy("bilevel", env)
-    problems = []
+    problems: list[dict] = []
     original = esc_mod.EscapeController.solve
 
     def spy(self, x0, goal, mask, x_a, r):
+        start = self._prev is None
         res = original(self, x0, goal, mask, x_a, r)
         problems.append(
             {
@@ -43,93 +83,181 @@ def record(r_effect: float, seed: int):
                 "mask": np.array(mask),
                 "x_a": np.array(x_a),
                 "r": float(r),
-                "N": self.N,
-                "time": res.solve_time,
-                "success": res.success,
+                "start": start,
             }
         )
         return res
 
     esc_mod.EscapeController.solve = spy
     try:
-        obs, _ = env.reset(seed=seed)
-        pol.reset(seed)
-        while env.agents:
-            obs, *_ = env.step(pol.act(obs))
+        run_episode(env, pol, seed=seed)
     finally:
         esc_mod.EscapeController.solve = original
     return env, problems
 
 
-def opti_model(A, B, N, v_max, u_max, w: esc_mod.ESCWeights):
-    opti = ca.Opti()
-    X, U = opti.variable(4, N + 1), opti.variable(2, N)
-    x0, G, mask = opti.parameter(4), opti.parameter(4, N + 1), opti.parameter(N + 1)
-    xa, r = opti.parameter(2), opti.parameter()
-    Q = ca.diag(ca.vertcat(w.q_r, w.q_r, w.q_v, w.q_v))
-    J = 0
-    for i in range(N):
-        e = X[:, i + 1] - G[:, i + 1]
-        D = ca.sqrt(ca.sumsqr(X[:2, i + 1] - xa) + 1e-6)
-        J += ca.bilin(Q, e, e) + w.r_u * ca.sumsqr(U[:, i]) + mask[i + 1] * esc_mod.repulsive_potential(D, r, w.beta)
-        opti.subject_to(X[:, i + 1] == ca.DM(A) @ X[:, i] + ca.DM(B) @ U[:, i])
-        opti.subject_to(ca.sumsqr(X[2:, i + 1]) <= v_max**2)
-        opti.subject_to(ca.sumsqr(U[:, i]) <= u_max**2)
-    opti.subject_to(X[:, 0] == x0)
-    opti.minimize(J * w.obj_scale)
-    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes"})
-    return opti, (x0, G, mask, xa, r)
+def summary(ms: np.ndarray) -> dict:
+    return {"median": float(np.median(ms)), "p95": float(np.percentile(ms, 95)), "max": float(ms.max())}
+
+
+def replay(configs: dict[str, dict], problems: list[dict], A, B, N, v_max, u_max) -> dict:
+    def make(kw):
+        if kw.get("before_issue_9"):
+            return controller_before_issue_9()(A, B, N, v_max, u_max)
+        return EscapeController(A, B, N, v_max, u_max, **kw)
+
+    ctrl = {k: (make(kw), make(kw)) for k, kw in configs.items()}
+    names = list(configs)
+    rec = {
+        k: {"cold_ms": [], "cold_it": [], "warm_ms": [], "warm_it": [], "u_cold": [], "u_warm": [], "fail": 0, "fallback": 0}
+        for k in names
+    }
+    for i, p in enumerate(problems):
+        args = (p["x0"], p["goal"], p["mask"], p["x_a"], p["r"])
+        for k in names if i % 2 == 0 else names[::-1]:
+            cold, warm = ctrl[k]
+            cold.reset()
+            res = cold.solve(*args)
+            rec[k]["cold_ms"].append(res.solve_time * 1e3)
+            rec[k]["cold_it"].append(res.iterations)
+            rec[k]["u_cold"].append(res.u)
+            rec[k]["fail"] += not res.success
+            rec[k]["fallback"] += getattr(res, "fallback", False)
+            if p["start"]:
+                warm.reset()
+            res = warm.solve(*args)
+            rec[k]["fail"] += not res.success
+            rec[k]["fallback"] += getattr(res, "fallback", False)
+            rec[k]["u_warm"].append(res.u)
+            if not p["start"]:
+                rec[k]["warm_ms"].append(res.solve_time * 1e3)
+                rec[k]["warm_it"].append(res.iterations)
+    out = {}
+    u_warm = {k: np.array(rec[k]["u_warm"]) for k in names}
+    same = {kw["stages"]: k for k, kw in configs.items() if kw.get("solver") == "ipopt"}  # Ipopt per program
+    for k in names:
+        r = rec[k]
+        du = np.linalg.norm(u_warm[k] - u_warm[REFERENCE], axis=1)
+        twin = same.get(configs[k].get("stages"))
+        du_same = np.linalg.norm(u_warm[k] - u_warm[twin], axis=1) if twin and twin != k else None
+        out[k] = {
+            "settings": configs[k],
+            "cold_ms": summary(np.array(r["cold_ms"])),
+            "warm_ms": summary(np.array(r["warm_ms"])),
+            "iterations_cold_median": float(np.median(r["cold_it"])),
+            "iterations_warm_median": float(np.median(r["warm_it"])),
+            "failures": r["fail"],
+            "ipopt_finished": r["fallback"],
+            "du_vs_reference_m_s2": {"median": float(np.median(du)), "max": float(du.max())},
+            "du_vs_ipopt_same_program_m_s2": None
+            if du_same is None
+            else {"median": float(np.median(du_same)), "max": float(du_same.max())},
+        }
+    return out
+
+
+def closed_loop(r_effect: float, seed: int, configs: dict[str, dict]) -> dict:
+    out = {}
+    for k, kw in configs.items():
+        env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=r_effect)
+        pol = baselines.make_policy("bilevel", env, **kw)
+        res = run_episode(env, pol, seed=seed)
+        st, att = res["policy_stats"], res["attacked"][0]
+        out[k] = {
+            "settings": kw,
+            "solves": st["esc_solves"],
+            "failures": st["esc_failures"],
+            "ipopt_finished": st["esc_fallbacks"],
+            "first_ms": st["esc_solve_ms"][0],
+            "ms": summary(np.array(st["esc_solve_ms"])),
+            "episode_wall_s": res["wall_s"],
+            "escaped_in_time": att["escaped_in_time"],
+            "reentered": att["reentered"],
+            "exit_step": att["exit_step"],
+            "deadline_step": att["deadline_step"],
+        }
+    return out
+
+
+def markdown(res: dict) -> str:
+    f = lambda s: f"{s['median']:.2f} / {s['p95']:.2f} / {s['max']:.2f}"  # noqa: E731
+    g = lambda d: "-" if d is None else f"{d['median']:.1e} / {d['max']:.1e}"  # noqa: E731
+    ref = res["replay"][REFERENCE]["warm_ms"]["median"]
+    lines = [
+        f"ESC solves on the {res['problems']} problems (in {res['escapes']} escape{'s' if res['escapes'] > 1 else ''}) that `bilevel` solves in closed loop "
+        f"({res['scenario']}, horizon N = k_esc + 50 = {res['horizon_N']}), one process, alternating order. Times are whole "
+        "`EscapeController.solve` calls; cold: every problem from the coasting guess; warm: the sequence, each solve from "
+        "the previous plan (the first of each escape left out). Reference: Ipopt on Program mpc04 at every step; "
+        f"'before issue 9' is the controller at commit {BEFORE_COMMIT} (it times its solver call only).",
+        "",
+        "| solver, stages | cold median / p95 / max (ms) | warm median / p95 / max (ms) | iterations cold / warm "
+        "| warm median vs reference | failed / finished by Ipopt | first control vs reference, median / max (m/s^2) "
+        "| vs Ipopt on the same stages (m/s^2) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for k, r in res["replay"].items():
+        lines.append(
+            f"| {k} | {f(r['cold_ms'])} | {f(r['warm_ms'])} | {r['iterations_cold_median']:.0f} / {r['iterations_warm_median']:.0f} | "
+            f"{ref / r['warm_ms']['median']:.1f}x | {r['failures']} / {r['ipopt_finished']} | {g(r['du_vs_reference_m_s2'])} | "
+            f"{g(r['du_vs_ipopt_same_program_m_s2'])} |"
+        )
+    lines += [
+        "",
+        f"Closed loop, the episode flown by each ({res['scenario']}):",
+        "",
+        "| solver, stages | solves | first (cold) solve (ms) | all solves median / p95 / max (ms) | failed / finished by Ipopt "
+        "| exit / deadline step | in time, no re-entry |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for k, r in res["closed_loop"].items():
+        lines.append(
+            f"| {k} | {r['solves']} | {r['first_ms']:.2f} | {f(r['ms'])} | {r['failures']} / {r['ipopt_finished']} | "
+            f"{r['exit_step']} / {r['deadline_step']} | {'yes' if r['escaped_in_time'] and not r['reentered'] else 'no'} |"
+        )
+    lines += ["", f"`{res['command']}` ({res['wall_s']:.0f} s), {res['machine']}."]
+    return "\n".join(lines) + "\n"
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--opti-solves", type=int, default=60, help="recorded problems replayed cold through Opti")
     ap.add_argument("--r-effect", type=float, default=50.0)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--stages", type=int, nargs="+", default=[20, 40, 80], help="blocked horizons to time (FATROP)")
     args = ap.parse_args()
+    t0 = time.perf_counter()
     env, problems = record(args.r_effect, args.seed)
-    N = problems[0]["N"]
-    warm = np.array([p["time"] for p in problems]) * 1e3
-    m = model.system_matrices(env.config.dt)
-    opti, (x0, G, mask, xa, r) = opti_model(m["A"], m["B"], N, env.config.v_max, env.config.u_max, esc_mod.ESCWeights())
-    idx = np.linspace(0, len(problems) - 1, min(args.opti_solves, len(problems))).astype(int)
-    cold, cold_ok = [], 0
-    for i in idx:
-        p = problems[i]
-        opti.set_value(x0, p["x0"])
-        opti.set_value(G, p["goal"])
-        opti.set_value(mask, p["mask"])
-        opti.set_value(xa, p["x_a"])
-        opti.set_value(r, p["r"] + esc_mod.ESCWeights().margin)
-        t0 = time.perf_counter()
-        try:
-            opti.solve()
-            cold_ok += 1
-        except RuntimeError:
-            pass
-        cold.append((time.perf_counter() - t0) * 1e3)
-    cold = np.array(cold)
-    warm_same = warm[idx]
-    res = {
-        "horizon_N": N,
-        "closed_loop_solves": len(problems),
-        "closed_loop_failures": int(sum(not p["success"] for p in problems)),
-        "warm_ms": {"median": float(np.median(warm)), "p95": float(np.percentile(warm, 95)), "max": float(warm.max())},
-        "warm_ms_excluding_first_cold_solve": {"median": float(np.median(warm[1:])), "p95": float(np.percentile(warm[1:], 95))},
-        "opti_cold_ms": {
-            "median": float(np.median(cold)),
-            "p95": float(np.percentile(cold, 95)),
-            "max": float(cold.max()),
-            "solves": len(cold),
-            "successes": cold_ok,
-        },
-        "speedup_median_same_problems": float(np.median(cold) / np.median(warm_same)),
-        "speedup_median_of_ratios": float(np.median(cold / warm_same)),
-        "scenario": f"paper, r_effect={args.r_effect}, seed={args.seed}",
+    c = env.config
+    N = problems[0]["goal"].shape[1] - 1
+    m = model.system_matrices(c.dt)
+    configs = {
+        **({BEFORE: {"before_issue_9": True}} if controller_before_issue_9() else {}),
+        REFERENCE: {"solver": "ipopt", "stages": N},
+        "fatrop, every step": {"solver": "fatrop", "stages": N},
+        "ipopt, 40 stages": {"solver": "ipopt", "stages": 40},
     }
+    for M in args.stages:
+        configs[f"fatrop, {M} stages" + (" (default)" if M == 40 else "")] = {"solver": "fatrop", "stages": M}
+    res = {
+        "scenario": f"paper, r_effect={args.r_effect:g}, seed={args.seed}",
+        "horizon_N": N,
+        "problems": len(problems),
+        "escapes": int(sum(p["start"] for p in problems)),
+        "replay": replay(configs, problems, m["A"], m["B"], N, c.v_max, c.u_max),
+        "closed_loop": closed_loop(
+            args.r_effect, args.seed, {"fatrop, 40 stages (default)": {}, REFERENCE: {"solver": "ipopt", "stages": N}}
+        ),
+        "command": "python benchmarks/esc_speed.py "
+        + " ".join(
+            f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}" for k, v in vars(args).items()
+        ),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        "wall_s": None,
+    }
+    res["wall_s"] = time.perf_counter() - t0
     OUT.mkdir(exist_ok=True)
     (OUT / "esc_speed.json").write_text(json.dumps(res, indent=2))
-    print(json.dumps(res, indent=2))
+    (OUT / "esc_speed.md").write_text(markdown(res))
+    print(markdown(res))
 
 
 if __name__ == "__main__":

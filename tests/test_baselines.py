@@ -1,11 +1,12 @@
 """The bi-level baseline: coordination law, PD, ESC on canned states, fallback, closed loop."""
 
+import casadi as ca
 import numpy as np
 import pytest
 
 import baselines
 from baselines.avoid import avoid_reference
-from baselines.esc import EscapeController, ESCResult
+from baselines.esc import EscapeController, ESCResult, expand_plan, stage_grid
 from baselines.pd import pd_law
 from baselines.rollout import run_episode
 from uavspoof_env import uav_spoof_v0
@@ -65,16 +66,22 @@ def test_avoid_reference_keeps_out():
     assert np.array_equal(ref, g)  # clear line of sight: track the target
 
 
-def _canned(esc, r_effect=50.0, steps_left=60):
+def _canned(esc, r_effect=50.0, steps_left=60, N=None, speed=None, turn=0.0):
+    """A UAV entering the zone around [200, 200] on a path, its goal trajectory and deadline mask;
+    ``speed`` rescales its velocity, ``turn`` (rad) rotates it."""
+    N = esc.N if N is None else N
     ctrl = np.array([[200, 0], [100, 100], [250, 200], [200, 400]], float)
     s = np.linspace(0, 1, 10001)
     pts = bezier.point(ctrl, s)
     i = np.argmax(np.linalg.norm(pts - [200, 200], axis=1) < r_effect)
     rho = 1 / 1500
-    x = np.r_[pts[i], bezier.derivative(ctrl, s[i]) * rho / 0.1]
-    ss = np.minimum(s[i] + rho * np.arange(esc.N + 1), 1)
+    v = bezier.derivative(ctrl, s[i]) * rho / 0.1
+    v = v if speed is None else v * speed / np.linalg.norm(v)
+    v = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]]) @ v
+    x = np.r_[pts[i], v]
+    ss = np.minimum(s[i] + rho * np.arange(N + 1), 1)
     goal = np.vstack([bezier.point(ctrl, ss).T, (bezier.derivative(ctrl, ss) * rho / 0.1).T])
-    mask = (np.arange(esc.N + 1) >= steps_left).astype(float)
+    mask = (np.arange(N + 1) >= steps_left).astype(float)
     return x, goal, mask
 
 
@@ -114,10 +121,12 @@ def test_solver_failure_falls_back_and_is_counted(monkeypatch):
     assert att["exit_step"] > 0  # the fallback (straight out of the zone) still leaves it
 
 
-def test_closed_loop_bilevel_r30():
+@pytest.mark.parametrize("solver", ["fatrop", "ipopt"])
+def test_closed_loop_bilevel_r30(solver):
     env = uav_spoof_v0.parallel_env(r_effect=30.0)
-    pol = baselines.make_policy("bilevel", env)
+    pol = baselines.make_policy("bilevel", env, solver=solver)
     res = run_episode(env, pol, seed=0)
+    assert all(esc.solver == solver for esc in pol._esc.values()) and pol._esc
     att = res["attacked"]
     assert len(att) == 1 and att[0]["agent"] == "uav_1"
     a = att[0]
@@ -140,3 +149,192 @@ def test_episode_trace_shapes():
     assert tr["x"].shape == (30, 3, 4) and tr["d_hat"].shape == (30, 3, 2) and tr["S"].shape == (30, 3)
     # d_hat is the GPS innovation of the estimate: zero-mean noise of a few metres outside the zone
     assert np.all(np.abs(tr["d_hat"]) < 10.0)
+
+
+# --- the real-time ESC (issue 9): blocked horizon, always feasible, FATROP with Ipopt as reference ---
+
+
+@pytest.mark.parametrize(
+    "N, M, deadline",
+    [
+        (177, 40, 127),
+        (177, 40, 5),
+        (177, 40, 11),
+        (177, 40, 176),
+        (177, 40, 0),
+        (177, 40, 178),
+        (51, 40, 30),
+        (30125, 40, 30075),
+        (33778, 40, 200),
+        (60, 60, 20),
+        (177, 177, 100),
+        (41, 40, 40),
+    ],
+)
+def test_stage_grid_covers_the_horizon_with_the_deadline_on_it(N, M, deadline):
+    t = stage_grid(N, M, deadline)
+    assert t.shape == (M + 1,) and t[0] == 0 and t[-1] == N and np.all(np.diff(t) >= 1)
+    assert np.array_equal(t[:11], np.arange(11))  # the first 10 stages are single steps
+    if 0 < deadline < N:
+        assert deadline in t  # U_rep starts exactly at k_a + k_esc
+    with pytest.raises(ValueError, match="stages"):
+        stage_grid(10, 11, 5)
+
+
+def test_stage_grid_edge_cases():
+    for N in [*range(1, 25), 51, 177, 1000, 30125]:
+        for M in sorted({1, 2, 3, 4, 11, 12, 40, N} & set(range(1, N + 1))):
+            for d in sorted({-1, 0, 1, 2, 5, 10, 11, 12, N // 2, N - 2, N - 1, N, N + 7}):
+                t = stage_grid(N, M, d)
+                assert len(t) == M + 1 and t[0] == 0 and t[-1] == N and np.all(np.diff(t) >= 1), (N, M, d)
+                assert not (M >= 3 and 0 < d < N) or d in t, (N, M, d)
+
+
+def test_move_blocking_is_exact():
+    """The planned states at the stage ends are the double integrator stepped with each u_j held."""
+    esc = EscapeController(M["A"], M["B"], 177)
+    x, goal, mask = _canned(esc, steps_left=127)
+    res = esc.solve(x, goal, mask, [200.0, 200.0], 50.0)
+    assert res.success and len(res.t) == 41 and res.X.shape == (4, 178)
+    X, xk = [x], x.copy()
+    for j in range(40):
+        for _ in range(res.t[j + 1] - res.t[j]):
+            xk = M["A"] @ xk + M["B"] @ res.U_stages[:, j]
+            X.append(xk)
+    assert np.allclose(np.array(X).T, res.X, atol=1e-9)
+    assert np.allclose(res.X[:, res.t], res.X_stages, atol=1e-6)
+    assert np.allclose(expand_plan(x, res.U_stages, res.t, M["A"] - np.eye(4), M["B"]), res.X)
+
+
+# problems FATROP solves by itself (no Ipopt finishing): N, r_effect, steps left, speed, turn (rad)
+AGREE = [
+    (110, 50.0, 60, None, 0.0),
+    (177, 50.0, 127, None, 0.0),
+    (177, 70.0, 100, None, 0.5),
+    (177, 15.0, 127, None, 0.0),
+    (30125, 50.0, 30075, None, 0.0),
+]
+U_TOL = 5e-3  # m/s^2: FATROP (tol 1e-4) against Ipopt (tol 1e-4) on the same program
+
+
+@pytest.mark.parametrize("N, r, steps_left, speed, turn", AGREE)
+def test_fatrop_and_ipopt_agree_on_the_first_control(N, r, steps_left, speed, turn):
+    f = EscapeController(M["A"], M["B"], N)
+    i = EscapeController(M["A"], M["B"], N, solver="ipopt")
+    x, goal, mask = _canned(f, r, steps_left, speed=speed, turn=turn)
+    for step in range(4):  # the cold solve, then warm ones along the plan
+        a, b = f.solve(x, goal, mask, [200.0, 200.0], r), i.solve(x, goal, mask, [200.0, 200.0], r)
+        assert a.success and b.success and not a.fallback
+        assert np.linalg.norm(a.u - b.u) < U_TOL, step
+        x, goal, mask = M["A"] @ x + M["B"] @ a.u, np.roll(goal, -1, axis=1), np.roll(mask, -1)
+
+
+def test_ipopt_finishes_a_solve_fatrop_fails():
+    """FATROP stopped after 3 iterations: Ipopt finishes from its last iterate, in the same call."""
+    f = EscapeController(M["A"], M["B"], 177, solver_options={"max_iter": 3})
+    x, goal, mask = _canned(f, 50.0, 127)
+    a = f.solve(x, goal, mask, [200.0, 200.0], 50.0)
+    b = EscapeController(M["A"], M["B"], 177, solver="ipopt").solve(x, goal, mask, [200.0, 200.0], 50.0)
+    assert a.success and a.fallback and a.iterations > 3
+    assert np.linalg.norm(a.u - b.u) < U_TOL
+
+
+def test_unit_stages_are_the_printed_program():
+    """With stages >= N every stage is one step: Program mpc04 as printed; both solvers agree."""
+    f = EscapeController(M["A"], M["B"], 110, stages=1000)
+    i = EscapeController(M["A"], M["B"], 110, stages=1000, solver="ipopt")
+    x, goal, mask = _canned(f)
+    a, b = f.solve(x, goal, mask, [200.0, 200.0], 50.0), i.solve(x, goal, mask, [200.0, 200.0], 50.0)
+    assert f.M == 110 and np.array_equal(a.t, np.arange(111))
+    assert a.success and b.success and np.linalg.norm(a.u - b.u) < U_TOL
+
+
+@pytest.mark.parametrize("speed", [5.33, 6.32, 8.0, 12.0, 30.0])
+def test_the_program_is_feasible_from_any_estimate(speed):
+    """The speed bound tightens from the estimate's speed, v_bar(t) = max(v_max, |v_0| - u_max dt t / 2):
+    braking at 3/4 u_max meets every constraint strictly, however fast the estimate."""
+    esc = EscapeController(M["A"], M["B"], 177)
+    x, goal, mask = _canned(esc, 50.0, 127, speed=speed, turn=1.0)
+    t = stage_grid(177, 40, 127)
+    s = np.maximum(5.0 - 0.01, speed - 0.75 * 2.0 * 0.1 * t)  # speed along the plan
+    direction = x[2:] / np.linalg.norm(x[2:])
+    U = -np.outer(direction, (s[:-1] - s[1:]) / (np.diff(t) * 0.1))
+    E, B = M["A"] - np.eye(4), M["B"]
+    X = [x]
+    for j in range(40):  # x_{j+1} = (I + L E) x_j + (L B + L (L - 1) / 2 E B) u_j
+        L = t[j + 1] - t[j]
+        X.append(X[-1] + L * E @ X[-1] + (L * B + 0.5 * L * (L - 1) * E @ B) @ U[:, j])
+    w = esc._pack(np.array(X).T, U)
+    prog = esc.program
+    g_of = ca.Function("g", [prog.nlp["x"], prog.nlp["p"]], [prog.nlp["g"]])
+    cm = np.cumsum(mask)
+    v_bar = np.maximum(5.0, speed - 0.5 * 2.0 * 0.1 * t[1:])
+    p = np.concatenate([x, np.diff(t), goal[:, t[1:]].ravel(order="F"), cm[t[1:]] - cm[t[:-1]], v_bar**2, [200.0, 200.0], [60.0]])
+    g = np.asarray(g_of(w, p)).ravel()
+    eq = prog.lbg == prog.ubg
+    assert np.all(np.abs(g[eq]) < 1e-9)
+    assert np.all(g[~eq] < prog.ubg[~eq] - 1e-3)  # strictly inside: an interior for the solvers
+
+
+@pytest.mark.parametrize("solver", ["fatrop", "ipopt"])
+@pytest.mark.parametrize("speed, turn", [(5.33, 0.0), (6.32, 0.0), (6.32, 2.0), (8.0, 1.0)])
+def test_solves_from_an_estimate_above_v_max(solver, speed, turn):
+    """The estimate can exceed v_max by noise (5.33-6.32 m/s in issue 9's fault case, where the hard
+    bound made Ipopt report Infeasible_Problem_Detected in 32 solves)."""
+    esc = EscapeController(M["A"], M["B"], 177, solver=solver)
+    x, goal, mask = _canned(esc, 50.0, 127, speed=speed, turn=turn)
+    res = esc.solve(x, goal, mask, [200.0, 200.0], 50.0)
+    assert res.success, res.status
+    v = np.linalg.norm(res.X[2:], axis=0)
+    v_bar = np.maximum(5.0, speed - 0.5 * 2.0 * 0.1 * np.arange(178))
+    assert np.all(v <= v_bar + 1e-4)
+    assert np.all(np.linalg.norm(res.U_stages, axis=0) <= 2.0 + 1e-4)
+
+
+def test_a_solver_error_never_raises():
+    esc = EscapeController(M["A"], M["B"], 60)
+    x, goal, mask = _canned(esc)
+    res = esc.solve(np.full(4, np.nan), goal, mask, [200.0, 200.0], 50.0)
+    assert not res.success and res.u.shape == (2,)
+    assert esc.solve(x, goal, mask, [200.0, 200.0], 50.0).success  # and the next solve starts afresh
+
+
+def test_a_long_horizon_costs_no_more_and_keeps_the_deadline():
+    """k_esc = 30,075 (escape_test="full"): the same 40 stages; a deadline 60 steps ahead holds."""
+    esc = EscapeController(M["A"], M["B"], 30125)
+    x, goal, mask = _canned(esc, steps_left=60)
+    res = esc.solve(x, goal, mask, [200.0, 200.0], 50.0)
+    assert res.success and esc.M == 40 and 60 in res.t
+    D = np.linalg.norm(res.X_stages[:2].T - [200.0, 200.0], axis=1)
+    assert np.all(D[res.t >= 60] > 50.0)
+    # the built program is shared: another controller with the same settings builds nothing
+    assert EscapeController(M["A"], M["B"], 177).program is esc.program
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{"escape_test": "full", "zeta": (10.0,) * 4}, {"zeta": (1e4, 1e4)}, {"Sigma_w": (0.0,) * 4}],
+    ids=["full_test", "zeta_1e4", "Sigma_w_0"],
+)
+def test_long_escape_times_fly_a_whole_episode(overrides):
+    """Escape times of 14,800 to 33,700 steps (horizons that took seconds per step to build before)."""
+    env = uav_spoof_v0.parallel_env(scenario="paper", **overrides)
+    pol = baselines.make_policy("bilevel", env)
+    res = run_episode(env, pol, seed=0)
+    assert res["terminated"] and res["policy_stats"]["esc_failures"] == 0
+    (a,) = res["attacked"]
+    assert a["k_esc"] > 14000 and a["escaped_in_time"] and not a["reentered"]
+    assert res["policy_stats"]["esc_solves"] > 0 and res["wall_s"] < 30.0
+
+
+def test_fault_case_of_issue_9_has_no_solver_failure():
+    """Random mission 565731050, 5 UAVs, seed 13: 47 of 302 Ipopt solves failed (estimated speeds
+    above v_max + u_max dt). Now none fails (FATROP, with Ipopt finishing the few it stalls on)."""
+    env = uav_spoof_v0.parallel_env(scenario="random", scenario_seed=565731050, num_agents=5)
+    pol = baselines.make_policy("bilevel", env)
+    res = run_episode(env, pol, seed=13)
+    st = res["policy_stats"]
+    assert st["esc_solves"] > 200 and st["esc_failures"] == 0
+    assert res["terminated"]
+    late = {a["agent"]: a["exit_step"] - a["deadline_step"] for a in res["attacked"] if a["k_a"] >= 0}
+    assert late["uav_0"] < 0 and late["uav_3"] < 0
