@@ -31,7 +31,6 @@ import functools
 
 import numpy as np
 from numba.extending import register_jitable
-from scipy import stats
 
 from uavspoof_env.core.linalg import cmul, quad_inv, sandwich
 
@@ -39,6 +38,8 @@ from uavspoof_env.core.linalg import cmul, quad_inv, sandwich
 @functools.lru_cache(maxsize=256)
 def chi2_value(alpha: float, df: int) -> float:
     """``chi^2_df(alpha)``: upper-``alpha`` quantile of the chi-square law (the paper's table value)."""
+    from scipy import stats  # imported here: scipy.stats alone takes ~0.7 s to import
+
     return float(stats.chi2.isf(alpha, df))
 
 
