@@ -26,7 +26,7 @@ def power_basis(ctrl: np.ndarray) -> np.ndarray:
 @register_jitable
 def horner(c, s):
     """``c_0 + c_1 s + c_2 s^2 + c_3 s^3`` for coefficients ``c`` (any sequence of 4 arrays that
-    broadcast with ``s``; a simulation stores them component-first, ``(4, 2, ...)``)."""
+    broadcast with ``s``: arrays, or the compiled step's tuple of one path axis)."""
     return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
 
 
