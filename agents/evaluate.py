@@ -49,12 +49,13 @@ def _make(spec: str, env):
 
 
 def _run(spec: str, suite: str, indices: list[int]) -> list[dict]:
-    import torch
-
     from baselines.rollout import run_episode
     from uavspoof_env import uav_spoof_v0
 
-    torch.set_num_threads(1)
+    if spec not in SCRIPTED:  # a learned policy: torch, one thread per worker process
+        import torch
+
+        torch.set_num_threads(1)
     out = []
     for i in indices:
         ep = suite_episode(suite, i)

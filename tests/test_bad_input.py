@@ -107,3 +107,23 @@ def test_step_after_episode_end():
     assert env.agents == []
     with pytest.raises(RuntimeError, match="reset"):
         env.step(_ok())
+
+
+def test_unknown_setting_uses_pythons_wording():
+    import pytest
+
+    from uavspoof_env import uav_spoof_v0
+
+    with pytest.raises(TypeError, match="got an unexpected keyword argument 'frameskip'"):
+        uav_spoof_v0.parallel_env(frameskip=1)
+
+
+def test_sb3_vec_env_sets_render_mode_without_a_warning():
+    import warnings
+
+    from uavspoof_env.vector import UAVSpoofVecEnv
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        vec = UAVSpoofVecEnv(n_worlds=1, seed=0)
+    assert vec.render_mode is None

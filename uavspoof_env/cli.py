@@ -57,6 +57,9 @@ def _escape_time(args) -> int:
     return 0
 
 
+TRAIN_EXTRA = ("stable_baselines3", "torch", "supersuit", "tensorboard", "rich")  # the `train` extra's packages
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="uavspoof", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -78,6 +81,13 @@ def main(argv: list[str] | None = None) -> int:
     except (ValueError, TypeError) as err:
         print(f"uavspoof: error: {err}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as err:
+        if err.name and err.name.split(".")[0] in TRAIN_EXTRA:
+            print(
+                f'uavspoof: error: {err.name} is not installed; learned policies need: pip install -e ".[train]"', file=sys.stderr
+            )
+            return 2
+        raise
 
 
 if __name__ == "__main__":

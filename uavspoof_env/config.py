@@ -200,7 +200,8 @@ def _replace(cfg: ScenarioConfig, overrides: dict) -> ScenarioConfig:
     names = {f.name for f in dataclasses.fields(ScenarioConfig)}
     unknown = sorted(set(overrides) - names)
     if unknown:
-        raise TypeError(f"unknown scenario setting(s) {unknown}; valid settings: {sorted(names)}")
+        # Python's own wording, which clients such as TorchRL's GymEnv recognise (they retry without it)
+        raise TypeError(f"ScenarioConfig got an unexpected keyword argument {unknown[0]!r}; valid settings: {sorted(names)}")
     return dataclasses.replace(cfg, **overrides)
 
 

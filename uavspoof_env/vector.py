@@ -37,6 +37,7 @@ class UAVSpoofVecEnv(VecEnv):
     ):
         self.batch = b = BatchedWorlds(n_worlds, scenario, scenario_sampler, seed, num_threads, **overrides)
         self.config, self.world = b.config, b.world
+        self.render_mode = None  # before VecEnv.__init__, which warns when it is missing
         self.n_worlds, self.n_agents = b.n_worlds, b.n_agents
         super().__init__(
             b.num_envs,
