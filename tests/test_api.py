@@ -75,3 +75,21 @@ def test_project_vec_env_shapes_and_autoreset():
     assert "terminal_observation" in infos[0]
     t_index = uavspoof_env.observation.layout(3)["time"].start
     assert np.allclose(obs[:, t_index], 0.0)  # reset in place
+
+
+def test_max_cycles_is_the_step_limit():
+    from pettingzoo.test import max_cycles_test
+
+    from uavspoof_env import uav_spoof_v0
+
+    max_cycles_test(uav_spoof_v0)
+    env = uav_spoof_v0.parallel_env(max_cycles=7)
+    assert env.config.max_steps == 7
+
+
+def test_submodules_load_on_first_use():
+    import subprocess
+    import sys
+
+    code = "import uavspoof_env; v = uavspoof_env.gym_vector.UAVSpoofVectorEnv(n_worlds=2); print(v.num_envs)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "6"

@@ -37,4 +37,29 @@ def _register() -> None:
 
 _register()
 
+_SUBMODULES = (
+    "actions",
+    "batch",
+    "config",
+    "env",
+    "gym_envs",
+    "gym_vector",
+    "kernel",
+    "observation",
+    "render",
+    "vector",
+    "world",
+)
+
+
+def __getattr__(name: str):
+    """Submodules on first use (``uavspoof_env.gym_vector.UAVSpoofVectorEnv(...)`` after a plain
+    ``import uavspoof_env``); ``vector`` needs the ``train`` extra (stable-baselines3)."""
+    if name in _SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f"uavspoof_env.{name}")
+    raise AttributeError(f"module 'uavspoof_env' has no attribute {name!r}")
+
+
 __all__ = ["GYM_IDS", "PETTINGZOO_ID", "PRESETS", "ScenarioConfig", "World", "make_scenario", "random_scenario", "uav_spoof_v0"]

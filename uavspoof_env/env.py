@@ -44,7 +44,8 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
 
     **Arguments** ``scenario`` (``"paper"``, ``"paper_literal"``, ``"random"``, a ``.toml`` path or
     a :class:`ScenarioConfig`), ``render_mode`` (``None``, ``"rgb_array"``, ``"human"``) and any
-    :class:`ScenarioConfig` field by keyword.
+    :class:`ScenarioConfig` field by keyword; ``max_cycles`` is accepted as PettingZoo's name for
+    ``max_steps``.
 
     **Version history** v0: initial release.
     """
@@ -53,6 +54,10 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
 
     def __init__(self, scenario: str | ScenarioConfig = "paper", render_mode: str | None = None, **overrides: Any):
         EzPickle.__init__(self, scenario=scenario, render_mode=render_mode, **overrides)
+        if "max_cycles" in overrides:  # PettingZoo's (and MPE's) name for the step limit
+            if "max_steps" in overrides:
+                raise ValueError("max_cycles: give max_cycles or max_steps, not both")
+            overrides["max_steps"] = overrides.pop("max_cycles")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.config = make_scenario(scenario, **overrides)
