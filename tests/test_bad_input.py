@@ -127,3 +127,12 @@ def test_sb3_vec_env_sets_render_mode_without_a_warning():
         warnings.simplefilter("error")
         vec = UAVSpoofVecEnv(n_worlds=1, seed=0)
     assert vec.render_mode is None
+
+
+def test_unknown_reward_key_names_the_valid_ones():
+    import pytest
+
+    from uavspoof_env import make_scenario
+
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'foo'.*'track'"):
+        make_scenario("paper", reward={"foo": 1.0})

@@ -57,12 +57,19 @@ def _escape_time(args) -> int:
     return 0
 
 
+def _show_defaults(sub) -> None:
+    """Every sub-command's ``--help`` shows its defaults."""
+    add = sub.add_parser
+    sub.add_parser = lambda *a, **k: add(*a, formatter_class=argparse.ArgumentDefaultsHelpFormatter, **k)
+
+
 TRAIN_EXTRA = ("stable_baselines3", "torch", "supersuit", "tensorboard", "rich")  # the `train` extra's packages
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="uavspoof", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
+    _show_defaults(sub)
 
     p = sub.add_parser("escape-time", help="escape time from the steady-state covariance")
     p.add_argument("--scenario", default="paper")

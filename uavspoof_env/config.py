@@ -157,6 +157,10 @@ class ScenarioConfig:
         if self.z_max is not None and not (math.isfinite(self.z_max) and self.z_max > 0):
             raise ValueError(f"z_max: must be > 0 or None, got {self.z_max!r}")
         if isinstance(self.reward, dict):
+            valid = [f.name for f in dataclasses.fields(RewardWeights)]
+            unknown = sorted(set(self.reward) - set(valid))
+            if unknown:
+                raise TypeError(f"reward got an unexpected keyword argument {unknown[0]!r}; valid reward weights: {valid}")
             set_("reward", RewardWeights(**self.reward))
         elif not isinstance(self.reward, RewardWeights):
             raise ValueError(f"reward: expected RewardWeights or a dict, got {type(self.reward).__name__}")
