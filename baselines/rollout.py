@@ -66,16 +66,7 @@ def _record(seed, steps, arrival, cost_zone, cost_est, effort, wall, trace, dt, 
     }
 
 
-BATCH_TRACE = {  # trace key: the world's (E, N, ...) attribute it is read from
-    "x": "x",
-    "x_hat": "x_hat",
-    "x_hat_gps": "x_hat_gps",
-    "alarm": "alarm",
-    "in_zone": "in_zone",
-    "gps_trusted": "gps_trusted",
-    "k_a": "k_a",
-    "k_esc": "k_esc",
-}
+BATCH_TRACE = ("x", "x_hat", "x_hat_gps", "alarm", "in_zone", "gps_trusted", "k_a", "k_esc")  # World attributes, (E, N, ...)
 
 
 def run_episodes_batched(env, policy, seeds: list[int]) -> list[dict]:
@@ -105,8 +96,8 @@ def run_episodes_batched(env, policy, seeds: list[int]) -> list[dict]:
         cost_est[active] += out["cost_estimation"][active]
         effort[active] += (u[active, :, 0] * u[active, :, 0] + u[active, :, 1] * u[active, :, 1]) * c.dt
         steps[active] += 1
-        for k, attr in BATCH_TRACE.items():
-            rec[k].append(np.asarray(getattr(world, attr)).copy())
+        for k in BATCH_TRACE:
+            rec[k].append(np.asarray(getattr(world, k)).copy())
         active &= ~(out["terminated"] | out["truncated"])
     wall = (time.perf_counter() - t0) / E
     arr = {k: np.asarray(v) for k, v in rec.items()}  # (steps, E, N, ...)

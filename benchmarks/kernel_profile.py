@@ -9,13 +9,10 @@ block of steps (the machine is shared). Writes ``results/kernel_profile.json`` a
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
-
-OUT = Path(__file__).parent / "results"
+from _results import write
 
 
 def _best(fn, steps: int, repeats: int = 7) -> float:
@@ -70,10 +67,7 @@ def main() -> None:
     rows = [head, "|---" * (len(res) + 1) + "|"]
     rows += ["| " + name + " | " + " | ".join(f"{res[n][name]:,.1f}" for n in res) + " |" for name in names]
     meta = {"command": "python benchmarks/kernel_profile.py --worlds " + " ".join(map(str, args.worlds)), "agents": 3}
-    OUT.mkdir(exist_ok=True)
-    (OUT / "kernel_profile.json").write_text(json.dumps({"meta": meta, "results": res}, indent=2))
-    (OUT / "kernel_profile.md").write_text("\n".join(rows) + "\n")
-    print("\n".join(rows))
+    write("kernel_profile", {"meta": meta, "results": res}, rows)
 
 
 if __name__ == "__main__":

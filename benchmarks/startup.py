@@ -8,15 +8,14 @@ Medians of ``--repeats`` processes. Writes ``results/startup.json`` and ``.md``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
 
-OUT = Path(__file__).parent / "results"
+from _results import write
+
 PROBE = """
 import time
 t0 = time.perf_counter()
@@ -56,10 +55,7 @@ def main() -> None:
     rows = ["| stage (new process) | empty numba cache (s) | cache exists (s) |", "|---|---|---|"]
     rows += [f"| {n} | {v['cold_s']:.3f} | {v['cached_s']:.3f} |" for n, v in res.items()]
     meta = {"command": "python benchmarks/startup.py --repeats %d" % args.repeats, "repeats": args.repeats, "python": sys.version}
-    OUT.mkdir(exist_ok=True)
-    (OUT / "startup.json").write_text(json.dumps({"meta": meta, "results": res, "cold": cold, "cached": warm}, indent=2))
-    (OUT / "startup.md").write_text("\n".join(rows) + "\n")
-    print("\n".join(rows))
+    write("startup", {"meta": meta, "results": res, "cold": cold, "cached": warm}, rows)
 
 
 if __name__ == "__main__":

@@ -11,13 +11,10 @@ from __future__ import annotations
 
 import argparse
 import gc
-import json
 import time
-from pathlib import Path
 
 import numpy as np
-
-OUT = Path(__file__).parent / "results"
+from _results import write
 
 
 class _GCTimer:
@@ -90,10 +87,7 @@ def main() -> None:
     import sys
 
     meta = {"command": "python benchmarks/team_size.py " + " ".join(sys.argv[1:]), "tracked_objects": len(gc.get_objects())}
-    OUT.mkdir(exist_ok=True)
-    (OUT / "team_size.json").write_text(json.dumps({"meta": meta, "results": res, "runs": runs}, indent=2))
-    (OUT / "team_size.md").write_text("\n".join(rows) + "\n")
-    print("\n".join(rows))
+    write("team_size", {"meta": meta, "results": res, "runs": runs}, rows)
 
 
 if __name__ == "__main__":

@@ -11,15 +11,12 @@ Reports world-steps/s, medians of rounds, and the threaded/serial ratio per cond
 from __future__ import annotations
 
 import argparse
-import json
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
-
-OUT = Path(__file__).parent / "results"
+from _results import write
 
 
 def rate(vec, acts, seconds: float) -> float:
@@ -77,10 +74,7 @@ def main() -> None:
             label = "idle" if cond == "idle" else "another process busy-loops on a core"
             rows.append(f"| {n} | {label} | {np.median(s):,.0f} | {np.median(p):,.0f} | {ratio:.2f}x |")
     meta = {"command": "python benchmarks/threads.py " + " ".join(sys.argv[1:]), "threads": args.threads, "rounds": args.rounds}
-    OUT.mkdir(exist_ok=True)
-    (OUT / "threads.json").write_text(json.dumps({"meta": meta, "results": res}, indent=2))
-    (OUT / "threads.md").write_text("\n".join(rows) + "\n")
-    print("\n".join(rows))
+    write("threads", {"meta": meta, "results": res}, rows)
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from uavspoof_env.core import bezier
 from uavspoof_env.core.consensus import adjacency_matrix, is_connected
 from uavspoof_env.core.escape import ESCAPE_TESTS
 
@@ -239,24 +240,9 @@ _PEAK_SAMPLES = np.linspace(0.0, 1.0, 201)
 _CROSSING_SAMPLES = np.linspace(0.0, 1.0, 1001)
 
 
-def _bezier_coefficients(ctrl: np.ndarray) -> np.ndarray:
-    # core.bezier.power_basis and horner, copied: the generator's numbers must not move with the
-    # simulation's Bezier code, since committed training and held-out results depend on them bit for bit
-    P0, P1, P2, P3 = (ctrl[..., j, :] for j in range(4))
-    return np.stack([P0, 3.0 * (P1 - P0), 3.0 * (P0 - 2.0 * P1 + P2), P3 - 3.0 * P2 + 3.0 * P1 - P0], axis=-2)
-
-
-def _bezier_point(ctrl: np.ndarray, s) -> np.ndarray:
-    c = np.moveaxis(_bezier_coefficients(ctrl), -2, 0)
-    s = np.asarray(s, dtype=float)[..., None]
-    return c[0] + s * (c[1] + s * (c[2] + s * c[3]))
-
-
 def _peak_path_speed(ctrl: np.ndarray) -> float:
     """``max_i max_s ||g_i'(s)||`` (m per unit of ``s``) over 201 samples of ``s``, all paths."""
-    c = np.moveaxis(_bezier_coefficients(ctrl[:, None]), -2, 0)
-    s = _PEAK_SAMPLES[None, :, None]
-    return float(np.max(np.linalg.norm(c[1] + s * (2.0 * c[2] + s * (3.0 * c[3])), axis=-1)))
+    return float(np.max(np.linalg.norm(bezier.derivative(ctrl[:, None], _PEAK_SAMPLES[None]), axis=-1)))
 
 
 def _line_layout(n: int):
@@ -289,7 +275,7 @@ def _lattice_layout(n: int):
 
 def _crossing(ctrl: np.ndarray, y: float) -> float:
     """The ``s`` at which a path whose control points climb monotonically in y reaches ``y``."""
-    return float(np.interp(y, _bezier_point(ctrl, _CROSSING_SAMPLES)[:, 1], _CROSSING_SAMPLES))
+    return float(np.interp(y, bezier.point(ctrl, _CROSSING_SAMPLES)[:, 1], _CROSSING_SAMPLES))
 
 
 def _laplacian_bound(graph: Any, n: int) -> float:
@@ -386,7 +372,7 @@ def random_scenario(
     if corridor is not None:
         s_att = _crossing(ctrl[victim], corridor[0] + s_att * (corridor[1] - corridor[0]))
     offset = rng.uniform(-10.0, 10.0, 2)
-    attacker = _bezier_point(ctrl[victim], s_att) + offset
+    attacker = bezier.point(ctrl[victim], s_att) + offset
     r_effect = float(rng.uniform(15.0, 70.0))
     angle = rng.uniform(0, 2 * np.pi)
     bias = rng.uniform(5.0, 20.0) * np.array([np.cos(angle), np.sin(angle)])

@@ -55,8 +55,6 @@ NQ = 42
 # out: per-UAV step outcome
 REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
-# observation layout (uavspoof_env.observation.FIELDS), M = number of neighbour slots
-OBS_FIXED = 38
 CHUNK_UAVS = 256  # UAVs per chunk of worlds in step_worlds
 
 
@@ -130,9 +128,12 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
         s = consensus.coordination_step(s_prev, z)
         # spoofer: bias inside the effective range, constant or ramping
         inside = spoofer.in_zone(r_x, r_y, xa_x, xa_y, r_eff)
-        steps_inside = X[e, i, INSIDE] + 1.0 if inside else 0.0
-        frac = spoofer.bias_fraction(steps_inside, W[e, RAMP]) if inside else 0.0
-        d_x, d_y = (W[e, BIAS] * frac, W[e, BIAS + 1] * frac) if inside else (0.0, 0.0)
+        if inside:
+            steps_inside = X[e, i, INSIDE] + 1.0
+            frac = spoofer.bias_fraction(steps_inside, W[e, RAMP])
+            d_x, d_y = W[e, BIAS] * frac, W[e, BIAS + 1] * frac
+        else:
+            steps_inside, d_x, d_y = 0.0, 0.0, 0.0
         # sensors (eq1 sys b, c); IMU innovation y^I - C^I (A x_hat + B u - x_hat) = y^I - dt u
         y_G_x = model.axis_gps_measurement(r_x, d_x, noise[e, i, 4] * Q[NOISE_SCALE + 4])
         y_G_y = model.axis_gps_measurement(r_y, d_y, noise[e, i, 5] * Q[NOISE_SCALE + 5])
@@ -194,12 +195,12 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
                 X[e, i, PA : PA + 2], X[e, i, PB : PB + 2], X[e, i, PC : PC + 2], Q[ZETA : ZETA + 4], Q[ESC_THRESHOLD],
                 Q[ESC_FULL] > 0, dt, Q[Q_R : Q_R + 2], Q[Q_C : Q_C + 2], int(Q[ESC_MAX]),
             )  # fmt: skip
-        out[TRACKING_ERROR, e, i] = s_prev  # progress needs s_{k}; overwritten below
+        # the reward's progress term (actual progress, capped at rho); the rest needs every new s
+        out[REWARD, e, i] = W[e, W_PROGRESS] * min(s - s_prev, W[e, RHO])
     # outcome: needs every UAV's new s (disagreement) and arrivals
     zeta_x, zeta_y = Q[ZETA], Q[ZETA + 1]
     for i in range(N):
         r_x, r_y, s = X[e, i, R], X[e, i, R + 1], X[e, i, S]
-        progress = s - out[TRACKING_ERROR, e, i]
         track_err = np.sqrt((X[e, i, G] - r_x) ** 2 + (X[e, i, G + 1] - r_y) ** 2)
         neighbour_sum, degree = 0.0, 0
         for m in range(neighbours.shape[1]):  # neighbour list, padded with -1
@@ -225,7 +226,7 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
         out[COST, e, i] = cost_zone + cost_estimation
         out[TRACKING_ERROR, e, i] = track_err
         out[REWARD, e, i] = (
-            W[e, W_PROGRESS] * min(progress, W[e, RHO])  # actual progress, capped at rho
+            out[REWARD, e, i]  # the progress term
             - Q[W_TRACK] * track_err
             - Q[W_COORD] * abs(dis)
             - Q[W_EFFORT] * (u_x * u_x + u_y * u_y)

@@ -41,7 +41,7 @@ FIELDS: tuple[tuple[str, int | str, str], ...] = (
 def layout(num_agents: int, num_neighbours: int | None = None) -> dict[str, slice]:
     """Slices of each field in the observation vector; ``num_neighbours`` is the number of
     neighbour slots (default ``num_agents - 1``, the complete graph; else
-    :func:`neighbour_slots` of the config)."""
+    the config's ``max_degree``; :func:`config_layout`)."""
     M = num_agents - 1 if num_neighbours is None else num_neighbours
     out, start = {}, 0
     for name, size, _ in FIELDS:
@@ -53,11 +53,6 @@ def layout(num_agents: int, num_neighbours: int | None = None) -> dict[str, slic
 
 def obs_dim(num_agents: int, num_neighbours: int | None = None) -> int:
     return layout(num_agents, num_neighbours)["time"].stop
-
-
-def neighbour_slots(config) -> int:
-    """Neighbour slots of a scenario's observation: the graph's maximum degree."""
-    return config.max_degree
 
 
 def config_layout(config) -> dict[str, slice]:

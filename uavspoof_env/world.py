@@ -17,7 +17,6 @@ entries ``(a, b, c)`` (see :mod:`uavspoof_env.core.estimator`), each ``(E, N, 2)
 
 from __future__ import annotations
 
-import os
 import sys
 from concurrent.futures import ThreadPoolExecutor
 
@@ -301,8 +300,3 @@ class World:
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
-
-    @staticmethod
-    def cpu_count() -> int:
-        """Cores this process may use (a hint for ``num_threads``)."""
-        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
