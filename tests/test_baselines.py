@@ -324,7 +324,7 @@ def test_long_escape_times_fly_a_whole_episode(overrides):
     assert res["terminated"] and res["policy_stats"]["esc_failures"] == 0
     (a,) = res["attacked"]
     assert a["k_esc"] > 14000 and a["escaped_in_time"] and not a["reentered"]
-    assert res["policy_stats"]["esc_solves"] > 0 and res["wall_s"] < 30.0
+    assert res["policy_stats"]["esc_solves"] > 0  # step rate: benchmarks/esc_speed.py (tests time nothing)
 
 
 def test_fault_case_of_issue_9_has_no_solver_failure():
@@ -338,3 +338,6 @@ def test_fault_case_of_issue_9_has_no_solver_failure():
     assert res["terminated"]
     late = {a["agent"]: a["exit_step"] - a["deadline_step"] for a in res["attacked"] if a["k_a"] >= 0}
     assert late["uav_0"] < 0 and late["uav_3"] < 0
+    # uav_1 leaves 14 steps late: the ramped bias is absorbed for 113 steps before the CUSUM fires,
+    # so the escape starts from an estimate 16 m off (README, "Known limits"); pinned so a fix shows
+    assert late["uav_1"] == 14
