@@ -1,14 +1,14 @@
 """The paper's safety-constrained bi-level controller (Sec. "Safety Constrained Bi-level Control
 Framework").
 
-Coordination level: ``eq rb control`` with the attack term ``z_hat`` over the communication graph.
+Coordination level: Eq. (5) with the attack term ``z_hat`` over the communication graph.
 Safety-critical level, per UAV, switched by the detector's alarm:
 
 - robust controller: PD tracking with velocity feed-forward (:mod:`baselines.pd`); once the
   attacker's zone is known its reference walks around the zone (:mod:`baselines.avoid`, SPEC
   decision 7), so the UAV does not re-enter it;
 - escape controller (ESC, :mod:`baselines.esc`) while the alarm is up and the attacker is known:
-  Program mpc04 with horizon ``N = k_esc + 50`` (any length: 40 blocked stages, built once per
+  Program III.1 with horizon ``N = k_esc + 50`` (any length: 40 blocked stages, built once per
   process) and the deadline ``k_a + k_esc`` fixed in absolute time, re-solved every step,
   warm-started, by FATROP (``solver="ipopt"`` for the reference). A failed solve never raises: the
   UAV accelerates straight away from the attacker for that step and the failure is counted.

@@ -26,25 +26,45 @@ def _paths(ax, ctrl, points=False):
     s = np.linspace(0, 1, 300)
     for i, c in enumerate(ctrl):
         p = bezier.point(c, s)
-        ax.plot(p[:, 0], p[:, 1], "--", color=COLORS[i], lw=1, label=f"g_{i + 1}")
+        ax.plot(p[:, 0], p[:, 1], ":", color=COLORS[i], lw=1, label=f"path g_{i + 1}(s)")
         if points:
-            ax.plot(c[:, 0], c[:, 1], "o", color=COLORS[i], ms=5)
+            ax.plot(c[:, 0], c[:, 1], "o", color=COLORS[i], ms=5, label=f"control points of g_{i + 1}")
 
 
 def _zone(ax, plt, r, center=(200.0, 200.0)):
     if r > 0:
-        ax.add_patch(plt.Circle(center, r, color="lightblue", alpha=0.5, zorder=0))
-        ax.plot(*center, "k^", ms=6)
+        ax.add_patch(plt.Circle(center, r, color="lightblue", alpha=0.5, zorder=0, label="spoofed zone (radius r_effect)"))
+        ax.plot(*center, "k^", ms=7, label="attacker x^a")
 
 
-def _trajectory(ax, plt, res, ctrl, title):
-    x = res["trace"]["x"]
+def _xy_axes(ax):
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def _trajectory(ax, plt, res, ctrl, title, legend=True):
+    """Solid: true trajectories; dashed: the estimate the policy flies on; markers: detection
+    (k_a) and the true exit from the zone of each attacked UAV."""
+    tr = res["trace"]
+    x, x_hat = tr["x"], tr[res["attacked"][0]["estimate"] if res["attacked"] else "x_hat"]
     _paths(ax, ctrl)
     _zone(ax, plt, res["r_effect"])
+    attacked = {int(a["agent"].split("_")[1]): a for a in res["attacked"] if a["k_a"] >= 0}
     for i in range(x.shape[1]):
-        ax.plot(x[:, i, 0], x[:, i, 1], "-", color=COLORS[i], lw=1.5)
-    ax.set_aspect("equal")
+        tag = " (attacked)" if i in attacked else ""
+        ax.plot(x[:, i, 0], x[:, i, 1], "-", color=COLORS[i], lw=1.5, label=f"uav_{i} true{tag}")
+        if i in attacked:
+            ax.plot(x_hat[:, i, 0], x_hat[:, i, 1], "--", color=COLORS[i], lw=1, label=f"uav_{i} estimate")
+            a = attacked[i]
+            k_a, k_out = a["k_a"], a["exit_step"]
+            ax.plot(*x[k_a, i, :2], "kx", ms=8, mew=2, label="detection (k_a)")
+            if 0 <= k_out < len(x):
+                ax.plot(*x[k_out, i, :2], "ko", mfc="none", ms=8, label="true exit from the zone")
+    _xy_axes(ax)
     ax.set_title(title, fontsize=9)
+    if legend:
+        ax.legend(fontsize=6, loc="lower right")
 
 
 def write_all(traces: dict, out: Path) -> None:
@@ -55,7 +75,7 @@ def write_all(traces: dict, out: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(5, 5))
     _paths(ax, ctrl, points=True)
-    ax.set_aspect("equal")
+    _xy_axes(ax)
     ax.set_title("Bezier paths and control points (Table 1)")
     ax.legend()
     fig.savefig(out / "fig_bezier_paths.png", dpi=120, bbox_inches="tight")
@@ -66,14 +86,15 @@ def write_all(traces: dict, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(5, 5))
     _paths(ax, ctrl)
     for i in range(3):
-        ax.plot(x[:, i, 0], x[:, i, 1], "-", color=COLORS[i], lw=1.5)
-    for level in np.linspace(0.1, 0.9, 9):
+        ax.plot(x[:, i, 0], x[:, i, 1], "-", color=COLORS[i], lw=1.5, label=f"uav_{i} true trajectory")
+    for n, level in enumerate(np.linspace(0.1, 0.9, 9)):
         rows = [int(np.argmax(s[:, i] >= level)) for i in range(3)]
         pts = np.array([x[rows[i], i, :2] for i in range(3)])
         ax.plot(pts[:, 0], pts[:, 1], "k:", lw=0.8)
-        ax.plot(pts[:, 0], pts[:, 1], "kh", ms=5)
-    ax.set_aspect("equal")
-    ax.set_title("Path following; hexagons join equal coordination states")
+        ax.plot(pts[:, 0], pts[:, 1], "kh", ms=5, label="UAVs when s_i = 0.1, 0.2, ..., 0.9" if n == 0 else None)
+    _xy_axes(ax)
+    ax.set_title("Path following, no attack; hexagons join equal coordination states", fontsize=9)
+    ax.legend(fontsize=7)
     fig.savefig(out / "fig_path_following.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 
@@ -85,10 +106,10 @@ def write_all(traces: dict, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 3))
     ax.plot(t, tr["d_hat"][:, i, 0], lw=0.8, label="d_hat x")
     ax.plot(t, tr["d_hat"][:, i, 1], lw=0.8, label="d_hat y")
-    ax.plot(t, tr["d"][:, i, 0], "k--", lw=1, label="true d (x = y)")
+    ax.plot(t, tr["d"][:, i, 0], "k--", lw=1, label="true bias d_k (x = y)")
     ax.set_xlabel("time (s)")
-    ax.set_ylabel("m")
-    ax.set_title(f"Attack estimate d_hat_k (eq est d_k), uav_{i}, r_effect = 30")
+    ax.set_ylabel("attack estimate (m)")
+    ax.set_title(f"Attack estimate d_hat_k (Eq. (9)), uav_{i}, r_effect = 30")
     ax.legend(fontsize=8)
     fig.savefig(out / "fig_attack_estimate.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -99,7 +120,8 @@ def write_all(traces: dict, out: Path) -> None:
     ax.axvline(att["k_a"] * dt, color="k", ls=":", lw=0.8, label="k_a")
     ax.axvline(att["deadline_step"] * dt, color="k", ls="-.", lw=0.8, label="k_a + k_esc")
     ax.set_xlabel("time (s)")
-    ax.set_title("CUSUM detector state (eq e003.1) against its threshold (e003.2)")
+    ax.set_ylabel("S_k (dimensionless, log scale)")
+    ax.set_title(f"CUSUM detector state (Eq. (11)) of uav_{i} against its threshold (Eq. (12))")
     ax.legend(fontsize=8)
     fig.savefig(out / "fig_cusum.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -111,7 +133,9 @@ def write_all(traces: dict, out: Path) -> None:
 
     fig, axes = plt.subplots(1, 4, figsize=(16, 4.5))
     for ax, r in zip(axes, (15, 50, 60, 70)):
-        _trajectory(ax, plt, traces[f"trace/bilevel/r{r}"], ctrl, f"r_effect = {r}")
+        _trajectory(ax, plt, traces[f"trace/bilevel/r{r}"], ctrl, f"bilevel, r_effect = {r} m", legend=False)
+    handles, labels = axes[1].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=6, fontsize=8, bbox_to_anchor=(0.5, -0.1))
     fig.savefig(out / "fig_radii.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 
@@ -137,6 +161,7 @@ def write_all(traces: dict, out: Path) -> None:
     for j in range(3):
         ax.plot(np.arange(1, len(tr["s"]) + 1) * dt, tr["s"][:, j], color=COLORS[j], label=f"s_{j + 1}")
     ax.set_xlabel("time (s)")
+    ax.set_ylabel("coordination state s_i (-)")
     ax.set_title("paper_literal: coordination states stall (rho / k_e = 0.167 m)")
     ax.legend(fontsize=8)
     fig.savefig(out / "fig_paper_literal.png", dpi=120, bbox_inches="tight")

@@ -9,7 +9,7 @@
 3. Fly the episode itself with the default ESC and with the reference (closed loop).
 
 Configurations: the controller before issue 9 (``baselines/esc.py`` at commit 16883fa, read from
-git: Ipopt on Program mpc04 at every step, a hard speed bound; it times the solver call only);
+git: Ipopt on Program III.1 at every step, a hard speed bound; it times the solver call only);
 Ipopt on the same program in the current code (``stages = N``, the reference: same options, a
 speed bound that equals ``v_max`` unless the estimate is faster); FATROP on it; and both on ``M``
 move-blocked stages (default 40). Reports median / p95 / max wall time of
@@ -187,7 +187,7 @@ def markdown(res: dict) -> str:
         f"ESC solves on the {res['problems']} problems (in {res['escapes']} escape{'s' if res['escapes'] > 1 else ''}) that `bilevel` solves in closed loop "
         f"({res['scenario']}, horizon N = k_esc + 50 = {res['horizon_N']}), one process, alternating order. Times are whole "
         "`EscapeController.solve` calls; cold: every problem from the coasting guess; warm: the sequence, each solve from "
-        "the previous plan (the first of each escape left out). Reference: Ipopt on Program mpc04 at every step; "
+        "the previous plan (the first of each escape left out). Reference: Ipopt on Program III.1 at every step; "
         f"'before issue 9' is the controller at commit {BEFORE_COMMIT} (it times its solver call only).",
         "",
         "| solver, stages | cold median / p95 / max (ms) | warm median / p95 / max (ms) | iterations cold / warm "

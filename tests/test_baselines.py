@@ -240,7 +240,7 @@ def test_ipopt_finishes_a_solve_fatrop_fails():
 
 
 def test_unit_stages_are_the_printed_program():
-    """With stages >= N every stage is one step: Program mpc04 as printed; both solvers agree."""
+    """With stages >= N every stage is one step: Program III.1 as printed; both solvers agree."""
     f = EscapeController(M["A"], M["B"], 110, stages=1000)
     i = EscapeController(M["A"], M["B"], 110, stages=1000, solver="ipopt")
     x, goal, mask = _canned(f)

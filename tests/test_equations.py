@@ -51,7 +51,7 @@ def test_steady_state_matches_spec_sanity_values():
 def test_threshold_and_chi2_table_value():
     assert detector.chi2_value(0.01, 2) == pytest.approx(9.2103, abs=1e-4)  # chi-square table
     assert detector.cusum_threshold(0.01, 0.15) == pytest.approx(10.8357, abs=1e-4)
-    # geometric sum form of e003.2
+    # geometric sum form of Eq. (12)
     assert detector.cusum_threshold(0.01, 0.15) == pytest.approx(sum(0.15**i * 9.21034 for i in range(200)), rel=1e-5)
 
 
@@ -205,7 +205,7 @@ def test_consensus_law_formula_and_agreement():
         s = np.random.default_rng(4).uniform(0, 0.3, 6)
         for _ in range(20000):
             z = consensus.coordination_input(np.zeros(6), consensus.disagreement(s, adj), np.zeros(6, bool), 1e-4, 5e-5, 0.005)
-            s = s + z  # no clipping: pure eq consensus network
+            s = s + z  # no clipping: pure Eq. (4)
         assert np.ptp(s) < 1e-3 * np.ptp(np.random.default_rng(4).uniform(0, 0.3, 6))
 
 

@@ -109,21 +109,21 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
         rh_x, rh_y, vh_x, vh_y = X[e, i, RH], X[e, i, RH + 1], X[e, i, VH], X[e, i, VH + 1]
         # action mapping (uavspoof_env.actions) and the coordination input
         u_x, u_y = actions.u_from_action(a[e, i, 0], u_max), actions.u_from_action(a[e, i, 1], u_max)
-        if env_coord:  # eq rb control on what the UAV has on board (disagreement of the last step)
+        if env_coord:  # Eq. (5) on what the UAV has on board (disagreement of the last step)
             g_x, g_y = X[e, i, G], X[e, i, G + 1]
             err = np.sqrt((g_x - rh_x) ** 2 + (g_y - rh_y) ** 2)
             attacked = consensus.attacked_indicator(B[e, i, ALARM], B[e, i, KNOWN], g_x, g_y, xa_x, xa_y, r_eff)
             z = consensus.coordination_input(err, X[e, i, DIS], attacked, W[e, RHO], Q[K_E], Q[K_S])
         else:
             z = actions.z_from_action(a[e, i, 2], Q[Z_TOP])
-        # plant (eq1 sys a; B has no dt^2/2 position term, as printed) behind the velocity governor
+        # plant (Eq. (1a); B has no dt^2/2 position term, as printed) behind the velocity governor
         u_x, u_y = model.velocity_governor(v_x, v_y, u_x, u_y, dt, v_max, u_max)
         v_prev_x, v_prev_y = v_x, v_y
         w_r_x, w_r_y = noise[e, i, 0] * Q[NOISE_SCALE], noise[e, i, 1] * Q[NOISE_SCALE + 1]
         w_v_x, w_v_y = noise[e, i, 2] * Q[NOISE_SCALE + 2], noise[e, i, 3] * Q[NOISE_SCALE + 3]
         r_x, v_x = model.axis_plant_step(r_x, v_prev_x, u_x, w_r_x, w_v_x, dt)
         r_y, v_y = model.axis_plant_step(r_y, v_prev_y, u_y, w_r_y, w_v_y, dt)
-        # coordination state (eq consensus network) and the virtual target g_i(s_i)
+        # coordination state (Eq. (4)) and the virtual target g_i(s_i)
         s_prev = X[e, i, S]
         s = consensus.coordination_step(s_prev, z)
         # spoofer: bias inside the effective range, constant or ramping
@@ -134,12 +134,12 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
             d_x, d_y = W[e, BIAS] * frac, W[e, BIAS + 1] * frac
         else:
             steps_inside, d_x, d_y = 0.0, 0.0, 0.0
-        # sensors (eq1 sys b, c); IMU innovation y^I - C^I (A x_hat + B u - x_hat) = y^I - dt u
+        # sensors (Eqs. (1b, 1c)); IMU innovation y^I - C^I (A x_hat + B u - x_hat) = y^I - dt u
         y_G_x = model.axis_gps_measurement(r_x, d_x, noise[e, i, 4] * Q[NOISE_SCALE + 4])
         y_G_y = model.axis_gps_measurement(r_y, d_y, noise[e, i, 5] * Q[NOISE_SCALE + 5])
         innov_I_x = model.axis_imu_measurement(v_x, v_prev_x, noise[e, i, 6] * Q[NOISE_SCALE + 6]) - dt * u_x
         innov_I_y = model.axis_imu_measurement(v_y, v_prev_y, noise[e, i, 7] * Q[NOISE_SCALE + 7]) - dt * u_y
-        # detector (est d_k, e003, e003.1, e003.2) on the estimate that has not fused spoofed GPS
+        # detector (Eq. (9), Eq. (10), Eq. (11), Eq. (12)) on the estimate that has not fused spoofed GPS
         a_x, b_x, c_x = X[e, i, PA], X[e, i, PB], X[e, i, PC]
         a_y, b_y, c_y = X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1]
         alpha_x, beta_x = estimator.axis_prior(a_x, b_x, c_x, dt)
@@ -159,7 +159,7 @@ def _step_world(e, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, 
         if deny_known and known:
             trusted = not spoofer.in_zone(rh_x, rh_y, xa_x, xa_y, r_deny)
         gamma = 1.0 if trusted else 0.0
-        # estimator (eq:K_law, eq x estim, eq P_update), per axis
+        # estimator (the K_k law (below Eq. (7)), Eq. (6), Eq. (7)), per axis
         k_r_x, k_v_x = estimator.axis_gain(alpha_x, beta_x, gamma, q_r_x, sigma_G_x)
         k_r_y, k_v_y = estimator.axis_gain(alpha_y, beta_y, gamma, q_r_y, sigma_G_y)
         rh_x, vh_x = estimator.axis_update_estimate(r_prior_x, v_prior_x, d_hat_x, innov_I_x, k_r_x, k_v_x, kappa_x)

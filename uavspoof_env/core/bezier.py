@@ -1,4 +1,4 @@
-r"""Cubic Bezier paths ``g_i(s)`` (eq:Bezier curve), their derivatives and arc length.
+r"""Cubic Bezier paths ``g_i(s)`` (Eq. (15)), their derivatives and arc length.
 
 .. math::
 
@@ -17,7 +17,7 @@ _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(32)
 
 def power_basis(ctrl: np.ndarray) -> np.ndarray:
     """Coefficients ``c_0..c_3`` (shape ``(..., 4, 2)``) of ``g(s) = sum_j c_j s^j``, the Bernstein
-    form of eq:Bezier curve expanded: ``c_0 = P0, c_1 = 3(P1-P0), c_2 = 3(P0-2P1+P2),
+    form of Eq. (15) expanded: ``c_0 = P0, c_1 = 3(P1-P0), c_2 = 3(P0-2P1+P2),
     c_3 = P3-3P2+3P1-P0``. A simulation that evaluates the same paths every step keeps these."""
     P0, P1, P2, P3 = (ctrl[..., j, :] for j in range(4))
     return np.stack([P0, 3.0 * (P1 - P0), 3.0 * (P0 - 2.0 * P1 + P2), P3 - 3.0 * P2 + 3.0 * P1 - P0], axis=-2)
@@ -47,12 +47,12 @@ def derivative_from_basis(coef: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 def point(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``g(s)`` (eq:Bezier curve)."""
+    """``g(s)`` (Eq. (15))."""
     return point_from_basis(power_basis(np.asarray(ctrl, dtype=float)), s)
 
 
 def derivative(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:
-    """``dg/ds`` of eq:Bezier curve."""
+    """``dg/ds`` of Eq. (15)."""
     return derivative_from_basis(power_basis(np.asarray(ctrl, dtype=float)), s)
 
 

@@ -1,4 +1,4 @@
-r"""Coordination state and consensus law: ``eq consensus network`` and ``eq rb control``.
+r"""Coordination state and consensus law: Eq. (4) and Eq. (5).
 
 .. math::
 
@@ -94,7 +94,7 @@ def neighbour_disagreement(s_i, neighbour_sum, degree):
 
 @register_jitable
 def coordination_input(tracking_error, disagreement, attacked, rho, k_e: float, k_s: float):
-    """``z_{i,k}`` of ``eq rb control`` (scalars, or arrays over agents).
+    """``z_{i,k}`` of Eq. (5) (scalars, or arrays over agents).
 
     ``tracking_error = ||g_i(s_i) - x_i||``; ``disagreement = sum_{j in N(i)} (s_i - s_j)`` (what
     agent ``i`` computes from its neighbours' states); ``attacked`` the indicator
@@ -107,12 +107,12 @@ def coordination_input(tracking_error, disagreement, attacked, rho, k_e: float, 
 
 @register_jitable
 def coordination_step(s, z):
-    """``s_{k+1} = s_k + z_k`` (eq consensus network), kept in ``[0, 1]``."""
+    """``s_{k+1} = s_k + z_k`` (Eq. (4)), kept in ``[0, 1]``."""
     return np.minimum(s + z, 1.0)
 
 
 @register_jitable
 def attacked_indicator(alarm, attacker_known, target_x, target_y, x_a, y_a, r_effect):
-    """``1_attacked`` of ``eq rb control``: the alarm is up, or the UAV knows the zone and its
+    """``1_attacked`` of Eq. (5): the alarm is up, or the UAV knows the zone and its
     virtual target is inside it, so the UAV must detour and the target moves on (SPEC decision 7)."""
     return alarm | (attacker_known & in_zone(target_x, target_y, x_a, y_a, r_effect))

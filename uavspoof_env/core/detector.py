@@ -1,4 +1,4 @@
-r"""Chi-square CUSUM attack detector: ``est d_k``, ``e003``, ``e003.1``, ``e003.2``.
+r"""Chi-square CUSUM attack detector: Eq. (9), Eq. (10), Eq. (11), Eq. (12).
 
 .. math::
 
@@ -44,12 +44,12 @@ def chi2_value(alpha: float, df: int) -> float:
 
 
 def cusum_threshold(alpha: float, delta: float, df: int = 2) -> float:
-    """``sum_i delta^i chi^2_df(alpha) = chi^2_df(alpha) / (1 - delta)`` (e003.2)."""
+    """``sum_i delta^i chi^2_df(alpha) = chi^2_df(alpha) / (1 - delta)`` (Eq. (12))."""
     return chi2_value(alpha, df) / (1.0 - delta)
 
 
 def attack_estimate(y_G: np.ndarray, x_prior: np.ndarray, C_G: np.ndarray) -> np.ndarray:
-    """``d_hat_k = y^G_k - C^G (A x_hat_{k-1} + B u_{k-1})`` (est d_k); ``x_prior`` is the bracket."""
+    """``d_hat_k = y^G_k - C^G (A x_hat_{k-1} + B u_{k-1})`` (Eq. (9)); ``x_prior`` is the bracket."""
     return y_G - cmul(x_prior, C_G.T)
 
 
@@ -61,7 +61,7 @@ def attack_covariance(P_prev: np.ndarray, A: np.ndarray, C_G: np.ndarray, Sigma_
 
 @register_jitable
 def axis_attack_estimate(y_G: np.ndarray, r_prior: np.ndarray) -> np.ndarray:
-    """``d_hat_k = y^G_k - r^-`` (est d_k), with ``r^-`` the position of ``A x_hat_{k-1} + B u_{k-1}``."""
+    """``d_hat_k = y^G_k - r^-`` (Eq. (9)), with ``r^-`` the position of ``A x_hat_{k-1} + B u_{k-1}``."""
     return y_G - r_prior
 
 
@@ -73,16 +73,16 @@ def axis_attack_covariance(alpha, q_r, sigma_G):
 
 @register_jitable
 def axis_chi2_statistic(d_x, d_y, P_d_x, P_d_y):
-    """``d_hat' (P^d)^-1 d_hat`` (e003) for the diagonal ``P^d`` of the per-axis form."""
+    """``d_hat' (P^d)^-1 d_hat`` (Eq. (10)) for the diagonal ``P^d`` of the per-axis form."""
     return d_x * d_x / P_d_x + d_y * d_y / P_d_y
 
 
 def chi2_statistic(d_hat: np.ndarray, P_d: np.ndarray) -> np.ndarray:
-    """Normalised attack estimate ``d_hat' (P^d)^-1 d_hat`` (e003)."""
+    """Normalised attack estimate ``d_hat' (P^d)^-1 d_hat`` (Eq. (10))."""
     return quad_inv(d_hat, P_d)
 
 
 @register_jitable
 def cusum_update(S_prev: np.ndarray, statistic: np.ndarray, delta: float) -> np.ndarray:
-    """``S_k = delta S_{k-1} + statistic`` (e003.1)."""
+    """``S_k = delta S_{k-1} + statistic`` (Eq. (11))."""
     return delta * S_prev + statistic

@@ -6,7 +6,7 @@ r"""Escape time ``k^esc`` (Definition 1; Algorithm 1 of Yoon et al. 2019, recons
     \zeta^\top P_k^{-1} \zeta < \chi^2_{df}(\alpha)
 
 From ``P_{k^a}`` (the covariance at detection) the covariance is propagated with ``K^G = 0``
-(``eq P_update``, ``eq:K_law``) and the first step count that fails the tolerance test is returned.
+(Eq. (7), the K_k law (below Eq. (7))) and the first step count that fails the tolerance test is returned.
 ``zeta`` is not given in the paper: the default tests a position tolerance ``zeta = [10, 10]`` m on
 the position block of ``P`` with ``df = 2`` (SPEC decision 4); ``test="full"`` uses all of ``P``
 with a 4-vector ``zeta`` and ``df = 4``.
@@ -75,7 +75,7 @@ def escape_time(
 def axis_denied_covariance(a0, b0, c0, j, dt: float, q_r, q_c):
     """Per-axis entries of ``P_{k^a + j}`` after ``j`` GPS-denied steps, in closed form.
 
-    With ``K^G = 0`` the per-axis recursion of ``eq P_update`` (:mod:`uavspoof_env.core.estimator`)
+    With ``K^G = 0`` the per-axis recursion of Eq. (7) (:mod:`uavspoof_env.core.estimator`)
     is linear: ``c^+ = c + q_c``, ``b^+ = b + dt c``, ``a^+ = a + 2 dt b + dt^2 c + q_r`` with
     ``q_c = (1-kappa)^2 q_v + kappa^2 sigma_I``. Summing it:
 

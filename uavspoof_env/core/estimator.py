@@ -1,4 +1,4 @@
-r"""Resilient state estimator: gain ``eq:K_law``, estimate ``eq x estim``, covariance ``eq P_update``.
+r"""Resilient state estimator: gain the K_k law (below Eq. (7)), estimate Eq. (6), covariance Eq. (7).
 
 .. math::
 
@@ -9,7 +9,7 @@ r"""Resilient state estimator: gain ``eq:K_law``, estimate ``eq x estim``, covar
     K_k &= (AP_{k-1}(CA-DC)^\top + \Sigma_wC^\top)
            \left((CA-DC)P_{k-1}(CA-DC)^\top + C\Sigma_wC^\top + \Sigma_y\right)^{-1}
 
-``eq P_update`` is the exact error covariance for *any* gain (a Joseph form), so it stays symmetric
+Eq. (7) is the exact error covariance for *any* gain (a Joseph form), so it stays symmetric
 positive definite for GPS-denied steps too; we symmetrise after each update against round-off.
 
 GPS-denied mode (``K^G = 0``, after an alarm) is the same formula restricted to the IMU rows:
@@ -31,7 +31,7 @@ K_k        ``K``         (..., 4, 4)   ``[K^G, K^I]``
 y axes never couple: ``P`` stays ``blockdiag`` over the axes with one symmetric 2x2 block
 ``[[a, b], [b, c]]`` (position variance, position-velocity covariance, velocity variance) per axis.
 Writing ``alpha = a + 2 dt b + dt^2 c`` and ``beta = b + dt c`` (the entries of ``A P A'``), the
-innovation covariance is diagonal and ``eq:K_law`` reduces to
+innovation covariance is diagonal and the K_k law (below Eq. (7)) reduces to
 
 .. math::
 
@@ -40,7 +40,7 @@ innovation covariance is diagonal and ``eq:K_law`` reduces to
     \kappa = \frac{q_v}{q_v + \sigma_I}
 
 (``K^G = [k_r, k_v]'`` and ``K^I = [0, \kappa]'`` per axis, ``gamma = 1`` where GPS is fused, 0 where
-denied; ``q_r, q_v`` the diagonal of ``Sigma_w``) and ``eq P_update`` to
+denied; ``q_r, q_v`` the diagonal of ``Sigma_w``) and Eq. (7) to
 
 .. math::
 
@@ -72,7 +72,7 @@ def axis_prior(a, b, c, dt: float):
 
 @register_jitable
 def axis_gain(alpha, beta, gamma, q_r, sigma_G):
-    """GPS column ``(k_r, k_v)`` of ``K_k`` (``eq:K_law``) per axis; ``gamma`` 1 (fused) or 0 (denied)."""
+    """GPS column ``(k_r, k_v)`` of ``K_k`` (the K_k law (below Eq. (7))) per axis; ``gamma`` 1 (fused) or 0 (denied)."""
     m = gamma * (alpha + q_r)
     inv = 1.0 / (m + sigma_G)
     return m * inv, gamma * beta * inv
@@ -86,7 +86,7 @@ def axis_imu_gain(q_v, sigma_I):
 
 @register_jitable
 def axis_update_covariance(alpha, beta, c, k_r, k_v, kappa, q_r, q_v, sigma_G, sigma_I):
-    """``(a, b, c)`` of ``P_k`` per axis (``eq P_update``, Joseph form, any gain)."""
+    """``(a, b, c)`` of ``P_k`` per axis (Eq. (7), Joseph form, any gain)."""
     m = alpha + q_r
     e = 1.0 - k_r
     kg = k_r * sigma_G
@@ -104,7 +104,7 @@ def axis_predict(r_hat, v_hat, u, dt: float):
 
 @register_jitable
 def axis_update_estimate(r_prior, v_prior, innov_G, innov_I, k_r, k_v, kappa):
-    """``x_hat_k`` of ``eq x estim`` per axis from the prior and the innovations
+    """``x_hat_k`` of Eq. (6) per axis from the prior and the innovations
     ``y^G - r^-`` (the attack estimate ``d_hat``) and ``y^I - dt u``."""
     return r_prior + k_r * innov_G, v_prior + k_v * innov_G + kappa * innov_I
 
@@ -139,7 +139,7 @@ def gain(
     Sigma_w: np.ndarray,
     Sigma_y: np.ndarray,
 ) -> np.ndarray:
-    """Optimal gain ``K_k`` of ``eq:K_law`` (minimiser of ``tr(P_k)``); ``K^G = 0`` where GPS is denied."""
+    """Optimal gain ``K_k`` of the K_k law (below Eq. (7)) (minimiser of ``tr(P_k)``); ``K^G = 0`` where GPS is denied."""
     M = C @ A - D @ C
     w = measurement_mask(gps_used)  # W = diag(w): M_W = W M, C_W = W C
     ww = w[..., :, None] * w[..., None, :]
@@ -164,7 +164,7 @@ def update_estimate(
     C_G: np.ndarray,
     C_I: np.ndarray,
 ) -> np.ndarray:
-    """Estimate ``x_hat_k`` of ``eq x estim``."""
+    """Estimate ``x_hat_k`` of Eq. (6)."""
     x_prior = predict(x_hat_prev, u_prev, A, B)
     innov_G = y_G - cmul(x_prior, C_G.T)  # y^G - C^G (A x_hat + B u)
     innov_I = y_I - cmul(x_prior - x_hat_prev, C_I.T)  # y^I - C^I (A x_hat + B u - x_hat)
@@ -181,7 +181,7 @@ def update_covariance(
     Sigma_w: np.ndarray,
     Sigma_y: np.ndarray,
 ) -> np.ndarray:
-    """Covariance ``P_k`` of ``eq P_update``, symmetrised."""
+    """Covariance ``P_k`` of Eq. (7), symmetrised."""
     F = A - cmul(K, C @ A - D @ C)  # A - K C A + K D C
     G = np.eye(A.shape[0]) - cmul(K, C)  # I - K C
     P = F @ P_prev @ F.mT + cmul(G, Sigma_w) @ G.mT + cmul(K, Sigma_y) @ K.mT
@@ -199,7 +199,7 @@ def steady_state_covariance(
     tol: float = 1e-12,
     max_iter: int = 100_000,
 ) -> np.ndarray:
-    """Fixed point of ``eq P_update`` with the gain ``eq:K_law`` (GPS+IMU mode is bounded)."""
+    """Fixed point of Eq. (7) with the gain the K_k law (below Eq. (7)) (GPS+IMU mode is bounded)."""
     P = np.eye(A.shape[0]) if P0 is None else np.array(P0, dtype=float)
     for _ in range(max_iter):
         K = gain(P, np.asarray(gps_used), A, C, D, Sigma_w, Sigma_y)

@@ -1,4 +1,4 @@
-r"""Double-integrator UAV and its sensors, ``eq1 sys`` and Sec. "Single UAV Model".
+r"""Double-integrator UAV and its sensors, Eq. (1) and Sec. "Single UAV Model".
 
 .. math::
 
@@ -55,19 +55,19 @@ def system_matrices(dt: float) -> dict[str, np.ndarray]:
 
 @register_jitable
 def axis_plant_step(r, v, u, w_r, w_v, dt: float):
-    """``x_{k+1} = A x_k + B u_k + w_k`` (eq1 sys a) per axis: ``(r + dt v + w_r, v + dt u + w_v)``."""
+    """``x_{k+1} = A x_k + B u_k + w_k`` (Eq. (1a)) per axis: ``(r + dt v + w_r, v + dt u + w_v)``."""
     return r + dt * v + w_r, v + dt * u + w_v
 
 
 @register_jitable
 def axis_gps_measurement(r, d, v_G):
-    """``y^G_k = C^G x_k + d_k + v^G_k`` (eq1 sys b): position plus bias plus noise."""
+    """``y^G_k = C^G x_k + d_k + v^G_k`` (Eq. (1b)): position plus bias plus noise."""
     return r + d + v_G
 
 
 @register_jitable
 def axis_imu_measurement(v, v_prev, v_I):
-    """``y^I_k = C^I (x_k - x_{k-1}) + v^I_k`` (eq1 sys c): velocity change plus noise."""
+    """``y^I_k = C^I (x_k - x_{k-1}) + v^I_k`` (Eq. (1c)): velocity change plus noise."""
     return v - v_prev + v_I
 
 
@@ -110,15 +110,15 @@ def velocity_governor(v_x, v_y, u_x, u_y, dt: float, v_max: float, u_max: float)
 
 
 def plant_step(x: np.ndarray, u: np.ndarray, w: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``x_{k+1} = A x_k + B u_k + w_k`` (eq1 sys a)."""
+    """``x_{k+1} = A x_k + B u_k + w_k`` (Eq. (1a))."""
     return cmul(x, A.T) + cmul(u, B.T) + w
 
 
 def gps_measurement(x: np.ndarray, d: np.ndarray, v_G: np.ndarray, C_G: np.ndarray) -> np.ndarray:
-    """``y^G_k = C^G x_k + d_k + v^G_k`` (eq1 sys b)."""
+    """``y^G_k = C^G x_k + d_k + v^G_k`` (Eq. (1b))."""
     return cmul(x, C_G.T) + d + v_G
 
 
 def imu_measurement(x: np.ndarray, x_prev: np.ndarray, v_I: np.ndarray, C_I: np.ndarray) -> np.ndarray:
-    """``y^I_k = C^I (x_k - x_{k-1}) + v^I_k`` (eq1 sys c)."""
+    """``y^I_k = C^I (x_k - x_{k-1}) + v^I_k`` (Eq. (1c))."""
     return cmul(x - x_prev, C_I.T) + v_I
