@@ -136,3 +136,165 @@ def test_unknown_reward_key_names_the_valid_ones():
 
     with pytest.raises(TypeError, match=r"unexpected keyword argument 'foo'.*'track'"):
         make_scenario("paper", reward={"foo": 1.0})
+
+
+# actions: only real numbers, refused when given, naming the agent (issue 11) ------------------------
+GARBAGE = [
+    (["0.5", "1", "-1"], TypeError),
+    (np.array([0.5, 0.0, 0.0], dtype=complex), TypeError),
+    (np.array(["2020-01-01"] * 3, dtype="datetime64[D]"), TypeError),
+    (np.array([1, 2, 3], dtype="timedelta64[s]"), TypeError),
+    (np.array([True, False, True]), TypeError),  # a mask is not an action (Box.contains would admit it)
+    ([0.5, True, 0.0], TypeError),
+    (np.array([0.5, None, 0.0], dtype=object), TypeError),
+    (np.array([0.5, "x", 0.0], dtype=object), TypeError),
+    (None, TypeError),
+    ("0.5", TypeError),
+    ([10**400, 0, 0], ValueError),
+    ([[0.0, 0.0], [0.0]], ValueError),
+    (0.5, ValueError),
+]
+
+
+@pytest.mark.parametrize("bad,error", GARBAGE, ids=[repr(b)[:30] for b, _ in GARBAGE])
+def test_garbage_action_refused_naming_agent(bad, error):
+    env = _env()
+    with pytest.raises(error, match="uav_2"):
+        env.step({**_ok(), "uav_2": bad})
+    assert env.world.k[0] == 0
+    env.step(_ok())
+
+
+@pytest.mark.parametrize("bad", [None, [np.zeros(3)] * 3, np.zeros((3, 3)), "uav_0"])
+def test_actions_not_a_dict(bad):
+    with pytest.raises(TypeError, match=r"actions: expected a dict .*uav_0.*got"):
+        _env().step(bad)
+
+
+def test_extra_keys_of_any_type_are_unknown_agents():
+    env = _env()
+    for key in ("uav_3", 0, None):
+        with pytest.raises(ValueError, match=r"unknown agent.*uav_0"):
+            env.step({**_ok(), key: np.zeros(3)})
+
+
+def test_odd_but_real_inputs_fly_as_their_float64_values():
+    """ints, tuples, float16, object arrays of numbers: all real numbers, so all accepted."""
+    values = [[1, 0, -1], (0.5, 0.25, 1), np.array([0.5, 0.25, -0.5], np.float16), np.array([1, 0.5, 0], dtype=object)]
+    odd, plain = _env(), _env()
+    for v in values:
+        acts = {a: v for a in _ok()}
+        o1 = odd.step(acts)[0]
+        o2 = plain.step({a: np.asarray(v, dtype=float) for a in _ok()})[0]
+        assert all(np.array_equal(o1[a], o2[a]) for a in o1)
+
+
+def test_aec_refuses_a_bad_action_at_its_turn_and_stays_usable():
+    env = uav_spoof_v0.env()
+    env.reset(seed=0)
+    env.step(np.zeros(3))  # uav_0
+    for bad in (np.array([0.0, np.nan, 0.0]), ["0.5", "1", "-1"], np.zeros(5), None):
+        with pytest.raises((ValueError, TypeError), match="uav_1"):
+            env.step(bad)
+        assert env.agent_selection == "uav_1"
+    par = env.unwrapped
+    assert par.world.k[0] == 0
+    env.step(np.zeros(3))  # uav_1 again, then the cycle completes
+    env.step(np.zeros(3))
+    assert par.world.k[0] == 1 and env.agent_selection == "uav_0"
+    for _ in range(3):  # and keeps going: no stuck state
+        env.step(np.zeros(3))
+    assert par.world.k[0] == 2
+
+
+def test_aec_dead_agent_takes_only_none():
+    env = uav_spoof_v0.env(max_steps=1)
+    env.reset(seed=0)
+    for _ in range(3):
+        env.step(np.zeros(3))
+    assert env.truncations["uav_0"]
+    with pytest.raises(ValueError, match="uav_0.*step\\(None\\)"):
+        env.step(np.zeros(3))
+    while env.agents:
+        env.step(None)
+
+
+@pytest.mark.parametrize(
+    "bad,error,name",
+    [
+        (None, TypeError, "action"),
+        (["0.5"] * 9, TypeError, "uav_0"),
+        (np.zeros(9, complex), TypeError, "action"),
+        (np.r_[np.zeros(7), np.inf, 0.0], ValueError, "uav_2"),
+        ([0.0] * 4 + [10**400] + [0.0] * 4, ValueError, "uav_1"),
+        (np.zeros(8), ValueError, r"action.*\(9,\)"),
+        ({"uav_0": np.zeros(3)}, TypeError, "action"),
+    ],
+)
+def test_centralized_refuses_garbage_naming_the_agent(bad, error, name):
+    import gymnasium as gym
+
+    env = gym.make("UAVSpoof-Centralized-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(error, match=name):
+        env.step(bad)
+    assert env.par.world.k[0] == 0
+    env.step(np.zeros(9))
+
+
+class _CountingPolicy:
+    """A stateful ``others`` policy: it must not be asked to act for a refused step."""
+
+    def __init__(self, agents):
+        self.agents, self.calls = agents, 0
+
+    def reset(self, seed=None):
+        pass
+
+    def act(self, observations):
+        self.calls += 1
+        return {a: np.zeros(3, np.float32) for a in observations}
+
+
+def test_single_agent_refuses_before_the_others_act():
+    from uavspoof_env.gym_envs import SingleAgentEnv
+
+    others = _CountingPolicy([f"uav_{i}" for i in range(3)])
+    env = SingleAgentEnv(others=others)
+    with pytest.raises(RuntimeError, match="reset"):  # was: 'need at least one array to stack'
+        env.step(np.zeros(3))
+    env.reset(seed=0)
+    for bad in (["0.5", "1", "-1"], np.array([np.nan, 0, 0]), None, np.zeros(9)):
+        with pytest.raises((ValueError, TypeError), match="uav_1"):
+            env.step(bad)
+    assert others.calls == 0 and env.par.world.k[0] == 0
+    env.step(np.zeros(3))
+    assert others.calls == 1
+
+
+@pytest.mark.parametrize("agent", ["uav_99", 0, None])
+def test_unknown_agent_spaces(agent):
+    from uavspoof_env.actions import UnknownAgentError
+
+    env = uav_spoof_v0.parallel_env()
+    aec = uav_spoof_v0.env()
+    for space in (env.observation_space, env.action_space, aec.observation_space, aec.action_space):
+        with pytest.raises(KeyError) as info:  # what PettingZoo code catches; also a ValueError
+            space(agent)
+        assert isinstance(info.value, UnknownAgentError) and isinstance(info.value, ValueError)
+        assert str(info.value) == f"{agent!r}: unknown agent; the agents are ['uav_0', 'uav_1', 'uav_2']"
+    aec.reset(seed=0)
+    with pytest.raises(KeyError, match="unknown agent"):
+        aec.observe(agent)
+
+
+def test_scripted_policy_refuses_another_team_size():
+    import baselines
+
+    three = uav_spoof_v0.parallel_env()
+    five = uav_spoof_v0.parallel_env(scenario="random", num_agents=5)
+    obs5, _ = five.reset(seed=0)
+    for name in ("pd_only", "pd_detect"):
+        policy = baselines.make_policy(name, three)
+        with pytest.raises(ValueError, match=r"built for 3 UAVs.*got 5 UAVs"):
+            policy.act(obs5)

@@ -27,9 +27,19 @@ PETTINGZOO_ID = "uavspoof/UAVSpoof-v0"
 
 
 def _register() -> None:
+    # vector_entry_point: the native vector views, one sub-env per world with the single env's spaces,
+    # so make_vec's num_envs means worlds in every vectorization mode (uavspoof_env.gym_vector)
     if GYM_IDS[0] not in gymnasium.registry:
-        gymnasium.register(GYM_IDS[0], entry_point="uavspoof_env.gym_envs:CentralizedEnv")
-        gymnasium.register(GYM_IDS[1], entry_point="uavspoof_env.gym_envs:SingleAgentEnv")
+        gymnasium.register(
+            GYM_IDS[0],
+            entry_point="uavspoof_env.gym_envs:CentralizedEnv",
+            vector_entry_point="uavspoof_env.gym_vector:CentralizedVectorEnv",
+        )
+        gymnasium.register(
+            GYM_IDS[1],
+            entry_point="uavspoof_env.gym_envs:SingleAgentEnv",
+            vector_entry_point="uavspoof_env.gym_vector:SingleAgentVectorEnv",
+        )
     if PETTINGZOO_ID not in pettingzoo.parallel_registry:
         pettingzoo.register("parallel", PETTINGZOO_ID, entry_point="uavspoof_env.uav_spoof_v0:parallel_env")
         pettingzoo.register("aec", PETTINGZOO_ID, entry_point="uavspoof_env.uav_spoof_v0:env")

@@ -11,11 +11,22 @@ With ``coordination="env"`` the action is ``[a_x, a_y]`` and the environment app
 law ``eq rb control`` on the on-board estimate. The mapping runs inside the compiled world step
 (:mod:`uavspoof_env.kernel`).
 
-Values outside ``[-1, 1]`` are clipped; a NaN or infinite value, or a wrong shape, raises
-``ValueError`` naming the agent.
+Values outside ``[-1, 1]`` are clipped. :func:`as_array` (arrays) and :func:`from_dict`
+(PettingZoo dicts) are the gate every env form passes user actions through, before any state
+changes: only real numbers are actions (Python or numpy ints and floats, or arrays of
+them); booleans, strings, complex, ``datetime64``/``timedelta64``, ``None`` and other objects raise
+``TypeError``; a wrong shape, a ragged list, a NaN/inf or a number beyond float64 (``10**400``)
+raises ``ValueError``. Every message names the agent (and world) or says ``actions``, and says
+what was expected. Booleans are refused although Gymnasium's ``Box.contains`` admits them: a
+mask passed where an action belongs is a bug, not a command.
 """
 
 from __future__ import annotations
+
+import numbers
+import reprlib
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numba.extending import register_jitable
@@ -25,17 +36,138 @@ def action_dim(coordination: str) -> int:
     return 3 if coordination == "policy" else 2
 
 
-def validate(actions: np.ndarray, agents: list[str], dim: int) -> None:
-    """Raise ``ValueError`` naming the first agent whose action has a wrong shape or a NaN/inf."""
-    if actions.shape[-1] != dim:
-        raise ValueError(f"action: expected shape ({dim},) per agent, got {actions.shape[-1:]}")
-    from uavspoof_env.kernel import first_non_finite  # compiled; imported late (the kernel imports this module)
+class UnknownAgentError(KeyError, ValueError):
+    """An agent name the env does not have. A ``KeyError`` (what a dict lookup raises, so
+    PettingZoo code that catches it still works) and a ``ValueError`` (bad input), with a readable
+    message (a plain ``KeyError`` prints its message quoted)."""
 
-    flat = first_non_finite(actions)
-    if flat >= 0:
-        idx = np.unravel_index(flat, actions.shape)[:-1]
-        agent = agents[idx[-1]] + (f" (world {idx[0]})" if len(idx) > 1 else "")
-        raise ValueError(f"{agent}: action must be finite, got {actions[idx].tolist()}")
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+def unknown_agent(agent: Any, agents: Sequence[str]) -> UnknownAgentError:
+    return UnknownAgentError(f"{_short(agent)}: unknown agent; the agents are {list(agents)}")
+
+
+def as_array(value: Any, agents: str | Sequence[str], dim: int, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    """User actions as a float64 array of real, finite numbers, or a ``TypeError``/``ValueError``
+    naming the agent and saying what was expected. The result may share memory with ``value``.
+
+    ``agents`` one name: ``value`` is that agent's action, shape ``(dim,)``. A list of ``N``
+    names: ``value`` has ``shape`` (default ``(N, dim)``) and row ``r`` of its ``(-1, dim)``
+    flattening is agent ``agents[r % N]`` of world ``r // N``; so ``shape=(N * dim,)`` is the
+    centralised action and ``shape=(n_worlds * N, dim)`` the vector envs' sub-environments.
+    """
+    one = isinstance(agents, str)
+    names: Sequence[str] = (agents,) if one else agents
+    if shape is None:
+        shape = (dim,) if one else (len(names), dim)
+    if type(value) is np.ndarray and value.dtype.char in "efd" and value.shape == shape:
+        a = value.astype(np.float64, copy=False)  # fast path: what policies and SB3 give
+    else:
+        a = _real(value, shape, names, dim, agents if one else "actions")
+    if not np.isfinite(a).all():
+        _non_finite(a, names, dim)
+    return a
+
+
+def from_dict(actions: Any, agents: Sequence[str], dim: int) -> np.ndarray:
+    """A PettingZoo action dict ``{agent: action}`` with exactly the keys ``agents``, as a
+    float64 ``(len(agents), dim)`` array in their order; errors as :func:`as_array`."""
+    if type(actions) is not dict and not isinstance(actions, Mapping):
+        raise TypeError(
+            f"actions: expected a dict {{agent: action of {dim} real numbers}} for {list(agents)}, got {describe(actions)}"
+        )
+    try:
+        rows = [actions[agent] for agent in agents]
+    except KeyError:
+        rows = None
+    if rows is None or len(actions) != len(agents):
+        missing = [agent for agent in agents if agent not in actions]
+        if missing:
+            raise ValueError(f"{missing[0]}: no action given (actions for {sorted(map(str, actions))})")
+        raise unknown_agent(next(k for k in actions if k not in agents), agents)
+    for r in rows:  # fast path: float arrays of the right shape (what policies give)
+        if type(r) is not np.ndarray or r.dtype.char not in "efd" or r.shape != (dim,):
+            a = np.array([_real(r, (dim,), (agent,), dim, agent) for agent, r in zip(agents, rows)])
+            break
+    else:
+        a = np.array(rows, dtype=np.float64)
+    if not np.isfinite(a).all():
+        _non_finite(a, agents, dim)
+    return a
+
+
+def _real(value: Any, shape: tuple[int, ...], agents: Sequence[str], dim: int, label: str) -> np.ndarray:
+    """``value`` as a float64 array of ``shape``, refusing anything that is not real numbers."""
+    expected = f"real numbers of shape {shape}"
+    if isinstance(value, (list, tuple)):
+        try:
+            a = np.array(value, dtype=object)
+        except ValueError:  # nested sequences numpy cannot lay out
+            raise ValueError(f"{label}: expected {expected}, got a ragged sequence") from None
+    elif isinstance(value, np.ndarray) or (hasattr(value, "__array__") and not isinstance(value, np.generic)):
+        a = np.asarray(value)
+        if a.dtype.kind not in "fiuO":
+            raise TypeError(f"{label}: expected {expected}, got an array of dtype {a.dtype}")
+    elif _is_real(value):
+        raise ValueError(f"{label}: expected {expected}, got the single number {_short(value)}")
+    else:
+        raise TypeError(f"{label}: expected {expected}, got {describe(value)}")
+    if a.shape != shape:
+        ragged = a.dtype.kind == "O" and any(isinstance(e, (list, tuple, np.ndarray)) for e in a.reshape(-1))
+        raise ValueError(f"{label}: expected {expected}, got {'a ragged sequence' if ragged else f'shape {a.shape}'}")
+    flat = a.reshape(-1)
+    if a.dtype.kind == "O":  # objects: look at every element
+        for j, e in enumerate(flat):
+            if not _is_real(e):
+                raise TypeError(
+                    f"{_where(j, agents, dim, flat.size)}: expected real numbers of shape {shape}, got {describe(e)} in it"
+                )
+    try:
+        with np.errstate(over="raise"):  # long double beyond float64: an error, not a warning and inf
+            return a.astype(np.float64, copy=False)
+    except (OverflowError, FloatingPointError):  # e.g. the Python int 10**400
+        j = next(j for j, e in enumerate(flat) if _beyond_float64(e))
+        raise ValueError(f"{_where(j, agents, dim, flat.size)}: {_short(flat[j])} is beyond the float64 range") from None
+
+
+def _non_finite(a: np.ndarray, agents: Sequence[str], dim: int) -> None:
+    j = int(np.argmin(np.isfinite(a).reshape(-1)))
+    row = a.reshape(-1, dim)[j // dim]
+    raise ValueError(f"{_where(j, agents, dim, a.size)}: action must be finite, got {row.tolist()}")
+
+
+def _is_real(e: Any) -> bool:
+    # bool and timedelta64 are numbers.Integral to Python and numpy, but not actions
+    if isinstance(e, (bool, np.bool_, np.timedelta64)):
+        return False
+    if isinstance(e, numbers.Real):
+        return True
+    return isinstance(e, np.ndarray) and e.ndim == 0 and e.dtype.kind in "fiu"
+
+
+def _beyond_float64(e: Any) -> bool:
+    try:
+        return bool(np.isinf(float(e)) and not np.isinf(e))
+    except OverflowError:
+        return True
+
+
+def _where(j: int, agents: Sequence[str], dim: int, size: int) -> str:
+    """The agent of flat index ``j`` of a ``(..., dim)`` array of ``size`` entries, with its world
+    and sub-environment where the array holds several worlds."""
+    r, n = j // dim, len(agents)
+    return agents[r % n] + (f" (world {r // n}, sub-environment {r})" if size > n * dim else "")
+
+
+def describe(value: Any) -> str:
+    """``None``, or the type and a short repr of ``value``, for error messages."""
+    return "None" if value is None else f"{type(value).__name__} {_short(value)}"
+
+
+def _short(value: Any) -> str:
+    return reprlib.repr(value)
 
 
 @register_jitable

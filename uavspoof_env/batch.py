@@ -1,8 +1,14 @@
 """Stepping logic shared by the vector views (:mod:`uavspoof_env.vector` for Stable-Baselines3,
-:mod:`uavspoof_env.gym_vector` for Gymnasium): one batched world, every UAV of every world a
-sub-environment (parameter sharing), finished worlds reset in the same step.
+:mod:`uavspoof_env.gym_vector` for Gymnasium): one batched world whose missions end and restart
+world by world.
 
-Sub-environment ``k`` is UAV ``k % num_agents`` of world ``k // num_agents``.
+Autoreset, per world (all UAVs of a world end together):
+
+- same step (default; SB3's convention): a world that ends is reset inside the step that ended it,
+  the step returns the new episode's observations and the last ones separately;
+- next step (``next_step=True``; Gymnasium's default): the step that ends a world returns its last
+  observations; the next step resets it instead of stepping it (its actions are ignored, its
+  reward, costs and end flags are 0) and returns the reset observations.
 """
 
 from __future__ import annotations
@@ -13,13 +19,26 @@ from typing import Any
 import numpy as np
 
 from uavspoof_env import actions as act
-from uavspoof_env.config import ScenarioConfig, make_scenario
+from uavspoof_env import kernel as K
+from uavspoof_env.config import ScenarioConfig, check_n_worlds, make_scenario
 from uavspoof_env.world import World
+
+
+def scenario_config(scenario: str | ScenarioConfig, overrides: dict[str, Any]) -> ScenarioConfig:
+    """:func:`make_scenario`, with ``max_cycles`` accepted as PettingZoo's name for ``max_steps``
+    (as the PettingZoo env does)."""
+    if "max_cycles" in overrides:
+        if "max_steps" in overrides:
+            raise ValueError("max_cycles: give max_cycles or max_steps, not both")
+        overrides = {**overrides, "max_steps": overrides["max_cycles"]}
+        del overrides["max_cycles"]
+    return make_scenario(scenario, **overrides)
 
 
 class BatchedWorlds:
     """``n_worlds`` missions stepped together; ``scenario_sampler(rng) -> ScenarioConfig`` (optional)
-    draws a new mission (paths, spoofer, ``rho``, step limit) for each world at every reset."""
+    draws a new mission (paths, spoofer, ``rho``, step limit) for each world at every reset.
+    ``next_step`` selects next-step autoreset (module docstring)."""
 
     def __init__(
         self,
@@ -28,9 +47,12 @@ class BatchedWorlds:
         scenario_sampler: Callable[[np.random.Generator], ScenarioConfig] | None = None,
         seed: int | None = None,
         num_threads: int = 1,
+        *,
+        next_step: bool = False,
         **overrides: Any,
     ):
-        self.config = make_scenario(scenario, **overrides)
+        self.config = scenario_config(scenario, overrides)
+        n_worlds = check_n_worlds(n_worlds, self.config.num_agents)  # an int, a bound on memory
         self.world = World(self.config, num_envs=n_worlds, num_threads=num_threads)
         self.world.seed(seed)
         self.sampler = scenario_sampler
@@ -40,42 +62,74 @@ class BatchedWorlds:
         self.action_dim = act.action_dim(self.config.coordination)
         self.obs_dim = self.world.obs_dim
         self.missions = [self.config] * n_worlds  # the mission each world flies
+        self.next_step = bool(next_step)
+        # no episode until reset (the state is all zeros: UAVs at the origin, P = 0): step count -1.
+        # Kept in the world's own state, so a restored world state (a checkpoint) counts as started.
+        self.world.k[:] = -1
+        self._restart: np.ndarray | None = None  # next step: worlds that ended, reset at the next step
 
     def reset_worlds(self, ids: np.ndarray) -> None:
         if self.sampler is not None:
             for e in ids:
-                self.missions[e] = self.sampler(self.world.rng)
-                self.world.set_mission(self.missions[e], env_ids=[e])
+                mission = self.sampler(self.world.rng)
+                if not isinstance(mission, ScenarioConfig):
+                    raise TypeError(f"scenario_sampler: must return a ScenarioConfig, returned {type(mission).__name__}")
+                self.world.set_mission(mission, env_ids=[e])  # refuses settings it would not fly
+                self.missions[e] = mission
         self.world.reset(ids)
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         if seed is not None:
             self.world.seed(seed)
         self.reset_worlds(np.arange(self.n_worlds))
+        self._restart = None
         return self.observations()
 
     def observations(self) -> np.ndarray:
         """``(num_envs, obs_dim)`` float32 (a view onto the world's fresh buffer)."""
         return self.world.observations().reshape(self.num_envs, self.obs_dim)
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, dict[int, np.ndarray] | None]:
-        """Step with ``(num_envs, action_dim)`` normalised actions. Returns the observations (of the
-        fresh episode where a world was reset), the world's step outcome, which worlds ended, and
-        the last observation of each sub-environment whose world ended, by sub-environment index
-        (``None`` when no world ended)."""
-        a = np.asarray(actions)
-        if a.dtype.kind != "f":
-            a = a.astype(float)
-        if a.shape != (self.num_envs, self.action_dim):
-            raise ValueError(f"actions: expected shape ({self.num_envs}, {self.action_dim}), got {a.shape}")
+    def check_started(self) -> None:
+        if self.world.k[0] < 0:  # every world is reset at the first reset()
+            raise RuntimeError("step() called before reset(); call reset() first")
+
+    def step(
+        self, actions: Any, shape: tuple[int, ...] | None = None
+    ) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray, np.ndarray | None]:
+        """Step with normalised actions of ``shape`` (default ``(num_envs, action_dim)``, one row
+        per UAV; any shape with the same rows in world-major order). Returns the observations
+        ``(num_envs, obs_dim)``, the world's step outcome (``(n_worlds, n_agents)`` arrays and the
+        ``(n_worlds,)`` flags ``terminated``, ``truncated``; with next-step autoreset also
+        ``autoreset``, the worlds this step reset, when there are any), which worlds ended, and
+        with same-step autoreset the last observations of those worlds ``(n_ended, n_agents,
+        obs_dim)`` (a copy; ``None`` when none ended)."""
+        self.check_started()
+        # real, finite numbers of the shape, else an error naming agent and world: before any state changes
+        a = act.as_array(actions, self.agent_names, self.action_dim, shape or (self.num_envs, self.action_dim))
         a = a.reshape(self.n_worlds, self.n_agents, self.action_dim)
-        act.validate(a, self.agent_names, self.action_dim)
-        out = self.world.step(a)
+        restart, self._restart = self._restart, None
+        if restart is None:
+            out = self.world.step(a)
+        else:  # next step: the reset replaces this step for the worlds that ended at the last one
+            if len(restart) < self.n_worlds:
+                out = self.world.step(a)
+            else:  # all of them (one world, or a common step limit): no step to throw away
+                zeros = np.zeros((self.n_worlds, self.n_agents))
+                out = {key: zeros.copy() for key in K.OUTCOME_KEYS}
+                out["terminated"], out["truncated"] = np.zeros((2, self.n_worlds), dtype=bool)
+            self.reset_worlds(restart)
+            for value in out.values():
+                value[restart] = 0
+            out["autoreset"] = np.zeros(self.n_worlds, dtype=bool)
+            out["autoreset"][restart] = True
         obs = self.observations()
         done = out["terminated"] | out["truncated"]
         if not done.any():
             return obs, out, done, None
-        ended = np.flatnonzero(np.repeat(done, self.n_agents))
-        final = dict(zip(ended.tolist(), obs[ended]))  # copies: the reset rewrites those rows
-        self.reset_worlds(np.flatnonzero(done))
+        ended = np.flatnonzero(done)
+        if self.next_step:
+            self._restart = ended
+            return obs, out, done, None
+        final = obs.reshape(self.n_worlds, self.n_agents, self.obs_dim)[ended]  # a copy: the reset rewrites those rows
+        self.reset_worlds(ended)
         return self.observations(), out, done, final

@@ -1,7 +1,13 @@
 """Scenario settings: one frozen, validated dataclass; the paper presets; a seeded random generator.
 
-A bad value raises ``ValueError`` naming the field when the settings are made; an unknown keyword
-raises ``TypeError``. Presets:
+A bad setting raises when the settings are made, naming the field and the value: ``TypeError``
+when it is not of the field's kind (a string, ``None`` or a bool where a number goes, strings in an
+array), ``ValueError`` when it is of the right kind but not allowed (out of bounds, not finite, not
+an integer, the wrong shape). An unknown keyword raises ``TypeError``. Numbers may be Python or
+numpy scalars; they are stored as Python ``float``/``int``/``bool``. Every number has a bound
+(:data:`BOUNDS` and the constants below it), generous for any real mission and tight enough that
+every quantity the world computes stays finite, float32 observations included, for
+:data:`MAX_STEPS` steps (README, "Scenarios and settings"). Presets:
 
 - ``paper``: the calibrated default that closes the loop (README, "Numbers that differ from the
   paper", lists every change and why).
@@ -15,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import numbers
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from uavspoof_env.core import bezier
-from uavspoof_env.core.consensus import adjacency_matrix, is_connected
+from uavspoof_env.core.consensus import GRAPHS, adjacency_matrix, is_connected
 from uavspoof_env.core.escape import ESCAPE_TESTS
 
 PAPER_CONTROL_POINTS = (  # Table 1
@@ -32,30 +39,165 @@ PAPER_CONTROL_POINTS = (  # Table 1
     ((400.0, 0.0), (450.0, 150.0), (300.0, 300.0), (210.0, 400.0)),
 )
 COORDINATION_MODES = ("policy", "env")
+# what World.set_mission loads per env; every other setting is compiled for all of a world's envs
+MISSION_FIELDS = (
+    "name",
+    "control_points",
+    "attacker",
+    "r_effect",
+    "known_zone_margin",
+    "bias",
+    "bias_ramp_time",
+    "rho",
+    "max_steps",
+)
+
+# --- bounds ------------------------------------------------------------------------------------------
+# Why these suffice (README, "Scenarios and settings"): over MAX_STEPS steps of dt <= 10 s the
+# GPS-denied covariance grows to at most dt^2 (q_v + sigma_I) k^3 ~ 1e32, the CUSUM to at most
+# k |2 d|^2 / sigma_G ~ 1e35 and positions to ~1e16 m, all below float32's 3.4e38.
+LENGTH_MAX = 1e7  # m: |coordinates| (paths, attacker), |bias| per axis, radii, zeta (Earth's radius: 6.4e6)
+VARIANCE_MIN, VARIANCE_MAX = 1e-12, 1e6  # per-step variances on the diagonals (std 1 um to 1 km)
+MAX_STEPS = 10**8  # steps per episode (116 days at dt = 0.1 s)
+MAX_AGENTS = 10_000  # UAVs per mission: the dense n x n adjacency then takes 800 MB
+REWARD_WEIGHT_MAX = 1e6
+MAX_BATCH_UAVS = 10**7  # n_worlds * num_agents in a vector env (about 1.7 KB of memory a UAV)
+SEED_MAX = 2**64  # scenario seeds in [0, SEED_MAX)
+# scalar settings: (low, high, ends, unit); ends "[]" both included, "(]" the low end excluded
+BOUNDS: dict[str, tuple[float, float, str, str]] = {
+    "dt": (1e-4, 10.0, "[]", "s"),
+    "v_max": (1e-6, 1e3, "[]", "m/s"),
+    "u_max": (1e-6, 1e3, "[]", "m/s^2"),  # from below: the effort term divides by u_max^2
+    "r_effect": (0.0, LENGTH_MAX, "[]", "m"),
+    "known_zone_margin": (0.0, LENGTH_MAX, "[]", "m"),
+    "arrival_radius": (0.0, LENGTH_MAX, "(]", "m"),
+    "bias_ramp_time": (0.0, MAX_STEPS * 10.0, "[]", "s"),
+    "alpha": (0.0, 1.0, "()", ""),
+    "delta": (0.0, 1.0, "()", ""),
+    "rho": (1e-7, 1.0, "[]", "per step"),  # s lives in [0, 1]; the progress reward divides by rho
+    "k_e": (0.0, 1.0, "(]", "1/m"),
+    "k_s": (0.0, 1.0, "(]", ""),  # k_s lambda_max < 2 needs k_s < 1 on any connected graph of 2+ UAVs
+    "z_max": (1e-9, 1.0, "[]", "per step"),  # from below: policies divide z by it
+}
 
 
-def _matrix(value: Any, n: int, name: str) -> tuple:
-    """A covariance given as a diagonal (n,) or a full (n, n) matrix, as nested tuples."""
-    a = np.asarray(value, dtype=float)
+def _show(value: Any, limit: int = 80) -> str:
+    """``repr`` of a bad value for an error message, cut short (a 1,000-UAV array is long)."""
+    r = repr(value)
+    return r if len(r) <= limit else r[: limit - 3] + "..."
+
+
+def _is_number(v: Any) -> bool:
+    """A real Python or numpy number; bools (``True``, ``np.True_``) and ``np.timedelta64`` (an
+    integer to numpy) are not numbers here."""
+    return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_, np.timedelta64))
+
+
+def check_real(name: str, v: Any, low: float, high: float, ends: str = "[]", unit: str = "") -> float:
+    """``v`` as a float, checked against ``low``/``high`` (``ends`` as in :data:`BOUNDS`).
+    Compared before conversion, so a huge int is refused, never an ``OverflowError``."""
+    if not _is_number(v):
+        raise TypeError(f"{name}: expected a real number, got {_show(v)}")
+    x = v.item() if isinstance(v, np.generic) else v  # exact; numpy would cast the bounds to float16
+    above = x > low if ends[0] == "(" else x >= low
+    below = x < high if ends[1] == ")" else x <= high
+    if not (above and below):  # NaN fails both
+        unit = f" {unit}" if unit else ""
+        raise ValueError(f"{name}: must be a number in {ends[0]}{low:g}, {high:g}{ends[1]}{unit}, got {_show(v)}")
+    return float(x)
+
+
+def check_setting(name: str, v: Any) -> float:
+    """A scalar setting checked against its :data:`BOUNDS`."""
+    return check_real(name, v, *BOUNDS[name])
+
+
+def check_int(name: str, v: Any, low: int, high: int, why: str = "") -> int:
+    """``v`` as an int in ``[low, high]`` (``why`` explains the bounds); a non-integral number is
+    a ``ValueError``."""
+    if not _is_number(v):
+        raise TypeError(f"{name}: expected an int, got {_show(v)}")
+    if not isinstance(v, numbers.Integral):
+        raise ValueError(f"{name}: must be an int, got {_show(v)}")
+    if not low <= v <= high:
+        raise ValueError(f"{name}: must be an int in [{low}, {high:,}]{why}, got {_show(v)}")
+    return int(v)
+
+
+def check_bool(name: str, v: Any) -> bool:
+    if not isinstance(v, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected a bool, got {_show(v)}")
+    return bool(v)
+
+
+def check_choice(name: str, v: Any, options: tuple[str, ...]) -> str:
+    if not isinstance(v, str):
+        raise TypeError(f"{name}: expected one of {options}, got {_show(v)}")
+    if v not in options:
+        raise ValueError(f"{name}: must be one of {options}, got {v!r}")
+    return str(v)
+
+
+def check_real_array(name: str, value: Any, bound: float | None = None) -> np.ndarray:
+    """``value`` as a float array: real numbers only (no strings, bools, objects or complex), finite,
+    each within ``[-bound, bound]`` when given."""
+    try:
+        a = np.asarray(value)
+    except (ValueError, TypeError) as err:  # ragged nesting
+        raise ValueError(f"{name}: expected an array of numbers, got {_show(value)} ({err})") from None
+    if a.dtype.kind not in "iuf":
+        raise TypeError(f"{name}: expected real numbers, got {_show(value)}")
+    a = a.astype(float)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: must be finite, got {_show(value)}")
+    if bound is not None and a.size and np.abs(a).max() > bound:
+        raise ValueError(f"{name}: every entry must be within +-{bound:g}, got {_show(value)}")
+    return a
+
+
+def check_n_worlds(n_worlds: Any, num_agents: int) -> int:
+    """``n_worlds`` of a vector env of ``num_agents``-UAV missions: an int, at most
+    :data:`MAX_BATCH_UAVS` UAVs in all (a clear error, not numpy's ``MemoryError``)."""
+    high = max(1, MAX_BATCH_UAVS // num_agents)
+    return check_int("n_worlds", n_worlds, 1, high, f" ({MAX_BATCH_UAVS:,} UAVs in all at most, {num_agents} a world)")
+
+
+def _covariance(value: Any, n: int, name: str, low: float) -> tuple:
+    """A covariance given as a diagonal (n,) or a diagonal (n, n) matrix, as nested tuples; each
+    variance in ``[low, VARIANCE_MAX]``."""
+    a = check_real_array(name, value)
     if a.shape == (n,):
         a = np.diag(a)
     if a.shape != (n, n):
         raise ValueError(f"{name}: expected a diagonal of length {n} or an {n}x{n} matrix, got shape {a.shape}")
-    if not np.all(np.isfinite(a)) or not np.allclose(a, a.T):
-        raise ValueError(f"{name}: must be finite and symmetric, got {a.tolist()}")
+    if np.count_nonzero(a - np.diag(np.diag(a))):
+        # the on-board filter runs per axis in closed form (core.estimator): no coupling
+        raise ValueError(f"{name}: must be diagonal (the filter runs per axis), got {a.tolist()}")
+    var = np.diag(a)
+    if var.min() < low or var.max() > VARIANCE_MAX:
+        kind = "positive definite" if low > 0 else "positive semi-definite"
+        raise ValueError(f"{name}: must be {kind}, its variances in [{low:g}, {VARIANCE_MAX:g}], got {var.tolist()}")
     return tuple(map(tuple, a.tolist()))
 
 
-def _psd(a: tuple, name: str, strict: bool) -> None:
-    eig = np.linalg.eigvalsh(np.asarray(a))
-    if (strict and eig.min() <= 0) or eig.min() < -1e-12:
-        kind = "positive definite" if strict else "positive semi-definite"
-        raise ValueError(f"{name}: must be {kind}, eigenvalues {eig.tolist()}")
+def _graph(graph: Any, n: int) -> Any:
+    """A graph name, or an ``n x n`` adjacency of numbers or bools (strings are refused)."""
+    if isinstance(graph, str):
+        if graph not in GRAPHS:
+            raise ValueError(f"graph: must be one of {GRAPHS} or an adjacency matrix, got {graph!r}")
+        return graph
+    try:
+        a = np.asarray(graph)
+    except (ValueError, TypeError):
+        a = np.asarray(None)
+    if a.dtype.kind not in "biuf":
+        raise TypeError(f"graph: expected one of {GRAPHS} or a 0/1 adjacency matrix of numbers ({n}x{n}), got {_show(graph)}")
+    return a
 
 
 @dataclass(frozen=True)
 class RewardWeights:
-    """Weights of the reward (env card, "Reward")."""
+    """Weights of the reward (env card, "Reward"), each in ``[0, REWARD_WEIGHT_MAX]``."""
 
     track: float = 0.01  # per metre of true tracking error ||g_i(s_i) - r_i||
     coord: float = 10.0  # per unit of |sum_j a_ij (s_i - s_j)|
@@ -65,9 +207,8 @@ class RewardWeights:
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"reward.{f.name}: must be a finite number >= 0, got {v!r}")
+            name = f"reward.{f.name}"
+            object.__setattr__(self, f.name, check_real(name, getattr(self, f.name), 0.0, REWARD_WEIGHT_MAX))
 
 
 @dataclass(frozen=True)
@@ -105,66 +246,54 @@ class ScenarioConfig:
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731  (frozen)
-        ctrl = np.asarray(self.control_points, dtype=float)
-        if ctrl.ndim != 3 or ctrl.shape[1:] != (4, 2) or ctrl.shape[0] < 1:
-            raise ValueError(f"control_points: expected shape (N, 4, 2), got {ctrl.shape}")
-        if not np.all(np.isfinite(ctrl)):
-            raise ValueError("control_points: must be finite")
+        if not isinstance(self.name, str):
+            raise TypeError(f"name: expected a str, got {_show(self.name)}")
+        ctrl = check_real_array("control_points", self.control_points, LENGTH_MAX)
+        if ctrl.ndim != 3 or ctrl.shape[1:] != (4, 2) or not 1 <= ctrl.shape[0] <= MAX_AGENTS:
+            raise ValueError(f"control_points: expected shape (N, 4, 2) with N in [1, {MAX_AGENTS:,}], got {ctrl.shape}")
         set_("control_points", tuple(tuple(map(tuple, c)) for c in ctrl.tolist()))
-        for name in ("dt", "v_max", "u_max", "rho", "k_e", "k_s", "arrival_radius"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {v!r}")
-        for name in ("r_effect", "known_zone_margin"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
-        if not (isinstance(self.bias_ramp_time, (int, float)) and self.bias_ramp_time >= 0):
-            raise ValueError(f"bias_ramp_time: must be >= 0, got {self.bias_ramp_time!r}")
-        if not 0 < self.alpha < 1:
-            raise ValueError(f"alpha: must be in (0, 1), got {self.alpha!r}")
-        if not 0 < self.delta < 1:
-            raise ValueError(f"delta: must be in (0, 1), got {self.delta!r}")
-        if not (isinstance(self.max_steps, int) and self.max_steps > 0):
-            raise ValueError(f"max_steps: must be a positive int, got {self.max_steps!r}")
-        if not isinstance(self.deny_gps_in_known_zone, bool):
-            raise ValueError(f"deny_gps_in_known_zone: must be a bool, got {self.deny_gps_in_known_zone!r}")
-        if self.escape_test not in ESCAPE_TESTS:
-            raise ValueError(f"escape_test: must be one of {ESCAPE_TESTS}, got {self.escape_test!r}")
-        if self.coordination not in COORDINATION_MODES:
-            raise ValueError(f"coordination: must be one of {COORDINATION_MODES}, got {self.coordination!r}")
-        for name, n in (("attacker", 2), ("bias", 2)):
-            a = np.asarray(getattr(self, name), dtype=float)
-            if a.shape != (n,) or not np.all(np.isfinite(a)):
-                raise ValueError(f"{name}: expected {n} finite numbers, got {getattr(self, name)!r}")
+        for name in BOUNDS:
+            if name != "z_max":
+                set_(name, check_setting(name, getattr(self, name)))
+        if self.z_max is not None:
+            set_("z_max", check_setting("z_max", self.z_max))
+        set_("max_steps", check_int("max_steps", self.max_steps, 1, MAX_STEPS))
+        set_("deny_gps_in_known_zone", check_bool("deny_gps_in_known_zone", self.deny_gps_in_known_zone))
+        set_("escape_test", check_choice("escape_test", self.escape_test, ESCAPE_TESTS))
+        set_("coordination", check_choice("coordination", self.coordination, COORDINATION_MODES))
+        for name in ("attacker", "bias"):
+            a = check_real_array(name, getattr(self, name), LENGTH_MAX)
+            if a.shape != (2,):
+                raise ValueError(f"{name}: expected 2 numbers, got {_show(getattr(self, name))}")
             set_(name, tuple(a.tolist()))
-        zeta = np.asarray(self.zeta, dtype=float)
+        zeta = check_real_array("zeta", self.zeta, LENGTH_MAX)
         want = 2 if self.escape_test == "position" else 4
         if zeta.shape != (want,) or not np.all(zeta > 0):
-            raise ValueError(f"zeta: expected {want} positive numbers for escape_test={self.escape_test!r}, got {self.zeta!r}")
+            raise ValueError(
+                f"zeta: expected {want} positive numbers for escape_test={self.escape_test!r}, got {_show(self.zeta)}"
+            )
         set_("zeta", tuple(zeta.tolist()))
-        for name, n, strict in (("Sigma_w", 4, False), ("Sigma_G", 2, True), ("Sigma_I", 2, True), ("P0", 4, True)):
-            m = _matrix(getattr(self, name), n, name)
-            _psd(m, name, strict)
-            if np.count_nonzero(np.asarray(m) - np.diag(np.diag(m))):
-                # the on-board filter runs per axis in closed form (core.estimator): no coupling
-                raise ValueError(f"{name}: must be diagonal (the filter runs per axis), got {m}")
-            set_(name, m)
+        for name, n, low in (
+            ("Sigma_w", 4, 0.0),
+            ("Sigma_G", 2, VARIANCE_MIN),
+            ("Sigma_I", 2, VARIANCE_MIN),
+            ("P0", 4, VARIANCE_MIN),
+        ):
+            set_(name, _covariance(getattr(self, name), n, name, low))
+        set_("graph", _graph(self.graph, self.num_agents))
         adj = self.adjacency
         if self.num_agents > 1 and not is_connected(adj):
             raise ValueError("graph: the communication graph must be connected")
         if not isinstance(self.graph, str):
             set_("graph", tuple(map(tuple, adj.astype(int).tolist())))
-        if self.z_max is not None and not (math.isfinite(self.z_max) and self.z_max > 0):
-            raise ValueError(f"z_max: must be > 0 or None, got {self.z_max!r}")
         if isinstance(self.reward, dict):
             valid = [f.name for f in dataclasses.fields(RewardWeights)]
-            unknown = sorted(set(self.reward) - set(valid))
+            unknown = sorted(set(self.reward) - set(valid), key=str)
             if unknown:
                 raise TypeError(f"reward got an unexpected keyword argument {unknown[0]!r}; valid reward weights: {valid}")
             set_("reward", RewardWeights(**self.reward))
         elif not isinstance(self.reward, RewardWeights):
-            raise ValueError(f"reward: expected RewardWeights or a dict, got {type(self.reward).__name__}")
+            raise TypeError(f"reward: expected RewardWeights or a dict of weights, got {_show(self.reward)}")
 
     # derived quantities -------------------------------------------------------------------------
     @property
@@ -199,6 +328,22 @@ class ScenarioConfig:
 
     def replace(self, **overrides) -> "ScenarioConfig":
         return _replace(self, overrides)
+
+    def world_differences(self, world: "ScenarioConfig") -> list[str]:
+        """This mission's settings that a :class:`~uavspoof_env.world.World` built from ``world``
+        compiles for all its envs and that differ from ``world``'s, as ``"field: value (world's
+        value)"``: every field but :data:`MISSION_FIELDS` and those its coordination mode does not
+        use (``k_e``, ``k_s`` in ``"policy"``, ``z_max`` in ``"env"``); graphs compare as adjacency."""
+        unused = ("z_max",) if world.coordination == "env" else ("k_e", "k_s")
+        out = []
+        for f in dataclasses.fields(self):
+            mine, theirs = getattr(self, f.name), getattr(world, f.name)
+            if f.name in MISSION_FIELDS or f.name in unused or mine == theirs:
+                continue
+            if f.name == "graph" and np.array_equal(self.adjacency, world.adjacency):
+                continue
+            out.append(f"{f.name}: {_show(mine, 60)} ({_show(theirs, 60)})")
+        return out
 
 
 def _replace(cfg: ScenarioConfig, overrides: dict) -> ScenarioConfig:
@@ -292,11 +437,9 @@ def _laplacian_bound(graph: Any, n: int) -> float:
     return 2.0 * float(adjacency_matrix(graph, n).sum(axis=1).max())  # raises on a bad graph
 
 
-def _positive_setting(settings: dict, name: str) -> float:
-    v = settings.get(name, getattr(_DEFAULTS, name))
-    if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-        raise ValueError(f"{name}: must be a finite number > 0, got {v!r}")
-    return float(v)
+def _setting(settings: dict, name: str) -> float:
+    """A scalar setting of the generator's mission (an override, else the default), checked."""
+    return check_setting(name, settings.get(name, getattr(_DEFAULTS, name)))
 
 
 def random_scenario(
@@ -356,11 +499,11 @@ def random_scenario(
     Cost: O(n) here; ``ScenarioConfig`` then checks that the graph is connected on a dense
     ``n x n`` adjacency.
     """
-    if not (isinstance(num_agents, int) and 2 <= num_agents <= RANDOM_MAX_AGENTS):
-        raise ValueError(
-            f"num_agents: must be an int in [2, {RANDOM_MAX_AGENTS}] (the team sizes whose random missions "
-            f"are verified flyable), got {num_agents!r}"
-        )
+    why = " (the team sizes whose random missions are verified flyable)"
+    num_agents = check_int("num_agents", num_agents, 2, RANDOM_MAX_AGENTS, why)
+    scenario_seed = check_int("scenario_seed", scenario_seed, 0, SEED_MAX - 1)
+    ramp_probability = check_real("ramp_probability", ramp_probability, 0.0, 1.0)
+    graph = _graph(graph, num_agents)
     rng = np.random.default_rng(scenario_seed)
     n = num_agents
     starts, goals, length, corridor = (_line_layout if n <= LINE_MAX_AGENTS else _lattice_layout)(n)
@@ -378,7 +521,7 @@ def random_scenario(
     bias = rng.uniform(5.0, 20.0) * np.array([np.cos(angle), np.sin(angle)])
     ramp = float(rng.uniform(5.0, 20.0)) if rng.uniform() < ramp_probability else 0.0
 
-    v_max, dt = _positive_setting(overrides, "v_max"), _positive_setting(overrides, "dt")
+    v_max, dt = _setting(overrides, "v_max"), _setting(overrides, "dt")
     peak = _peak_path_speed(ctrl)
     lam = _laplacian_bound(graph, n)
     settings = dict(
@@ -393,10 +536,10 @@ def random_scenario(
         k_s=min(_DEFAULTS.k_s, 1.0 / lam),
     )
     settings.update(overrides)
-    rho = _positive_setting(settings, "rho")
+    rho = _setting(settings, "rho")
     settings.setdefault("k_e", min(_DEFAULTS.k_e, rho / STALL_ERROR_MIN))
     settings.setdefault("max_steps", int(2.0 / rho))
-    k_e, k_s = _positive_setting(settings, "k_e"), _positive_setting(settings, "k_s")
+    k_e, k_s = _setting(settings, "k_e"), _setting(settings, "k_s")
     if rho * peak / dt > v_max * (1.0 + 1e-9):  # the tolerances absorb rounding
         raise ValueError(
             f"rho: the fastest virtual target would move at rho * max|g'| / dt = {rho * peak / dt:.3g} m/s, "
@@ -419,14 +562,39 @@ def random_scenario(
     return _replace(ScenarioConfig(), settings)
 
 
-def load_toml(path: str | Path) -> ScenarioConfig:
-    """A scenario file: ``base = "paper"`` (optional) then any settings, ``[reward]`` table too."""
-    data = tomllib.loads(Path(path).read_text())
+def load_toml(path: str | Path, _chain: tuple[Path, ...] = ()) -> ScenarioConfig:
+    """A scenario file (UTF-8, a byte-order mark allowed): ``base`` then any settings, a
+    ``[reward]`` table too. ``base`` is a preset name (default ``"paper"``) or another ``.toml``
+    file, a relative path read from this file's directory (not the working directory). A bad
+    setting's error starts with the file that holds it; a chain of bases that comes back to a file
+    raises ``ValueError`` showing the chain."""
+    path = Path(path)
+    here = path.resolve()
+    if here in _chain:
+        raise ValueError(f"base: the chain of base files loops: {' -> '.join(map(str, (*_chain, here)))}")
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8-sig"))
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{path}: not UTF-8 text: {err}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path}: invalid TOML: {err}") from None
     base = data.pop("base", "paper")
-    return make_scenario(base, **data)
+    if not isinstance(base, str):
+        raise TypeError(f"{path}: base: expected a preset name or a .toml path, got {_show(base)}")
+    if base.endswith(".toml"):
+        base_file = path.parent / base
+        if not base_file.is_file():
+            raise ValueError(
+                f"{path}: base: no file {str(base_file.resolve())!r} (a relative base is read from the file's directory)"
+            )
+        base = load_toml(base_file, (*_chain, here))  # its errors name that file
+    try:
+        return make_scenario(base, **data)
+    except (ValueError, TypeError) as err:
+        raise (TypeError if isinstance(err, TypeError) else ValueError)(f"{path}: {err}") from err
 
 
-def make_scenario(scenario: str | ScenarioConfig = "paper", **overrides) -> ScenarioConfig:
+def make_scenario(scenario: str | Path | ScenarioConfig = "paper", **overrides) -> ScenarioConfig:
     """Resolve a preset name, a ``.toml`` path or a config, then apply keyword overrides.
 
     ``num_agents`` and ``scenario_seed`` go to the random generator; for the fixed presets
@@ -434,7 +602,9 @@ def make_scenario(scenario: str | ScenarioConfig = "paper", **overrides) -> Scen
     """
     if isinstance(scenario, ScenarioConfig):
         cfg = scenario
-    elif isinstance(scenario, (str, Path)) and str(scenario).endswith(".toml"):
+    elif not isinstance(scenario, (str, Path)):
+        raise TypeError(f"scenario: expected a preset name, a .toml path or a ScenarioConfig, got {_show(scenario)}")
+    elif str(scenario).endswith(".toml"):
         cfg = load_toml(scenario)
     elif scenario == "random":
         keys = ("scenario_seed", "num_agents", "ramp_probability")
@@ -447,7 +617,7 @@ def make_scenario(scenario: str | ScenarioConfig = "paper", **overrides) -> Scen
     else:
         raise ValueError(f"scenario: unknown scenario {scenario!r}; presets {sorted(PRESETS) + ['random']} or a .toml file")
     n = overrides.pop("num_agents", None)
-    if n is not None and n != cfg.num_agents:
+    if n is not None and check_int("num_agents", n, 1, MAX_AGENTS) != cfg.num_agents:
         raise ValueError(
             f"num_agents: scenario {cfg.name!r} has {cfg.num_agents} paths, got num_agents={n!r} "
             "(use scenario='random' for other team sizes)"

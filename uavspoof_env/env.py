@@ -18,6 +18,14 @@ from uavspoof_env.config import ScenarioConfig, make_scenario
 from uavspoof_env.world import World
 
 
+class _AgentDict(dict):
+    """Per-agent dict whose unknown key raises :class:`~uavspoof_env.actions.UnknownAgentError`
+    (a ``KeyError`` listing the valid agents) instead of a bare ``KeyError: 'uav_99'``."""
+
+    def __missing__(self, key):
+        raise act.unknown_agent(key, list(self))
+
+
 class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
     """Multi-UAV time coordination under GPS spoofing (Wan et al., arXiv:2005.07697).
 
@@ -32,7 +40,8 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
 
     **Action** ``Box(-1, 1, (3,))``: normalised acceleration (mapped to the disk ``||u|| <= 2``)
     and the coordination input ``z_i >= 0``; ``(2,)`` with ``coordination="env"``, where the env
-    applies the consensus law. See :mod:`uavspoof_env.actions`.
+    applies the consensus law. See :mod:`uavspoof_env.actions`. Only real numbers are actions: any
+    other input raises ``ValueError``/``TypeError`` naming the agent, before any state changes.
 
     **Reward** per agent ``r_i = -w_track ||g_i(s_i) - r_i|| - w_coord |sum_j a_ij (s_i - s_j)|
     + w_progress min(Δs_i, rho) / rho - w_effort (||u_i|| / u_max)^2 + w_arrival 1[all arrived now]``.
@@ -69,8 +78,8 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         self._dim = act.action_dim(self.config.coordination)
         self._obs_space = spaces.Box(-np.inf, np.inf, (self.world.obs_dim,), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (self._dim,), np.float32)
-        self.observation_spaces = {a: self._obs_space for a in self.possible_agents}
-        self.action_spaces = {a: self._act_space for a in self.possible_agents}
+        self.observation_spaces = _AgentDict((a, self._obs_space) for a in self.possible_agents)
+        self.action_spaces = _AgentDict((a, self._act_space) for a in self.possible_agents)
         self._renderer = None
         self._seeded = False
 
@@ -95,8 +104,8 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
 
     def step(self, actions: dict[str, Any]):
         if not self.agents:
-            raise RuntimeError("step() called on a finished episode; call reset() first")
-        a = self._stack(actions)
+            raise RuntimeError("step(): no episode running (not reset yet, or finished); call reset() first")
+        a = act.from_dict(actions, self.possible_agents, self._dim)  # refuses bad input before any state changes
         out = self.world.step(a[None])
         obs = self._observations()
         rewards = dict(zip(self.possible_agents, out["reward"][0].tolist()))
@@ -110,26 +119,6 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terminations, truncations, infos
-
-    def _stack(self, actions: dict[str, Any]) -> np.ndarray:
-        if len(actions) != len(self.agents) or any(a not in actions for a in self.agents):
-            missing = [a for a in self.agents if a not in actions]
-            if missing:
-                raise ValueError(f"{missing[0]}: no action given (actions for {sorted(actions)})")
-            extra = [a for a in actions if a not in self.possible_agents]
-            raise ValueError(f"{extra[0]}: unknown agent (agents are {self.possible_agents})")
-        try:
-            a = np.array([actions[agent] for agent in self.possible_agents], dtype=float)
-        except (ValueError, TypeError):
-            a = None
-        if a is None or a.shape != (self.num_agents, self._dim):
-            for agent in self.possible_agents:
-                shape = np.shape(actions[agent])
-                if shape != (self._dim,):
-                    raise ValueError(f"{agent}: action must have shape ({self._dim},), got {shape}")
-            raise ValueError(f"actions: could not stack {actions!r}")
-        act.validate(a, self.possible_agents, self._dim)
-        return a
 
     def _observations(self) -> dict[str, np.ndarray]:
         # rows of the step's fresh buffer, which no later step or reset writes again

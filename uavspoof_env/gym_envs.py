@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from uavspoof_env import actions as act
 from uavspoof_env.env import UAVSpoofParallelEnv
 
 
@@ -53,10 +54,8 @@ class CentralizedEnv(_View):
         return self._flat(obs), {"agents": infos}
 
     def step(self, action):
-        action = np.asarray(action, dtype=float)
-        if action.shape != self.action_space.shape:
-            raise ValueError(f"action: expected shape {self.action_space.shape}, got {action.shape}")
-        acts = {a: action[i * self._dim : (i + 1) * self._dim] for i, a in enumerate(self.agents)}
+        a = act.as_array(action, self.agents, self._dim, shape=self.action_space.shape)  # names the agent of a bad part
+        acts = dict(zip(self.agents, a.reshape(len(self.agents), self._dim)))
         obs, rew, term, trunc, infos = self.par.step(acts)
         info = {"agents": infos, "cost": float(sum(i["cost"] for i in infos.values()))}
         return self._flat(obs), float(sum(rew.values())), any(term.values()), any(trunc.values()), info
@@ -98,6 +97,10 @@ class SingleAgentEnv(_View):
         return self._obs[self.learner], infos[self.learner]
 
     def step(self, action):
+        if not self.par.agents:  # before the others' policy sees an empty observation dict
+            raise RuntimeError("step(): no episode running (not reset yet, or finished); call reset() first")
+        # checked before the others' policy acts: a refused action must not advance its state
+        action = act.as_array(action, self.learner, self.action_space.shape[0])
         acts = self.others.act(self._obs)
         acts[self.learner] = action
         self._obs, rew, term, trunc, infos = self.par.step(acts)

@@ -1,10 +1,10 @@
 """Stable-Baselines3 ``VecEnv`` over one batched world: parameter sharing across UAVs.
 
 Every UAV of every environment is one sub-environment, so ``num_envs = n_worlds * num_agents``
-and one SB3 policy flies all of them. Episodes end per world; a finished world is reset in place
-and ``infos[i]["terminal_observation"]`` carries the last observation, SB3's convention;
+and one SB3 policy flies all of them. Episodes end per world; a finished world is reset in the
+same step and ``infos[i]["terminal_observation"]`` carries the last observation, SB3's convention;
 ``infos[i]["cost"]`` is the safety cost. The Gymnasium ``VectorEnv`` with the same semantics is
-:class:`uavspoof_env.gym_vector.UAVSpoofVectorEnv`.
+:class:`uavspoof_env.gym_vector.UAVSpoofVectorEnv` with ``autoreset_mode="same_step"``.
 
 Requires ``stable-baselines3`` (the ``train`` extra); ``import uavspoof_env`` does not import this.
 """
@@ -60,6 +60,7 @@ class UAVSpoofVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
+        self.batch.check_started()  # refuse before SB3's step_wait, which would hold stale actions
         self._actions = actions
 
     def step_wait(self):
@@ -69,8 +70,8 @@ class UAVSpoofVecEnv(VecEnv):
         infos = [{"cost": c} for c in out["cost"].reshape(-1).tolist()]
         if final is not None:
             trunc = np.repeat(out["truncated"], self.n_agents)
-            for i in np.flatnonzero(dones):
-                infos[i]["terminal_observation"] = final[i]
+            for i, last in zip(np.flatnonzero(dones).tolist(), final.reshape(-1, final.shape[-1])):
+                infos[i]["terminal_observation"] = last
                 infos[i]["TimeLimit.truncated"] = bool(trunc[i])
         return obs, rewards, dones, infos
 

@@ -144,9 +144,24 @@ class World:
 
     # mission data --------------------------------------------------------------------------------
     def set_mission(self, config: ScenarioConfig, env_ids=slice(None)) -> None:
-        """Load the paths, spoofer, ``rho`` and step limit of ``config`` into the envs ``env_ids``."""
+        """Load the paths, spoofer (``attacker``, ``r_effect``, ``known_zone_margin``, ``bias``,
+        ``bias_ramp_time``), ``rho`` and step limit of ``config`` into the envs ``env_ids``.
+
+        Every other setting is compiled for all envs from the world's config (noise, ``dt``,
+        limits, monitor, graph, reward weights; ``k_e``, ``k_s`` with ``coordination="env"``,
+        ``z_max`` with ``"policy"``: so ``z_max=None`` means ``3 rho`` of the world's config in
+        every env): a mission that differs in any of them raises ``ValueError`` naming each
+        field, the mission's value and the world's, rather than being flown with the world's."""
+        if not isinstance(config, ScenarioConfig):
+            raise TypeError(f"mission: expected a ScenarioConfig, got {type(config).__name__}")
         if config.num_agents != self.N:
             raise ValueError(f"num_agents: world has {self.N} agents, mission has {config.num_agents}")
+        differ = [] if config is self.config else config.world_differences(self.config)
+        if differ:
+            raise ValueError(
+                f"mission {config.name!r}: settings the world compiles for all its envs differ from the world's config, "
+                f"mission value (world value): {'; '.join(differ)}; only paths, spoofer, rho and step limit change per env"
+            )
         ids = np.arange(self.E)[env_ids]
         ctrl = np.asarray(config.control_points)
         coef = bezier.power_basis(ctrl)  # (N, 4, 2)
@@ -157,7 +172,7 @@ class World:
         W = self.W
         W[ids, K.XA : K.XA + 2] = config.attacker
         W[ids, K.R_EFF] = config.r_effect
-        W[ids, K.R_DENY] = config.r_effect + self.config.known_zone_margin
+        W[ids, K.R_DENY] = config.r_effect + config.known_zone_margin
         W[ids, K.BIAS : K.BIAS + 2] = config.bias
         W[ids, K.RAMP] = config.bias_ramp_time / config.dt
         W[ids, K.RHO] = config.rho
