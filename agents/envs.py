@@ -83,6 +83,68 @@ def residual_action(base: np.ndarray, correction: np.ndarray) -> np.ndarray:
     return out
 
 
+# what each layer of the training stack changes as it runs (its other attributes are settings)
+_LAYER_STATE = {
+    "VecNormalize": ("obs_rms", "ret_rms", "returns", "old_obs", "old_reward"),
+    "VecMonitor": ("episode_returns", "episode_lengths", "episode_count"),
+    "FeatureVecEnv": ("_raw", "_base"),
+    "UAVSpoofVecEnv": ("_actions", "_seeds", "_options"),
+}
+_WORLD_NOT_STATE = ("_pool", "_obs_pool", "_out_pool")  # its threads and scratch buffers
+
+
+def training_env_state(env) -> list[dict]:
+    """The running state of a training env stack (``VecNormalize(VecMonitor(FeatureVecEnv))`` or
+    any part of it), outermost layer first, for a checkpoint: with :func:`set_training_env_state`
+    on a freshly built stack, it steps on exactly as the saved one would. Picklable."""
+    layers = []
+    while env is not None:
+        state = {k: v for k, v in vars(env).items() if k in _LAYER_STATE.get(type(env).__name__, ())}
+        if isinstance(env, UAVSpoofVecEnv):  # the batch and its world: every attribute but the few below
+            state["batch"] = {k: v for k, v in vars(env.batch).items() if k not in ("world", "sampler")}
+            state["world"] = {k: v for k, v in vars(env.world).items() if k not in _WORLD_NOT_STATE}
+        if isinstance(env, FeatureVecEnv) and env.residual:
+            state["baselines"] = [_bilevel_state(p) for p in env.pool.policies]
+        layers.append(state)
+        env = getattr(env, "venv", None)
+    return layers
+
+
+def set_training_env_state(env, layers: list[dict]) -> None:
+    """Put a freshly built stack (the same layers and settings) in the state of
+    :func:`training_env_state`."""
+    stack = []
+    while env is not None:
+        stack.append(env)
+        env = getattr(env, "venv", None)
+    if len(stack) != len(layers):
+        raise ValueError(f"env state: saved for {len(layers)} layers, the env has {len(stack)}")
+    for env, state in reversed(list(zip(stack, layers))):  # innermost first: the missions before the baselines
+        state = dict(state)
+        batch, world, baselines = state.pop("batch", None), state.pop("world", None), state.pop("baselines", None)
+        for k, v in state.items():
+            setattr(env, k, v)
+        if batch is not None:
+            vars(env.batch).update(batch)
+            vars(env.world).update(world)
+        if baselines is not None:
+            for policy, mission, saved in zip(env.pool.policies, env.venv.missions, baselines):
+                _set_bilevel_state(policy, mission, saved)
+
+
+def _bilevel_state(policy) -> dict:
+    """A bi-level policy's state across steps: who is escaping, and each ESC's warm start."""
+    return {"escaping": policy._escaping.copy(), "esc": {i: (esc.N, esc._prev) for i, esc in policy._esc.items()}}
+
+
+def _set_bilevel_state(policy, mission, saved: dict) -> None:
+    policy.set_mission(mission)
+    policy._escaping[:] = saved["escaping"]
+    for i, (horizon, prev) in saved["esc"].items():
+        esc = policy._controller(i, horizon)  # built here (once per process and setting)
+        esc.N, esc._prev = horizon, prev
+
+
 def make_training_env(setup: str, n_worlds: int, seed: int, num_agents: int = 3) -> FeatureVecEnv:
     venv = UAVSpoofVecEnv(
         n_worlds=n_worlds,

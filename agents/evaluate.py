@@ -8,7 +8,8 @@ Suites:
   ``agents.envs.TRAIN_SEEDS[1] = 1e8``; ``HELDOUT_BASE = 1e9``.
 - ``paper``: the ``paper`` scenario, ``r_effect`` cycling through {15, 30, 50, 60, 70}.
 
-Each episode is appended to ``DIR/episodes.jsonl`` as it finishes (a rerun skips what is there);
+Each episode is appended to ``DIR/episodes.jsonl`` as it finishes (:mod:`baselines.store`: a rerun
+reuses the stored episodes whose policy, model file, suite episode and code are unchanged);
 ``DIR/results.json`` and ``DIR/results.md`` hold, per policy, each metric's mean with a 95 %
 confidence interval (Student t; Wilson for the success rate). Policies run in parallel processes.
 """
@@ -16,7 +17,7 @@ confidence interval (Student t; Wilson for the success rate). Policies run in pa
 from __future__ import annotations
 
 import json
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -117,30 +118,67 @@ def markdown(summary: dict) -> str:
     )
 
 
-def evaluate(policies: list[str], suite: str, episodes: int, out: str | Path, workers: int = 2) -> dict:
+def policy_spec(spec: str) -> dict:
+    """The policy part of a stored episode's spec: a scripted policy by name, a learned one by the
+    hashes of its model and settings files (so a retrained model in the same folder runs again)."""
+    from baselines.store import file_hash, version
+
+    if spec in SCRIPTED:
+        return {"policy": spec, "policy_options": {}}
+    from agents.policy import model_files
+
+    model, settings = model_files(spec)
+    libs = {lib: version(lib) for lib in ("torch", "stable_baselines3", "ray")}
+    return {"policy": spec, "model_sha256": file_hash(model), "settings_sha256": file_hash(settings)} | libs
+
+
+def episode_spec(policy: dict, suite: str, i: int) -> dict:
+    """What determines stored episode ``i`` of a suite for a policy (:func:`policy_spec`)."""
+    from baselines.store import code_version
+
+    return {"command": "evaluate", **policy, "suite": suite, "index": i, **suite_episode(suite, i), "code": code_version()}
+
+
+def evaluate(
+    policies: list[str],
+    suite: str,
+    episodes: int,
+    out: str | Path,
+    workers: int = 2,
+    backend: str = "process",
+    address: str | None = None,
+) -> dict:
+    """Fly ``episodes`` suite episodes per policy on ``backend`` (:mod:`baselines.backends`),
+    reusing the stored ones that match, and write ``results.json`` / ``results.md``."""
     from tqdm import tqdm
 
-    from baselines.rollout import read_episode_log
+    from baselines import store
+    from baselines.backends import executor
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "episodes.jsonl"
-    done = read_episode_log(log, lambda e: (e["policy"], e["suite"], e["index"]))
+    policies = list(dict.fromkeys(policies))
+    specs = {}  # (policy, index) -> what determines that episode
+    for p in policies:
+        pol = policy_spec(p)
+        specs |= {(p, i): episode_spec(pol, suite, i) for i in range(episodes)}
+    found, todo = store.reuse(log, specs.values())
+    todo_hashes = {store.spec_hash(s) for s in todo}
+    done = {k: found[h] for k, s in specs.items() if (h := store.spec_hash(s)) in found}
     jobs = []
     chunk = max(1, episodes // (2 * max(workers, 1)) or 1)
     for spec in policies:
-        todo = [i for i in range(episodes) if (spec, suite, i) not in done]
-        jobs += [(spec, todo[j : j + chunk]) for j in range(0, len(todo), chunk)]
-    with ProcessPoolExecutor(max_workers=max(1, workers)) as pool, log.open("a") as fh:
+        idx = [i for i in range(episodes) if store.spec_hash(specs[spec, i]) in todo_hashes]
+        jobs += [(spec, idx[j : j + chunk]) for j in range(0, len(idx), chunk)]
+    with executor(backend, workers, address) as pool, store.EpisodeLog(log) as fh:
         futs = [pool.submit(_run, spec, suite, idx) for spec, idx in jobs]
         with tqdm(total=sum(len(i) for _, i in jobs), desc="episodes", unit="ep") as bar:
             for fut in as_completed(futs):
                 for e in fut.result():
-                    done[(e["policy"], e["suite"], e["index"])] = e
-                    fh.write(json.dumps(e) + "\n")
-                    fh.flush()
+                    done[e["policy"], e["index"]] = fh.append(specs[e["policy"], e["index"]], e)
                     bar.update(1)
-    eps = [done[(s, suite, i)] for s in policies for i in range(episodes) if (s, suite, i) in done]
+    eps = [done[s, i] for s in policies for i in range(episodes)]
     summary = summarise(eps)
     (out / "results.json").write_text(json.dumps({"suite": suite, "episodes": episodes, "summary": summary}, indent=1))
     (out / "results.md").write_text(markdown(summary))
@@ -148,6 +186,8 @@ def evaluate(policies: list[str], suite: str, episodes: int, out: str | Path, wo
 
 
 def main(args) -> int:
-    summary = evaluate(args.policy, args.suite, args.episodes, args.out, args.workers)
+    summary = evaluate(
+        args.policy, args.suite, args.episodes, args.out, args.workers, getattr(args, "backend", "process"), getattr(args, "address", None)
+    )
     print(markdown(summary))
     return 0

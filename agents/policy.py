@@ -50,15 +50,33 @@ class LearnedPolicy(Policy):
         return residual_action(base, a) if self.residual else a
 
 
-def load_policy(path: str | Path, env=None) -> LearnedPolicy:
-    """Load ``DIR/model.zip`` (or a ``.zip`` next to its ``settings.json``) as a policy."""
-    from stable_baselines3 import PPO, SAC
-
+def model_files(path: str | Path) -> tuple[Path, Path]:
+    """``(model, settings.json)`` of ``DIR`` (its ``model.zip``, or ``model/``, the final RLlib
+    checkpoint of ``--algo rllib-ppo``) or of a ``.zip`` next to its settings."""
     p = Path(path)
-    model_path = p / "model.zip" if p.is_dir() else p
+    if p.is_dir() and (p / "model" / "rllib_checkpoint.json").exists():
+        model_path = p / "model"
+    elif p.name == "model" and (p / "rllib_checkpoint.json").exists():
+        model_path = p
+    else:
+        model_path = p / "model.zip" if p.is_dir() else p
     settings_path = model_path.parent / "settings.json"
     if not model_path.exists() or not settings_path.exists():
-        raise ValueError(f"policy: no model.zip with settings.json at {path!r}")
+        raise ValueError(f"policy: no model.zip (or RLlib model/) with settings.json at {str(path)!r}")
+    return model_path, settings_path
+
+
+def load_policy(path: str | Path, env=None):
+    """Load a trained policy from its run folder: SB3's ``DIR/model.zip`` (or a ``.zip`` next to
+    its ``settings.json``), or RLlib's ``DIR/model/`` (:class:`agents.rllib.RLlibPolicy`, needs the
+    ``ray`` extra)."""
+    model_path, settings_path = model_files(path)
     settings = json.loads(settings_path.read_text())
+    if settings["algo"] == "rllib-ppo":
+        from agents.rllib import RLlibPolicy
+
+        return RLlibPolicy(model_path, settings, env)
+    from stable_baselines3 import PPO, SAC
+
     model = {"ppo": PPO, "sac": SAC}[settings["algo"]].load(model_path, device="cpu")
     return LearnedPolicy(model, settings, env, str(model_path.parent))

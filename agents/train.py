@@ -1,14 +1,19 @@
 """``uavspoof train``: stable-baselines3 on the project's vector env (parameter sharing).
 
 Writes to ``--out``: ``settings.json`` (everything needed to rebuild and load), ``checkpoints/``
-every ``--checkpoint-every`` steps (``--resume`` continues from the newest, so an interruption
-loses at most one interval), ``logs/run_<step>/`` (CSV and TensorBoard), ``model.zip`` and
-``training_curve.png`` at the end.
+at the first rollout boundary after every ``--checkpoint-every`` steps and at the end, each
+written atomically (``--resume`` continues from the newest readable one, so an interruption loses
+at most one interval, and the resumed run equals the uninterrupted one bit for bit),
+``logs/run_<step>/`` (CSV and TensorBoard; a resumed segment starts where its checkpoint left
+off, the later points of earlier segments are dropped), ``model.zip`` and ``training_curve.png``
+at the end.
 """
 
 from __future__ import annotations
 
+import io
 import json
+import os
 import platform
 import re
 import time
@@ -52,13 +57,206 @@ def _hyper(algo: str, seed: int) -> dict:
     )
 
 
+def checkpoints(out: Path) -> list[tuple[int, Path]]:
+    """``(steps, model zip)`` of every checkpoint in ``out``, newest first."""
+    found = []
+    for p in (Path(out) / "checkpoints").glob("model_*_steps.zip"):
+        found.append((int(re.search(r"model_(\d+)_steps", p.name).group(1)), p))
+    return sorted(found, reverse=True)
+
+
 def latest_checkpoint(out: Path) -> tuple[Path | None, int]:
-    best, steps = None, 0
-    for p in (out / "checkpoints").glob("model_*_steps.zip"):
-        n = int(re.search(r"model_(\d+)_steps", p.name).group(1))
-        if n > steps:
-            best, steps = p, n
-    return best, steps
+    """The newest checkpoint and its step count (``(None, 0)`` if there is none)."""
+    found = checkpoints(out)
+    return (found[0][1], found[0][0]) if found else (None, 0)
+
+
+def _state_path(model_zip: Path) -> Path:
+    return model_zip.with_name(model_zip.name.replace("model_", "state_").replace(".zip", ".pkl"))
+
+
+def _atomic_write(path: Path, write) -> None:
+    """``write(file)`` into a temporary file, then rename it over ``path``: a kill leaves the old
+    file or the new one, never half of one."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        write(fh)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def save_checkpoint(model, out: Path) -> Path:
+    """Everything a resumed run needs to continue exactly as an uninterrupted one: the SB3 model
+    (weights, optimiser, step counters, last observation) in ``model_<n>_steps.zip``, and in
+    ``state_<n>_steps.pkl`` what SB3's file lacks: the env stack's state (VecNormalize statistics,
+    worlds, generators, missions), the global and action-space RNG states, SAC's replay buffer.
+    Taken between rollouts (the rollout buffer is empty then). The state is written first: a zip
+    without its state is never the newest complete checkpoint."""
+    import pickle
+    import random
+
+    import numpy as np
+    import torch
+
+    from agents.envs import training_env_state
+
+    steps = model.num_timesteps
+    folder = Path(out) / "checkpoints"
+    folder.mkdir(parents=True, exist_ok=True)
+    state = {
+        "steps": steps,
+        "env": training_env_state(model.get_env()),
+        "rng": {
+            "random": random.getstate(),
+            "numpy": np.random.get_state(),
+            "torch": torch.get_rng_state(),
+            "action_space": model.action_space.np_random.bit_generator.state,
+        },
+        "replay_buffer": None,
+    }
+    if getattr(model, "replay_buffer", None) is not None:
+        buf = io.BytesIO()
+        model.save_replay_buffer(buf)
+        state["replay_buffer"] = buf.getvalue()
+    zip_path = folder / f"model_{steps}_steps.zip"
+    _atomic_write(_state_path(zip_path), lambda fh: pickle.dump(state, fh, protocol=pickle.HIGHEST_PROTOCOL))
+    _atomic_write(zip_path, model.save)
+    return zip_path
+
+
+def _load_checkpoint(cls, zip_path: Path, env):
+    """The model of a checkpoint with its env, RNG and buffer states restored (raises if unreadable)."""
+    import pickle
+    import random
+
+    import numpy as np
+    import torch
+
+    from agents.envs import set_training_env_state
+
+    state_path = _state_path(zip_path)
+    state = pickle.loads(state_path.read_bytes()) if state_path.exists() else None
+    # force_reset=False: continue from the saved last observation, not a fresh reset
+    model = cls.load(zip_path, env=env, force_reset=state is None)
+    if state is None:  # a checkpoint of an earlier version: SB3's file only
+        print(f"{zip_path.name}: no {state_path.name} (an older checkpoint): the resumed run will not equal an uninterrupted one")
+        buffer = zip_path.with_name(zip_path.name.replace("model_", "model_replay_buffer_").replace(".zip", ".pkl"))
+        if hasattr(model, "replay_buffer") and buffer.exists():
+            model.load_replay_buffer(buffer)
+        return model
+    # after cls.load, which re-seeds every generator and the env from the run's seed
+    set_training_env_state(env, state["env"])
+    random.setstate(state["rng"]["random"])
+    np.random.set_state(state["rng"]["numpy"])
+    torch.set_rng_state(state["rng"]["torch"])
+    model.action_space.np_random.bit_generator.state = state["rng"]["action_space"]
+    if state["replay_buffer"] is not None:
+        model.load_replay_buffer(io.BytesIO(state["replay_buffer"]))
+    return model
+
+
+def _resume(cls, out: Path, env):
+    """``(model, steps)`` from the newest readable checkpoint (``(None, 0)`` if there is none);
+    an unreadable one (a kill while it was written by an older version, a full disk) is skipped,
+    with a message."""
+    for steps, path in checkpoints(out):
+        try:
+            model = _load_checkpoint(cls, path, env)
+        except Exception as err:  # noqa: BLE001  (any damage: fall back to the one before)
+            print(f"{path.name} is unreadable ({type(err).__name__}: {err}); falling back to the previous checkpoint")
+            continue
+        print(f"resuming from {path.name} ({steps} steps)")
+        return model, steps
+    print(f"no readable checkpoint in {out / 'checkpoints'}: starting from step 0")
+    return None, 0
+
+
+def _callbacks(every: int, out: Path, total: int, progress_bar: bool) -> list:
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpoints(BaseCallback):
+        """A checkpoint at the first rollout boundary after every ``every`` steps, and at the end."""
+
+        def _on_training_start(self) -> None:
+            self.last = self.model.num_timesteps
+
+        def _on_rollout_start(self) -> None:
+            if self.model.num_timesteps // every > self.last // every:
+                save_checkpoint(self.model, out)
+                self.last = self.model.num_timesteps
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_training_end(self) -> None:
+            if self.model.num_timesteps > self.last:
+                save_checkpoint(self.model, out)
+
+    class Progress(BaseCallback):
+        """A bar over the steps this run really takes (whole rollouts): it ends at its total."""
+
+        def _on_training_start(self) -> None:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, unit="step", desc="training")
+
+        def _on_step(self) -> bool:
+            self.bar.update(self.training_env.num_envs)
+            return True
+
+        def _on_training_end(self) -> None:
+            self.bar.close()
+
+    return [Checkpoints(), Progress()] if progress_bar else [Checkpoints()]
+
+
+def rounded_steps(model, steps: int) -> int:
+    """The agent-steps ``learn(steps)`` takes: SB3 collects whole rollouts (PPO: ``n_steps`` per
+    sub-env; SAC: ``train_freq`` steps), so ``steps`` is rounded up to a multiple of one."""
+    per = model.n_steps if hasattr(model, "n_steps") else model.train_freq.frequency
+    per *= model.get_env().num_envs
+    return -(-steps // per) * per
+
+
+def trim_logs(out: Path, step: int) -> None:
+    """Drop every logged point after ``step`` (the checkpoint a run resumes from) from the CSV and
+    TensorBoard logs of earlier segments, so the resumed segment does not log a step twice."""
+    import csv
+
+    for f in (out / "logs").glob("run_*/progress.csv"):
+        with f.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            rows, fields = list(reader), reader.fieldnames or []
+        keep = [r for r in rows if float(r.get("time/total_timesteps") or 0) <= step]
+        if len(keep) < len(rows):
+
+            def write(fh, keep=keep, fields=fields):
+                text = io.StringIO()
+                w = csv.DictWriter(text, fields)
+                w.writeheader()
+                w.writerows(keep)
+                fh.write(text.getvalue().encode())
+
+            _atomic_write(f, write)
+    events = list((out / "logs").glob("run_*/events.out.tfevents.*"))
+    if not events:
+        return
+    from tensorboard.backend.event_processing.event_file_loader import RawEventFileLoader
+    from tensorboard.compat.proto.event_pb2 import Event
+    from tensorboard.summary.writer.record_writer import RecordWriter
+
+    for f in events:
+        records = list(RawEventFileLoader(str(f)).Load())
+        keep = [r for r in records if Event.FromString(r).step <= step]
+        if len(keep) < len(records):
+
+            def write(fh, keep=keep):
+                w = RecordWriter(fh)
+                for r in keep:
+                    w.write(r)
+
+            _atomic_write(f, write)
 
 
 def train(
@@ -72,8 +270,9 @@ def train(
     resume: bool = False,
     progress_bar: bool = True,
 ) -> Path:
+    """Train (or, with ``resume``, continue from the newest readable checkpoint: the result is the
+    uninterrupted run's, bit for bit) and save ``out/model.zip``."""
     import torch
-    from stable_baselines3.common.callbacks import CheckpointCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -85,6 +284,10 @@ def train(
         raise ValueError(f"setup: must be 'end_to_end' or 'residual', got {setup!r}")
     torch.set_num_threads(1)
     out = Path(out)
+    if not resume and checkpoints(out):
+        raise ValueError(
+            f"out: {out} holds checkpoints of an earlier run; pass --resume to continue it, or choose another folder"
+        )
     out.mkdir(parents=True, exist_ok=True)
     settings = {
         "algo": algo,
@@ -104,32 +307,31 @@ def train(
         saved = json.loads(settings_path.read_text())
         if (saved["algo"], saved["setup"]) != (algo, setup):
             raise ValueError(f"resume: {out} holds a {saved['algo']}/{saved['setup']} run, not {algo}/{setup}")
+        for key in ("seed", "n_worlds"):  # they shape the env whose state the checkpoints hold
+            if saved.get(key, settings[key]) != settings[key]:
+                raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
         settings["wall_s"] = saved.get("wall_s", 0.0)
     # returns are O(1e3) over 2000-step episodes: normalise rewards for the value function (the
     # features are already scaled, and VecMonitor below it still logs the raw returns)
     env = VecNormalize(VecMonitor(make_training_env(setup, n_worlds, seed)), norm_obs=False, norm_reward=True, gamma=0.99)
-    ckpt, done = latest_checkpoint(out) if resume else (None, 0)
     cls = _algo(algo)
-    if ckpt is not None:
-        model = cls.load(ckpt, env=env)
-        buffer = out / "checkpoints" / f"model_replay_buffer_{done}_steps.pkl"
-        if algo == "sac" and buffer.exists():
-            model.load_replay_buffer(buffer)
-        print(f"resuming from {ckpt.name} ({done} steps)")
-    else:
+    model, done = _resume(cls, out, env) if resume else (None, 0)
+    if model is None:
         model = cls("MlpPolicy", env, **_hyper(algo, seed))
+    trim_logs(out, done)
     model.set_logger(configure(str(out / "logs" / f"run_{done}"), ["csv", "tensorboard"]))
     settings_path.write_text(json.dumps(settings, indent=2))
-    callback = CheckpointCallback(
-        max(checkpoint_every // env.num_envs, 1), str(out / "checkpoints"), name_prefix="model", save_replay_buffer=algo == "sac"
-    )
     t0 = time.perf_counter()
-    remaining = max(timesteps - done, 0)
+    remaining = rounded_steps(model, max(timesteps - done, 0))
     if remaining:
-        model.learn(remaining, callback=callback, reset_num_timesteps=ckpt is None, progress_bar=progress_bar)
+        if remaining != timesteps - done:
+            print(f"training {remaining:,} agent-steps: {timesteps - done:,} rounded up to whole rollouts")
+        callbacks = _callbacks(checkpoint_every, out, remaining, progress_bar)
+        model.learn(remaining, callback=callbacks, reset_num_timesteps=done == 0)
+    settings["trained_steps"] = model.num_timesteps
     settings["wall_s"] = settings.get("wall_s", 0.0) + time.perf_counter() - t0
     settings["env_steps_per_s"] = remaining / max(time.perf_counter() - t0, 1e-9)
-    model.save(out / "model.zip")
+    _atomic_write(out / "model.zip", model.save)
     settings_path.write_text(json.dumps(settings, indent=2))
     plot_training_curve(out)
     return out / "model.zip"

@@ -1,4 +1,4 @@
-r"""Escape controller (ESC): Program ``mpc04`` in CasADi, solved by FATROP (default) or Ipopt.
+r"""Escape controller (ESC): Program III.1 in CasADi, solved by FATROP (default) or Ipopt.
 
 .. math::
 
@@ -173,7 +173,7 @@ def expand_plan(x0: np.ndarray, U: np.ndarray, t: np.ndarray, E: np.ndarray, B: 
 
 
 class _Program:
-    """Program mpc04 on ``M`` blocked stages, with its solvers (built once per setting)."""
+    """Program III.1 on ``M`` blocked stages, with its solvers (built once per setting)."""
 
     def __init__(self, A, B, M, v_max, u_max, w: ESCWeights, solver: str, options: dict):
         E = np.asarray(A, float) - np.eye(4)
@@ -285,7 +285,7 @@ def _program(A, B, M, v_max, u_max, w, solver, options) -> _Program:
 
 
 class EscapeController:
-    """Program mpc04 for one UAV, horizon ``N`` (``k_esc + 50`` in the paper) on ``min(stages, N)``
+    """Program III.1 for one UAV, horizon ``N`` (``k_esc + 50`` in the paper) on ``min(stages, N)``
     blocked stages, solved by ``solver`` (``"fatrop"`` or ``"ipopt"``).
 
     ``solve`` accepts any horizon ``N >= stages`` (the goal's length sets it); ``horizon`` is the
@@ -408,10 +408,10 @@ class EscapeController:
         try:
             sol = solver(p=p, **self.program.bounds, **guess)
             stats = solver.stats()
-        except RuntimeError as err:  # a CasADi evaluation error: report, never raise
-            return False, None, f"exception: {err}", 0
-        status, iterations = str(stats.get("return_status", "")), int(stats.get("iter_count", 0))
-        out = {k: sol[k].full().ravel() for k in ("x", "g", "lam_g")}
+            status, iterations = str(stats.get("return_status", "")), int(stats.get("iter_count", 0))
+            out = {k: sol[k].full().ravel() for k in ("x", "g", "lam_g")}
+        except Exception as err:  # any fault of the call (CasADi raises RuntimeError): a failed solve, never raised
+            return False, None, f"exception: {type(err).__name__}: {err}", 0
         if not all(np.all(np.isfinite(v)) for v in out.values()):
             return False, None, status, iterations
         return bool(stats.get("success", False)) or status == "Solved_To_Acceptable_Level", out, status, iterations

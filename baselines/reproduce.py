@@ -2,7 +2,8 @@
 
 Runs ``bilevel``, ``pd_only`` and ``pd_detect`` on the ``paper`` preset for ``r_effect`` in
 {15, 30, 50, 60, 70} and ``--seeds`` seeds, in parallel processes, appending each finished episode
-to ``DIR/episodes.jsonl`` (a rerun skips what is there, so an interruption loses nothing). The
+to ``DIR/episodes.jsonl`` (:mod:`baselines.store`: a rerun reuses the stored episodes whose
+settings, policy, seed and code are unchanged, so an interruption loses nothing). The
 scripted PD policies fly all seeds of a case at once in one batched world with a generator per
 world (:func:`baselines.rollout.run_episodes_batched`: the same episodes as one at a time); the
 bi-level policy, whose escape controller keeps state per UAV, flies one episode per task. Then
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 import json
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
@@ -111,41 +112,67 @@ def _figure_tasks() -> list[dict]:
     return t
 
 
-def main(args) -> int:
+def episode_spec(task: dict) -> dict:
+    """What determines a stored episode of this command (:mod:`baselines.store`)."""
+    from baselines.store import code_version
+
+    return {
+        "command": "reproduce",
+        "policy": task["policy"],
+        "policy_options": {},
+        "scenario": task["scenario"],
+        "overrides": task.get("overrides", {}),
+        "seed": task["seed"],
+        "code": code_version(),
+    }
+
+
+def fly(
+    tasks: list[dict], fig_tasks: list[dict], log: Path, workers: int, backend: str = "process", address: str | None = None
+) -> tuple[list[dict], dict]:
+    """The record of each task, in order (stored ones reused when their spec matches, the others
+    flown by ``backend`` with ``workers`` processes or CPUs (:mod:`baselines.backends`) and appended
+    to ``log`` as they finish), and the traced episodes of ``fig_tasks`` by key (flown every time,
+    not stored)."""
     from tqdm import tqdm
 
-    from baselines.rollout import read_episode_log
+    from baselines import store
+    from baselines.backends import executor
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    log = out / "episodes.jsonl"
-    done = read_episode_log(log, lambda rec: rec["key"])
-    seeds = 1 if args.quick else args.seeds
-    tasks = [t for t in _tasks(seeds) if t["key"] not in done]
-    fig_tasks = _figure_tasks()
+    specs = [episode_spec(t) for t in tasks]
+    done, todo = store.reuse(log, specs)
+    todo = {store.spec_hash(s) for s in todo}
+    run = [t | {"spec": s} for t, s in zip(tasks, specs) if store.spec_hash(s) in todo]
     traces = {}
-    t0 = time.perf_counter()
-    single = [t for t in tasks if t["policy"] not in BATCHED]
-    batches = _batched_tasks([t for t in tasks if t["policy"] in BATCHED])
-    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool, log.open("a") as fh:
-        futures = {pool.submit(_batch, b): len(b["episodes"]) for b in batches}  # the long bilevel tasks after these
-        futures |= {pool.submit(_episode, t): 1 for t in fig_tasks + single}
-        with tqdm(total=sum(futures.values()), desc="episodes", unit="ep") as bar:
+    single = [t for t in run if t["policy"] not in BATCHED]
+    batches = _batched_tasks([t for t in run if t["policy"] in BATCHED])
+    with executor(backend, workers, address) as pool, store.EpisodeLog(log) as fh:
+        futures = {pool.submit(_batch, b): b["episodes"] for b in batches}  # the long bilevel tasks after these
+        futures |= {pool.submit(_episode, t): [t] for t in fig_tasks + single}
+        with tqdm(total=sum(map(len, futures.values())), desc="episodes", unit="ep") as bar:
             for fut in as_completed(futures):
                 res = fut.result()
-                for rec in res if isinstance(res, list) else [res]:
+                for rec, t in zip(res if isinstance(res, list) else [res], futures[fut]):
                     if "trace" in rec:
                         traces[rec["key"]] = rec
                     else:
-                        done[rec["key"]] = rec
-                        fh.write(json.dumps(rec) + "\n")
-                        fh.flush()
-                bar.update(futures[fut])
+                        rec = fh.append(t["spec"], rec)
+                        done[rec["spec_hash"]] = rec
+                bar.update(len(futures[fut]))
+    return [done[store.spec_hash(s)] for s in specs], traces
+
+
+def main(args) -> int:
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    seeds = 1 if args.quick else args.seeds
+    t0 = time.perf_counter()
+    backend, address = getattr(args, "backend", "process"), getattr(args, "address", None)
+    records, traces = fly(_tasks(seeds), _figure_tasks(), out / "episodes.jsonl", args.workers, backend, address)
     wall = time.perf_counter() - t0
     from baselines import figures
 
     figures.write_all(traces, out)
-    records = [done[t["key"]] for t in _tasks(seeds) if t["key"] in done]
     summary = summarise(records)
     literal = traces["trace/bilevel/paper_literal"]
     summary["paper_literal"] = {

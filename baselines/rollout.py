@@ -1,11 +1,17 @@
-"""Run one episode of a policy and measure it (shared by ``reproduce`` and ``evaluate``)."""
+"""Run one episode of a policy and measure it, and the process pool that runs many (shared by
+``reproduce`` and ``evaluate``)."""
 
 from __future__ import annotations
 
-import json
+import ctypes
+import multiprocessing
+import os
+import signal
+import sys
+import threading
 import time
-from collections.abc import Callable
-from pathlib import Path
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -146,12 +152,39 @@ def attack_metrics(tr: dict, i: int, estimate: str = "x_hat") -> dict:
     }
 
 
-def read_episode_log(path: Path, key: Callable[[dict], object]) -> dict:
-    """Episodes already written to a JSONL log, by ``key(record)`` (so a rerun skips them)."""
-    done = {}
-    if path.exists():
-        for line in path.read_text().splitlines():
-            if line.strip():
-                rec = json.loads(line)
-                done[key(rec)] = rec
-    return done
+@contextmanager
+def worker_pool(workers: int):
+    """A process pool whose workers die with this process. Leaving the block normally waits for
+    the pool; leaving it by an exception (Ctrl-C, SIGTERM turned into ``KeyboardInterrupt`` by the
+    command line) cancels what is queued and stops the workers at once, mid-episode."""
+    pool = ProcessPoolExecutor(max_workers=max(1, workers), initializer=_die_with_parent)
+    try:
+        yield pool
+    except BaseException:
+        procs = list((pool._processes or {}).values())  # no public API before Python 3.14 (terminate_workers)
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.join()
+        raise
+    pool.shutdown()
+
+
+PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+
+
+def _die_with_parent() -> None:
+    """Pool worker start-up. Ctrl-C is the parent's to handle (it stops the workers), and SIGTERM
+    ends the worker (a handler inherited from the parent would turn it into an exception the pool
+    reports and carries on after). If the parent dies without stopping them (SIGKILL), the workers
+    go too: on Linux the kernel sends them SIGKILL (even in the middle of a solver call);
+    elsewhere, and if the parent died before that was set, a thread waiting on the parent's
+    sentinel exits the process."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    parent = multiprocessing.parent_process()
+    if parent is not None:
+        threading.Thread(target=lambda: (parent.join(), os._exit(1)), name="die-with-parent", daemon=True).start()

@@ -8,8 +8,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import shlex
+import signal
 import sys
+import threading
 
 import numpy as np
 
@@ -63,6 +67,24 @@ def _show_defaults(sub) -> None:
     sub.add_parser = lambda *a, **k: add(*a, formatter_class=argparse.ArgumentDefaultsHelpFormatter, **k)
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts():
+    """SIGTERM stops a command as Ctrl-C does (``KeyboardInterrupt``: pools stopped, files closed,
+    how to resume printed), while the command runs (signals are the main thread's)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
 TRAIN_EXTRA = ("stable_baselines3", "torch", "supersuit", "tensorboard", "rich")  # the `train` extra's packages
 
 
@@ -82,13 +104,24 @@ def main(argv: list[str] | None = None) -> int:
     from uavspoof_env import cli_commands
 
     cli_commands.add_commands(sub)
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        with _sigterm_interrupts():
+            return args.func(args)
+    except KeyboardInterrupt:
+        hint = getattr(args, "resume_hint", None)
+        command = shlex.join(["uavspoof", *(a for a in argv if a != "--resume")])
+        more = "; " + hint.format(out=getattr(args, "out", ""), command=command) if hint else ""
+        print(f"uavspoof: interrupted{more}", file=sys.stderr)
+        return 130
     except (ValueError, TypeError) as err:
         print(f"uavspoof: error: {err}", file=sys.stderr)
         return 2
     except ModuleNotFoundError as err:
+        if err.name and err.name.split(".")[0] == "ray":
+            print('uavspoof: error: ray is not installed; the ray backend and rllib-ppo need: pip install -e ".[ray]"', file=sys.stderr)
+            return 2
         if err.name and err.name.split(".")[0] in TRAIN_EXTRA:
             print(
                 f'uavspoof: error: {err.name} is not installed; learned policies need: pip install -e ".[train]"', file=sys.stderr
