@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -15,11 +16,16 @@ class BaselinePool:
     def __init__(self, venv):
         self.venv = venv
         agents = [f"uav_{i}" for i in range(venv.n_agents)]
-        self.policies = [BiLevel(SimpleNamespace(config=m, possible_agents=agents)) for m in venv.missions]
+        self.policies = [BiLevel(SimpleNamespace(config=self._flown(m), possible_agents=agents)) for m in venv.missions]
+
+    def _flown(self, mission):
+        """The mission as the world flies it: the kernel maps actions to ``z`` with the world's
+        ``z_top`` (3 rho of the batch's config), not the sampled mission's."""
+        return dataclasses.replace(mission, z_max=self.venv.config.z_top)
 
     def reset(self, worlds) -> None:
         for e in worlds:
-            self.policies[e].set_mission(self.venv.missions[e])
+            self.policies[e].set_mission(self._flown(self.venv.missions[e]))
             self.policies[e].reset()
 
     def act(self, raw_obs: np.ndarray) -> np.ndarray:

@@ -27,6 +27,16 @@ class Policy:
         """Clear internal state at the start of an episode."""
 
     def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        # a policy built for another team would read the wrong slots and fly garbage: refuse it
+        width = self.layout["time"].stop
+        unknown = observations.keys() - set(self.agents)
+        if unknown or any(np.shape(o) != (width,) for o in observations.values()):
+            got = {np.shape(o) for o in observations.values()}
+            raise ValueError(
+                f"observations: this {self.name} policy was built for {len(self.agents)} UAVs "
+                f"({self.agents}, observations of shape ({width},)), got {len(observations)} UAVs "
+                f"({list(observations)}, shapes {sorted(got)})"
+            )
         idx = [i for i, a in enumerate(self.agents) if a in observations]
         obs = np.stack([observations[self.agents[i]] for i in idx]).astype(float)
         full = np.zeros((len(self.agents), obs.shape[1]))

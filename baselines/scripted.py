@@ -15,11 +15,10 @@ from baselines.pd import K_D, K_P, pd_law
 from baselines.policy import Policy
 from uavspoof_env.actions import u_to_action, z_to_action
 from uavspoof_env.core import consensus
-from uavspoof_env.observation import obs_dim
 
 
 class CoordinatedPD(Policy):
-    """Coordination level (``eq rb control``) + robust PD, on the estimate named ``estimate``."""
+    """Coordination level (Eq. (5)) + robust PD, on the estimate named ``estimate``."""
 
     name = "pd_detect"
     estimate = "x_hat"
@@ -29,19 +28,6 @@ class CoordinatedPD(Policy):
         super().__init__(env)
         self.k_p, self.k_d = k_p, k_d
         self.adjacency = env.config.adjacency
-
-    def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        # a policy built for another team would read the wrong slots and fly garbage: refuse it
-        width = obs_dim(self.config.num_agents, self.config.max_degree)
-        unknown = observations.keys() - set(self.agents)
-        if unknown or any(np.shape(o) != (width,) for o in observations.values()):
-            got = {np.shape(o) for o in observations.values()}
-            raise ValueError(
-                f"observations: this {self.name} policy was built for {len(self.agents)} UAVs "
-                f"({self.agents}, observations of shape ({width},)), got {len(observations)} UAVs "
-                f"({list(observations)}, shapes {sorted(got)})"
-            )
-        return super().act(observations)
 
     # the two levels ---------------------------------------------------------------------------------
     def coordination(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ Per agent, ``a = [a_x, a_y, a_z]`` in ``[-1, 1]`` (``a_z`` only with ``coordinat
   by default. :func:`z_to_action` is the inverse, for scripted policies.
 
 With ``coordination="env"`` the action is ``[a_x, a_y]`` and the environment applies the paper's
-law ``eq rb control`` on the on-board estimate. The mapping runs inside the compiled world step
+law Eq. (5) on the on-board estimate. The mapping runs inside the compiled world step
 (:mod:`uavspoof_env.kernel`).
 
 Values outside ``[-1, 1]`` are clipped. :func:`as_array` (arrays) and :func:`from_dict`

@@ -239,7 +239,7 @@ class ScenarioConfig:
     z_max: float | None = None  # top of the coordination action; None = 3 rho
     deny_gps_in_known_zone: bool = True  # monitor: no GPS fusion while x_hat is in the known zone
     known_zone_margin: float = 10.0  # m added to r_effect for that test (the ESC's margin)
-    coordination: str = "policy"  # "policy": actions carry z_i; "env": the env applies eq rb control
+    coordination: str = "policy"  # "policy": actions carry z_i; "env": the env applies Eq. (5)
     arrival_radius: float = 5.0
     max_steps: int = 3000
     reward: RewardWeights = field(default_factory=RewardWeights)
@@ -306,7 +306,7 @@ class ScenarioConfig:
 
     @property
     def Sigma_y(self) -> np.ndarray:
-        """``blockdiag(Sigma_G, Sigma_I)``, the stacked measurement noise of ``eq P_update``."""
+        """``blockdiag(Sigma_G, Sigma_I)``, the stacked measurement noise of Eq. (7)."""
         z = np.zeros((2, 2))
         return np.block([[self.array("Sigma_G"), z], [z, self.array("Sigma_I")]])
 
@@ -378,7 +378,7 @@ LATTICE_MAX_RANKS = 4  # rows of the lattice: its depth, and so the path length,
 CORRIDOR_LENGTH = 400.0  # m from the front row's starts to the back row's goals (the paper's 0 -> 400 m)
 PEAK_SPEED_FRACTION = 0.8  # peak reference speed rho * max|g'| / dt, as a fraction of v_max
 _DEFAULTS = ScenarioConfig()
-# the paper preset's rho / k_e = (1/1500) / 5e-5 = 13.3 m: the tracking error at which eq rb control
+# the paper preset's rho / k_e = (1/1500) / 5e-5 = 13.3 m: the tracking error at which Eq. (5)
 # stops a virtual target (z = 0). The generator keeps every mission at or above it.
 STALL_ERROR_MIN = _DEFAULTS.rho / _DEFAULTS.k_e
 _PEAK_SAMPLES = np.linspace(0.0, 1.0, 201)

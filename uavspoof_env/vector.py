@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from uavspoof_env import actions as act
 from uavspoof_env.batch import BatchedWorlds
 from uavspoof_env.config import ScenarioConfig
 
@@ -60,8 +61,9 @@ class UAVSpoofVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self.batch.check_started()  # refuse before SB3's step_wait, which would hold stale actions
-        self._actions = actions
+        b = self.batch
+        b.check_started()  # refuse here, not in step_wait: a refused action must not stay stored
+        self._actions = act.as_array(actions, b.agent_names, b.action_dim, (b.num_envs, b.action_dim))
 
     def step_wait(self):
         obs, out, done_w, final = self.batch.step(self._actions)
