@@ -251,6 +251,7 @@ def train(
         final = out / "model"
         shutil.rmtree(final, ignore_errors=True)
         shutil.copytree(checkpoints(out)[-1][1], final)
+        plot_curve(rows, out / "training_curve.png")
         if tb is not None:
             tb.close()
         algo.stop()
@@ -258,6 +259,24 @@ def train(
         if started_here:
             ray.shutdown()
     return out
+
+
+def plot_curve(rows: list[dict], path: Path) -> None:
+    """Mean episode return against agent-steps (the SB3 trainer's ``training_curve.png``)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = [int(r["agent_steps"]) for r in rows]
+    y = [float(r["episode_return_mean"]) for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.plot(x, y)
+    ax.set_xlabel("agent-steps")
+    ax.set_ylabel("mean episode return (team)")
+    ax.set_title("RLlib multi-agent PPO, shared policy")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
 
 
 def main(args) -> int:

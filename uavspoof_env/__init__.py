@@ -9,6 +9,9 @@
 - Vector envs with parameter sharing over one batched world (imported on demand):
   ``uavspoof_env.gym_vector.UAVSpoofVectorEnv`` (Gymnasium) and
   ``uavspoof_env.vector.UAVSpoofVecEnv`` (Stable-Baselines3).
+- ``gymnasium.make_vec(id, num_envs=n)`` on either id returns its native vector env (``n``
+  worlds, one sub-environment each: ``gym_vector.CentralizedVectorEnv`` or
+  ``SingleAgentVectorEnv``); ``vectorization_mode="sync"`` or ``"async"`` gives Gymnasium's.
 """
 
 from __future__ import annotations
