@@ -61,9 +61,20 @@ def test_damage_elsewhere_names_the_file_and_line(tmp_path):
 
 
 @pytest.mark.parametrize("folder", ["docs/reproduce", "docs/evaluation"])
-def test_committed_results_of_the_older_format_are_read_and_said_to_be_old(folder, tmp_path):
+def test_committed_results_load_whole_and_keyed(folder, tmp_path):
+    """The committed stores are in the keyed format, undamaged, one record per spec."""
+    src = (ROOT / folder / "episodes.jsonl").read_bytes()
     path = tmp_path / "episodes.jsonl"
-    path.write_bytes((ROOT / folder / "episodes.jsonl").read_bytes())  # load may cut a torn line: a copy
+    path.write_bytes(src)  # load may cut a torn line: a copy
+    said = []
+    records = store.load(path, said.append)
+    assert said == [] and len(records) == len(src.splitlines()) > 0
+    assert all(store.spec_hash(r["spec"]) == h for h, r in records.items())
+
+
+def test_records_of_the_older_format_are_read_and_said_to_be_old(tmp_path):
+    path = tmp_path / "episodes.jsonl"
+    path.write_text(json.dumps({"seed": 0, "policy": "bilevel", "steps": 10}) + "\n")  # no spec: before the keying
     said = []
     assert store.load(path, said.append) == {}
     assert len(said) == 1 and "of an older format" in said[0] and "run again" in said[0]
