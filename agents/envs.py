@@ -104,7 +104,7 @@ def training_env_state(env) -> list[dict]:
             state["batch"] = {k: v for k, v in vars(env.batch).items() if k not in ("world", "sampler")}
             state["world"] = {k: v for k, v in vars(env.world).items() if k not in _WORLD_NOT_STATE}
         if isinstance(env, FeatureVecEnv) and env.residual:
-            state["baselines"] = [_bilevel_state(p) for p in env.pool.policies]
+            state["baselines"] = env.pool.get_state()
         layers.append(state)
         env = getattr(env, "venv", None)
     return layers
@@ -128,21 +128,7 @@ def set_training_env_state(env, layers: list[dict]) -> None:
             vars(env.batch).update(batch)
             vars(env.world).update(world)
         if baselines is not None:
-            for policy, mission, saved in zip(env.pool.policies, env.venv.missions, baselines):
-                _set_bilevel_state(policy, mission, saved)
-
-
-def _bilevel_state(policy) -> dict:
-    """A bi-level policy's state across steps: who is escaping, and each ESC's warm start."""
-    return {"escaping": policy._escaping.copy(), "esc": {i: (esc.N, esc._prev) for i, esc in policy._esc.items()}}
-
-
-def _set_bilevel_state(policy, mission, saved: dict) -> None:
-    policy.set_mission(mission)
-    policy._escaping[:] = saved["escaping"]
-    for i, (horizon, prev) in saved["esc"].items():
-        esc = policy._controller(i, horizon)  # built here (once per process and setting)
-        esc.N, esc._prev = horizon, prev
+            env.pool.set_state(baselines)
 
 
 def make_training_env(setup: str, n_worlds: int, seed: int, num_agents: int = 3) -> FeatureVecEnv:

@@ -187,7 +187,13 @@ def evaluate(
 
 def main(args) -> int:
     summary = evaluate(
-        args.policy, args.suite, args.episodes, args.out, args.workers, getattr(args, "backend", "process"), getattr(args, "address", None)
+        args.policy,
+        args.suite,
+        args.episodes,
+        args.out,
+        args.workers,
+        getattr(args, "backend", "process"),
+        getattr(args, "address", None),
     )
     print(markdown(summary))
     return 0

@@ -32,3 +32,13 @@ class BaselinePool:
         n = self.venv.n_agents
         obs = raw_obs.reshape(self.venv.n_worlds, n, -1).astype(float)
         return np.concatenate([p.act_array(o) for p, o in zip(self.policies, obs)]).astype(np.float32)
+
+    def get_state(self) -> list[dict]:
+        """Every world's baseline state (:meth:`baselines.bilevel.BiLevel.get_state`)."""
+        return [p.get_state() for p in self.policies]
+
+    def set_state(self, states: list[dict]) -> None:
+        """Restore :meth:`get_state` once the vector env's missions are restored."""
+        for policy, mission, state in zip(self.policies, self.venv.missions, states):
+            policy.set_mission(self._flown(mission))
+            policy.set_state(state)

@@ -70,6 +70,16 @@ class BiLevel(CoordinatedPD):
         self._escaping[:] = False
         self.solve_times, self.failures, self.fallbacks, self.solves = [], 0, 0, 0
 
+    def get_state(self) -> dict:
+        """The policy's state across steps (who is escaping, each ESC's warm start), for checkpoints."""
+        return {"escaping": self._escaping.copy(), "esc": {i: esc.get_state() for i, esc in self._esc.items()}}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state` on a policy flying the same mission (call ``set_mission`` first)."""
+        self._escaping[:] = state["escaping"]
+        for i, saved in state["esc"].items():
+            self._controller(i, saved["N"]).set_state(saved)  # built here (once per process and setting)
+
     def stats(self) -> dict:
         t = np.asarray(self.solve_times) * 1e3
         return {

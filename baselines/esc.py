@@ -322,6 +322,14 @@ class EscapeController:
         self.program = _program(self.A, self.B, self.M, v_max, u_max, weights, solver, dict(solver_options or {}))
         self._prev: dict | None = None
 
+    def get_state(self) -> dict:
+        """What one solve carries to the next (the horizon and the warm start), for checkpoints."""
+        return {"N": self.N, "prev": self._prev}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state` on a controller built for the same settings."""
+        self.N, self._prev = int(state["N"]), state["prev"]
+
     def reset(self) -> None:
         """Forget the previous plan: the next solve starts cold."""
         self._prev = None

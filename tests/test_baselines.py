@@ -1,5 +1,7 @@
 """The bi-level baseline: coordination law, PD, ESC on canned states, fallback, closed loop."""
 
+import pickle
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -341,3 +343,23 @@ def test_fault_case_of_issue_9_has_no_solver_failure():
     # uav_1 leaves 14 steps late: the ramped bias is absorbed for 113 steps before the CUSUM fires,
     # so the escape starts from an estimate 16 m off (README, "Known limits"); pinned so a fix shows
     assert late["uav_1"] == 14
+
+
+def test_bilevel_state_round_trip_continues_an_escape_exactly():
+    """get_state/set_state (what training checkpoints save): a fresh policy given the state of one
+    in the middle of an escape acts exactly as the original from there on."""
+    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=50.0)
+    pol = baselines.make_policy("bilevel", env)
+    obs, _ = env.reset(seed=0)
+    pol.reset(0)
+    while not pol._escaping.any():
+        obs, *_ = env.step(pol.act(obs))
+    for _ in range(3):  # into the escape: the ESC holds a warm start
+        obs, *_ = env.step(pol.act(obs))
+    state = pickle.loads(pickle.dumps(pol.get_state()))
+    twin = baselines.make_policy("bilevel", env)
+    twin.set_state(state)
+    for _ in range(20):
+        a, b = pol.act(obs), twin.act(obs)
+        assert all(np.array_equal(a[k], b[k]) for k in a)
+        obs, *_ = env.step(a)
