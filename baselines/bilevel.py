@@ -12,17 +12,28 @@ Safety-critical level, per UAV, switched by the detector's alarm:
   process) and the deadline ``k_a + k_esc`` fixed in absolute time, re-solved every step,
   warm-started, by FATROP (``solver="ipopt"`` for the reference). A failed solve never raises: the
   UAV accelerates straight away from the attacker for that step and the failure is counted.
+
+A detection long after the zone entry (a slowly ramped bias absorbed by the GPS-fusing filter,
+issue 9) leaves the env's estimate far off and the alarm clearing on it while the UAV is deep
+inside. Then (:mod:`baselines.rollback`) the policy flies on an estimate rolled back to its zone
+entry and, alarm or not, dashes out at ``u_max`` in the direction that leaves
+``r_effect + margin`` soonest (:meth:`BiLevel._dash`, in place of the ESC) until that estimate is
+first out of it. A prompt detection (every ``paper`` episode) changes nothing.
 """
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 
 from baselines.avoid import avoid_reference
 from baselines.esc import EscapeController, ESCWeights
 from baselines.pd import pd_law
+from baselines.rollback import RollbackMonitor
 from baselines.scripted import CoordinatedPD
 from uavspoof_env.core import bezier, model
+from uavspoof_env.core.model import clip_norm
 
 
 class BiLevel(CoordinatedPD):
@@ -51,6 +62,8 @@ class BiLevel(CoordinatedPD):
         self.ctrl_points = np.asarray(c.control_points)
         self._esc: dict[int, EscapeController] = {}  # per agent
         self._escaping = np.zeros(len(self.agents), dtype=bool)
+        self.rollback = RollbackMonitor(len(self.agents), c, self.A, self.B)
+        self._latched = np.zeros(len(self.agents), dtype=bool)  # ESC kept on after a rollback
         self.solve_times: list[float] = []
         self.failures = 0
         self.fallbacks = 0
@@ -63,20 +76,30 @@ class BiLevel(CoordinatedPD):
         self.config = config
         self.adjacency = config.adjacency
         self.ctrl_points = np.asarray(config.control_points)
+        self.rollback = RollbackMonitor(len(self.agents), config, self.A, self.B)
 
     def reset(self, seed: int | None = None) -> None:
         for esc in self._esc.values():
             esc.reset()
         self._escaping[:] = False
+        self.rollback.reset()
+        self._latched[:] = False
         self.solve_times, self.failures, self.fallbacks, self.solves = [], 0, 0, 0
 
     def get_state(self) -> dict:
         """The policy's state across steps (who is escaping, each ESC's warm start), for checkpoints."""
-        return {"escaping": self._escaping.copy(), "esc": {i: esc.get_state() for i, esc in self._esc.items()}}
+        return {
+            "escaping": self._escaping.copy(),
+            "latched": self._latched.copy(),
+            "rollback": {k: copy.deepcopy(v) for k, v in vars(self.rollback).items() if k not in ("c", "A", "B")},
+            "esc": {i: esc.get_state() for i, esc in self._esc.items()},
+        }
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state` on a policy flying the same mission (call ``set_mission`` first)."""
         self._escaping[:] = state["escaping"]
+        self._latched[:] = state["latched"]
+        self.rollback.__dict__.update(copy.deepcopy(state["rollback"]))
         for i, saved in state["esc"].items():
             self._controller(i, saved["N"]).set_state(saved)  # built here (once per process and setting)
 
@@ -101,6 +124,16 @@ class BiLevel(CoordinatedPD):
             self._esc[i] = esc
         return esc
 
+    def act_array(self, obs: np.ndarray) -> np.ndarray:
+        obs = obs.copy()
+        sl, known = self.layout["x_hat"], self.field(obs, "attacker_known")[:, 0] > 0.5
+        rolled = self.rollback.rolled.copy()
+        obs[:, sl] = self.rollback.correct(obs[:, sl], known, self.field(obs, "attacker"), self.field(obs, "r_effect")[:, 0])
+        self._latched |= self.rollback.rolled & ~rolled  # just rolled back: latch the ESC
+        acts = super().act_array(obs)
+        self.rollback.record(obs[:, sl], self._u)
+        return acts
+
     def control(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
         c = self.config
         alarm = self.field(obs, "alarm")[:, 0] > 0.5
@@ -113,13 +146,39 @@ class BiLevel(CoordinatedPD):
         # ESC while the alarm is up and the UAV may still be inside; once its estimate is out by
         # the ESC margin the robust controller takes over (the alarm may persist on a drifted estimate)
         D_hat = np.linalg.norm(x_hat[:, :2] - x_a, axis=1)
-        escape = alarm & known & (D_hat < r_eff + self.weights.margin)
+        inside = D_hat < r_eff + self.weights.margin
+        self._latched &= inside  # released at the first exit
+        escape = (alarm | self._latched) & known & inside
         for i in np.flatnonzero(self._escaping & ~escape):
-            self._esc[i].reset()  # back to the robust controller: next escape starts cold
+            if i in self._esc:
+                self._esc[i].reset()  # back to the robust controller: next escape starts cold
         self._escaping = escape
         for i in np.flatnonzero(escape):
-            u[i] = self._escape(i, obs[i], x_hat[i], x_a[i], r_eff[i])
+            if self._latched[i]:
+                u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin)
+            else:
+                u[i] = self._escape(i, obs[i], x_hat[i], x_a[i], r_eff[i])
+        self._u = u
         return u
+
+    def _dash(self, x_hat: np.ndarray, x_a: np.ndarray, R: float, n_dir: int = 72, max_steps: int = 600) -> np.ndarray:
+        """The fastest way out after a late detection: full acceleration ``u_max`` in the fixed
+        direction whose flight behind the velocity governor first reaches ``D > R``, re-chosen every
+        step. Deep inside and heading for the centre, the ESC's coasting start leads it straight
+        through the centre (issue 9: 2 steps late); turning off sideways is out 10 steps sooner."""
+        c = self.config
+        th = np.linspace(0.0, 2 * np.pi, n_dir, endpoint=False)
+        u_dir = c.u_max * np.stack([np.cos(th), np.sin(th)], 1)
+        x = np.tile(x_hat, (n_dir, 1))
+        for _ in range(max_steps):
+            v = x[:, 2:]  # the velocity governor (uavspoof_env.core.model), on rows
+            u = clip_norm((clip_norm(v + c.dt * u_dir, c.v_max) - v) / c.dt, c.u_max)
+            x = x @ self.A.T + u @ self.B.T
+            out = np.linalg.norm(x[:, :2] - x_a, axis=1) > R
+            if out.any():
+                return u_dir[np.argmax(out)]
+        away = x_hat[:2] - x_a
+        return c.u_max * away / max(np.linalg.norm(away), 1e-6)
 
     def _escape(self, i: int, obs: np.ndarray, x_hat: np.ndarray, x_a: np.ndarray, r_eff: float) -> np.ndarray:
         c = self.config

@@ -11,7 +11,7 @@ from baselines.avoid import avoid_reference
 from baselines.esc import EscapeController, ESCResult, expand_plan, stage_grid
 from baselines.pd import pd_law
 from baselines.rollout import run_episode
-from uavspoof_env import uav_spoof_v0
+from uavspoof_env import make_scenario, uav_spoof_v0
 from uavspoof_env.core import bezier, model
 
 M = model.system_matrices(0.1)
@@ -336,13 +336,14 @@ def test_fault_case_of_issue_9_has_no_solver_failure():
     pol = baselines.make_policy("bilevel", env)
     res = run_episode(env, pol, seed=13)
     st = res["policy_stats"]
-    assert st["esc_solves"] > 200 and st["esc_failures"] == 0
+    assert st["esc_solves"] > 100 and st["esc_failures"] == 0
     assert res["terminated"]
     late = {a["agent"]: a["exit_step"] - a["deadline_step"] for a in res["attacked"] if a["k_a"] >= 0}
-    assert late["uav_0"] < 0 and late["uav_3"] < 0
-    # uav_1 leaves 14 steps late: the ramped bias is absorbed for 113 steps before the CUSUM fires,
-    # so the escape starts from an estimate 16 m off (README, "Known limits"); pinned so a fix shows
-    assert late["uav_1"] == 14
+    assert set(late) == {"uav_0", "uav_1", "uav_3"}
+    # uav_1's ramped bias is absorbed for 113 steps before the CUSUM fires (16 m off at k_a, 14
+    # steps late before): rolled back to its zone entry and dashing out, it now leaves in time too
+    assert all(v <= 0 for v in late.values()), late
+    assert not any(a["reentered"] for a in res["attacked"] if a["k_a"] >= 0)
 
 
 def test_bilevel_state_round_trip_continues_an_escape_exactly():
@@ -363,3 +364,65 @@ def test_bilevel_state_round_trip_continues_an_escape_exactly():
         a, b = pol.act(obs), twin.act(obs)
         assert all(np.array_equal(a[k], b[k]) for k in a)
         obs, *_ = env.step(a)
+
+
+def _straight_run(cfg, steps, u=(0.0, 0.3)):
+    """Noise-free flight from (0, 0) north at 2 m/s with a constant command: states and commands."""
+    A, B = M["A"], M["B"]
+    x, xs, us = np.array([0.0, 0.0, 0.0, 2.0]), [], []
+    for _ in range(steps):
+        xs.append(x.copy())
+        us.append(np.array(u))
+        ux, uy = model.velocity_governor(x[2], x[3], u[0], u[1], cfg.dt, cfg.v_max, cfg.u_max)
+        x = A @ x + B @ np.array([ux, uy])
+    return np.array(xs), np.array(us), x
+
+
+def test_rollback_dead_reckons_from_the_zone_entry_after_a_late_detection():
+    """Detected 120 steps after entering: the monitor's estimate is the plant propagated from the
+    last estimate outside the zone with the commanded accelerations (exact without noise), not
+    the corrupted one it is given."""
+    from baselines.rollback import RollbackMonitor
+
+    cfg = make_scenario("paper")
+    mon = RollbackMonitor(1, cfg, M["A"], M["B"])
+    x_a, r = np.array([[0.0, 105.0]]), np.array([50.0])
+    xs, us, x_now = _straight_run(cfg, 250)  # in the zone from about step 130 on
+    entry = int(np.argmax(np.linalg.norm(xs[:, :2] - x_a, axis=1) < r[0] + mon.entry_margin))
+    assert 80 < len(xs) - entry <= mon.max_back  # a late detection, within the dead-reckoning window
+    for x, u in zip(xs, us):
+        mon.correct(x[None], np.array([False]), x_a, r)
+        mon.record(x[None], u[None])
+    corrupted = x_now + [16.0, -12.0, 1.5, -1.0]
+    out = mon.correct(corrupted[None], np.array([True]), x_a, r)
+    assert mon.rolled[0] and np.allclose(out[0], x_now, atol=1e-9)
+
+
+def test_rollback_leaves_a_prompt_detection_alone():
+    from baselines.rollback import RollbackMonitor
+
+    cfg = make_scenario("paper")
+    mon = RollbackMonitor(1, cfg, M["A"], M["B"])
+    x_a, r = np.array([[0.0, 60.0]]), np.array([50.0])
+    xs, us, x_now = _straight_run(cfg, 60)  # inside for about 55 steps, fewer than `late`
+    inside = np.linalg.norm(xs[:, :2] - x_a, axis=1) < r[0] + mon.entry_margin
+    assert 20 < inside.sum() <= mon.late
+    for x, u in zip(xs, us):
+        mon.correct(x[None], np.array([False]), x_a, r)
+        mon.record(x[None], u[None])
+    given = x_now + [3.0, 0.0, 0.0, 0.0]
+    out = mon.correct(given[None], np.array([True]), x_a, r)
+    assert not mon.rolled[0] and np.array_equal(out[0], given)
+
+
+def test_rollback_window_is_where_dead_reckoning_stays_within_its_tolerance():
+    """max_back from P_n = A P_{n-1} A' + Sigma_w, P_0 = 0, against the closed form of a random walk
+    in velocity integrated into position (per axis, q_r and q_v the diagonal of Sigma_w)."""
+    from baselines.rollback import RollbackMonitor
+
+    cfg = make_scenario("paper")
+    mon = RollbackMonitor(1, cfg, M["A"], M["B"])
+    q_r, q_v, dt = cfg.Sigma_w[0][0], cfg.Sigma_w[2][2], cfg.dt
+    var = lambda n: n * q_r + q_v * dt**2 * (n - 1) * n * (2 * n - 1) / 6  # noqa: E731  (sum of (k dt)^2 q_v)
+    n = mon.max_back
+    assert var(n - 1) <= 25.0 < var(n) or n == mon.H
