@@ -125,10 +125,12 @@ class BiLevel(CoordinatedPD):
         return esc
 
     def act_array(self, obs: np.ndarray) -> np.ndarray:
-        obs = obs.copy()
         sl, known = self.layout["x_hat"], self.field(obs, "attacker_known")[:, 0] > 0.5
         rolled = self.rollback.rolled.copy()
-        obs[:, sl] = self.rollback.correct(obs[:, sl], known, self.field(obs, "attacker"), self.field(obs, "r_effect")[:, 0])
+        x_hat = self.rollback.correct(obs[:, sl], known, self.field(obs, "attacker"), self.field(obs, "r_effect")[:, 0])
+        if self.rollback.active.any():  # fly on the rolled-back estimate (a copy: obs is the caller's)
+            obs = obs.copy()
+            obs[:, sl] = x_hat
         self._latched |= self.rollback.rolled & ~rolled  # just rolled back: latch the ESC
         acts = super().act_array(obs)
         self.rollback.record(obs[:, sl], self._u)

@@ -67,6 +67,12 @@ class RollbackMonitor:
 
     def correct(self, x_hat, known, x_a, r_eff) -> np.ndarray:
         """The estimate to fly on this step: the own one where active, else the env's ``x_hat``."""
+        newly = known & ~self.known
+        self.known = known.copy()
+        if not (newly.any() or self.active.any()):  # the usual step: nothing to do
+            self.x_env_prev = x_hat.copy()
+            self.clean[:] = 0
+            return x_hat
         c = self.c
         if self.k:
             u_prev = self.u[(self.k - 1) % self.H]
@@ -77,11 +83,10 @@ class RollbackMonitor:
                     step[2:] = dv
                 self.own[i] += step
         self.x_env_prev = x_hat.copy()
-        for i in np.flatnonzero(known & ~self.known):  # first detection: the zone is now known
+        for i in np.flatnonzero(newly):  # first detection: the zone is now known
             x0 = self._rollback(i, x_a[i], r_eff[i])
             if x0 is not None:
                 self.own[i], self.active[i], self.rolled[i] = x0, True, True
-        self.known = known.copy()
         r_deny = r_eff + c.known_zone_margin
         out = (np.linalg.norm(self.own[:, :2] - x_a, axis=1) > r_deny) & (np.linalg.norm(x_hat[:, :2] - x_a, axis=1) > r_deny)
         self.clean = np.where(out & self.active, self.clean + 1, 0)
