@@ -232,3 +232,10 @@ def test_spoofer_bias_constant_and_ramp():
     assert [spoofer.bias_fraction(k, 0.0) for k in (1.0, 50.0)] == [1.0, 1.0]  # the paper's constant bias
     assert [spoofer.bias_fraction(k, 100.0) for k in (1.0, 50.0, 100.0, 150.0)] == [0.01, 0.5, 1.0, 1.0]
     assert spoofer.in_zone(200.0, 229.9, 200.0, 200.0, 30.0) and not spoofer.in_zone(221.3, 221.3, 200.0, 200.0, 30.0)
+
+
+@pytest.mark.parametrize("df", [1, 2, 3, 4, 6])
+@pytest.mark.parametrize("alpha", [1e-6, 0.001, 0.01, 0.05, 0.3])
+def test_chi2_value_is_scipys_chi2_quantile(alpha, df):
+    """The closed form for df = 2 and chdtri otherwise, against scipy.stats.chi2.isf."""
+    assert detector.chi2_value(alpha, df) == pytest.approx(stats.chi2.isf(alpha, df), rel=1e-14)

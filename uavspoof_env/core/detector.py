@@ -28,6 +28,7 @@ Per axis (see :mod:`uavspoof_env.core.estimator`), ``P^d_k`` is diagonal with en
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 from numba.extending import register_jitable
@@ -37,10 +38,17 @@ from uavspoof_env.core.linalg import cmul, quad_inv, sandwich
 
 @functools.lru_cache(maxsize=256)
 def chi2_value(alpha: float, df: int) -> float:
-    """``chi^2_df(alpha)``: upper-``alpha`` quantile of the chi-square law (the paper's table value)."""
-    from scipy import stats  # imported here: scipy.stats alone takes ~0.7 s to import
+    """``chi^2_df(alpha)``: upper-``alpha`` quantile of the chi-square law (the paper's table value).
 
-    return float(stats.chi2.isf(alpha, df))
+    With ``df = 2`` (the position test, the detector's) the law is exponential with mean 2, so the
+    quantile is ``-2 ln(alpha)`` and no scipy is imported; otherwise ``scipy.special.chdtri``, the
+    function ``scipy.stats.chi2.isf`` calls (importing ``scipy.stats`` would cost about 0.5 s of
+    every new process's first env)."""
+    if df == 2:
+        return -2.0 * math.log(alpha)
+    from scipy import special
+
+    return float(special.chdtri(df, alpha))
 
 
 def cusum_threshold(alpha: float, delta: float, df: int = 2) -> float:
