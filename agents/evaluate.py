@@ -163,13 +163,12 @@ def evaluate(
     for p in policies:
         pol = policy_spec(p)
         specs |= {(p, i): episode_spec(pol, suite, i) for i in range(episodes)}
-    found, todo = store.reuse(log, specs.values())
-    todo_hashes = {store.spec_hash(s) for s in todo}
+    found, _ = store.reuse(log, specs.values())
     done = {k: found[h] for k, s in specs.items() if (h := store.spec_hash(s)) in found}
     jobs = []
     chunk = max(1, episodes // (2 * max(workers, 1)) or 1)
     for spec in policies:
-        idx = [i for i in range(episodes) if store.spec_hash(specs[spec, i]) in todo_hashes]
+        idx = [i for i in range(episodes) if (spec, i) not in done]
         jobs += [(spec, idx[j : j + chunk]) for j in range(0, len(idx), chunk)]
     with executor(backend, workers, address) as pool, store.EpisodeLog(log) as fh:
         futs = [pool.submit(_run, spec, suite, idx) for spec, idx in jobs]

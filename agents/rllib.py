@@ -27,11 +27,11 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from agents.envs import TRAIN_SEEDS
+from agents.envs import training_sampler
 from agents.features import DIM, features
+from baselines.backends import ray_session
 from baselines.policy import Policy
 from uavspoof_env import uav_spoof_v0
-from uavspoof_env.config import random_scenario
 
 ENV_NAME = "uavspoof_training_missions"
 POLICY_ID = "shared"
@@ -45,11 +45,12 @@ class TrainingMissions(BaseParallelWrapper):
     def __init__(self, num_agents: int = 3, **overrides):
         self._n = num_agents
         self._rng = np.random.default_rng(0)
+        self._sample = training_sampler(num_agents)
         super().__init__(uav_spoof_v0.parallel_env(scenario=self._draw(), **overrides))
         self._space = spaces.Box(-10.0, 10.0, (DIM,), np.float32)
 
     def _draw(self):
-        return random_scenario(int(self._rng.integers(*TRAIN_SEEDS)), num_agents=self._n)
+        return self._sample(self._rng)
 
     def observation_space(self, agent):
         return self._space
@@ -205,15 +206,7 @@ def train(
         "ray": ray.__version__,
     }
     (out / "settings.json").write_text(json.dumps(settings, indent=2))
-    started_here = not ray.is_initialized()
-    if started_here:
-        ray.init(
-            address=address,
-            include_dashboard=False,
-            log_to_driver=False,
-            **({} if address else {"num_cpus": max(2, env_runners + 1)}),
-        )
-    try:
+    with ray_session(address, max(2, env_runners + 1)):
         algo, iteration = _restore(out) if resume else (None, 0)
         if algo is None:
             if resume:
@@ -255,9 +248,6 @@ def train(
         if tb is not None:
             tb.close()
         algo.stop()
-    finally:
-        if started_here:
-            ray.shutdown()
     return out
 
 

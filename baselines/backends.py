@@ -34,22 +34,28 @@ class _RayExecutor:
 
 
 @contextlib.contextmanager
-def ray_executor(workers: int = 2, address: str | None = None):
-    """Ray tasks on the cluster at ``address``, or on a local instance with ``workers`` CPUs. A Ray
-    instance this call started is shut down on leaving (Ctrl-C included: its tasks stop)."""
-    try:
-        import ray
-    except ModuleNotFoundError as err:
-        raise ModuleNotFoundError('backend "ray" needs Ray: pip install -e ".[ray]"', name="ray") from err
+def ray_session(address: str | None = None, num_cpus: int = 2):
+    """The running Ray instance, else the cluster at ``address``, else a local instance with
+    ``num_cpus`` CPUs; one this call started is shut down on leaving (Ctrl-C included: its tasks
+    stop). A missing Ray is a ``ModuleNotFoundError`` the command line turns into the install hint."""
+    import ray
+
     started = not ray.is_initialized()
     if started:
-        local = {} if address else {"num_cpus": max(1, workers)}
+        local = {} if address else {"num_cpus": num_cpus}
         ray.init(address=address, include_dashboard=False, log_to_driver=False, **local)
     try:
-        yield _RayExecutor(ray)
+        yield ray
     finally:
         if started:
             ray.shutdown()
+
+
+@contextlib.contextmanager
+def ray_executor(workers: int = 2, address: str | None = None):
+    """Ray tasks on the cluster at ``address``, or on a local instance with ``workers`` CPUs."""
+    with ray_session(address, max(1, workers)) as ray:
+        yield _RayExecutor(ray)
 
 
 def executor(backend: str = "process", workers: int = 2, address: str | None = None):

@@ -23,8 +23,6 @@ first out of it. A prompt detection (every ``paper`` episode) changes nothing.
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
 from baselines.avoid import avoid_reference
@@ -33,7 +31,6 @@ from baselines.pd import pd_law
 from baselines.rollback import RollbackMonitor
 from baselines.scripted import CoordinatedPD
 from uavspoof_env.core import bezier, model
-from uavspoof_env.core.model import clip_norm
 
 
 class BiLevel(CoordinatedPD):
@@ -91,7 +88,7 @@ class BiLevel(CoordinatedPD):
         return {
             "escaping": self._escaping.copy(),
             "latched": self._latched.copy(),
-            "rollback": {k: copy.deepcopy(v) for k, v in vars(self.rollback).items() if k not in ("c", "A", "B")},
+            "rollback": self.rollback.get_state(),
             "esc": {i: esc.get_state() for i, esc in self._esc.items()},
         }
 
@@ -99,7 +96,7 @@ class BiLevel(CoordinatedPD):
         """Restore :meth:`get_state` on a policy flying the same mission (call ``set_mission`` first)."""
         self._escaping[:] = state["escaping"]
         self._latched[:] = state["latched"]
-        self.rollback.__dict__.update(copy.deepcopy(state["rollback"]))
+        self.rollback.set_state(state["rollback"])
         for i, saved in state["esc"].items():
             self._controller(i, saved["N"]).set_state(saved)  # built here (once per process and setting)
 
@@ -173,8 +170,7 @@ class BiLevel(CoordinatedPD):
         u_dir = c.u_max * np.stack([np.cos(th), np.sin(th)], 1)
         x = np.tile(x_hat, (n_dir, 1))
         for _ in range(max_steps):
-            v = x[:, 2:]  # the velocity governor (uavspoof_env.core.model), on rows
-            u = clip_norm((clip_norm(v + c.dt * u_dir, c.v_max) - v) / c.dt, c.u_max)
+            u = model.velocity_governor_rows(x[:, 2:], u_dir, c.dt, c.v_max, c.u_max)
             x = x @ self.A.T + u @ self.B.T
             out = np.linalg.norm(x[:, :2] - x_a, axis=1) > R
             if out.any():

@@ -140,9 +140,8 @@ def fly(
     from baselines.backends import executor
 
     specs = [episode_spec(t) for t in tasks]
-    done, todo = store.reuse(log, specs)
-    todo = {store.spec_hash(s) for s in todo}
-    run = [t | {"spec": s} for t, s in zip(tasks, specs) if store.spec_hash(s) in todo]
+    done, _ = store.reuse(log, specs)
+    run = [t | {"spec": s} for t, s in zip(tasks, specs) if store.spec_hash(s) not in done]
     traces = {}
     single = [t for t in run if t["policy"] not in BATCHED]
     batches = _batched_tasks([t for t in run if t["policy"] in BATCHED])

@@ -24,6 +24,8 @@ absorbed error is then small, and dead-reckoning would only add its own drift.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from uavspoof_env.core import model
@@ -54,6 +56,14 @@ class RollbackMonitor:
         self.active[:] = self.rolled[:] = self.known[:] = False
         self.clean[:] = 0
         self.k = 0
+
+    def get_state(self) -> dict:
+        """Everything that changes while flying (history, own estimate, flags), for checkpoints."""
+        return copy.deepcopy({k: v for k, v in vars(self).items() if k not in ("c", "A", "B")})
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state` on a monitor built for the same mission."""
+        vars(self).update(copy.deepcopy(state))
 
     def record(self, x_used: np.ndarray, u: np.ndarray) -> None:
         self.x[self.k % self.H] = x_used

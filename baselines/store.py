@@ -32,6 +32,7 @@ NOT_EPISODE_CODE = (
     "uavspoof_env/cli.py",
     "uavspoof_env/cli_commands.py",
     "baselines/store.py",
+    "baselines/backends.py",
     "baselines/figures.py",
     "agents/train.py",  # a learned policy is keyed by its model file
 )

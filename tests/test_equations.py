@@ -224,6 +224,8 @@ def test_plant_sensors_and_governor():
     ua = np.array([model.velocity_governor(*vel[j], *u[j], 0.1, 5.0, 2.0) for j in range(len(u))])
     assert np.all(np.linalg.norm(vel + 0.1 * ua, axis=1) <= 5.0 + 1e-9)
     assert np.all(np.linalg.norm(ua, axis=1) <= np.minimum(np.linalg.norm(u, axis=1), 2.0) + 1e-9)
+    # the rows form (policies simulating many commands) is the scalar form, row by row
+    assert np.allclose(model.velocity_governor_rows(vel, u, 0.1, 5.0, 2.0), ua, rtol=0, atol=1e-12)
 
 
 def test_spoofer_bias_constant_and_ramp():

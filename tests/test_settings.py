@@ -581,14 +581,20 @@ FIELDS = {
 }
 
 
+def _draw_fields(draw, fields: dict, max_size: int) -> tuple[dict, set]:
+    """1 to ``max_size`` of ``fields``, each drawn good or bad: the settings and the bad names."""
+    settings_, bad = {}, set()
+    for name in draw(st.lists(st.sampled_from(sorted(fields)), min_size=1, max_size=max_size, unique=True)):
+        kw, b = draw(fields[name])
+        settings_.update(kw)
+        bad |= b
+    return settings_, bad
+
+
 @st.composite
 def setting_cases(draw):
     """1 to 4 fields on top of ``paper`` (or ``paper_literal``), each good or bad."""
-    settings_, bad = {}, set()
-    for name in draw(st.lists(st.sampled_from(sorted(FIELDS)), min_size=1, max_size=4, unique=True)):
-        kw, b = draw(FIELDS[name])
-        settings_.update(kw)
-        bad |= b
+    settings_, bad = _draw_fields(draw, FIELDS, 4)
     return draw(st.sampled_from(sorted(PRESETS))), settings_, bad
 
 
@@ -615,12 +621,7 @@ RANDOM_FIELDS = {
 
 @st.composite
 def random_cases(draw):
-    settings_, bad = {}, set()
-    for name in draw(st.lists(st.sampled_from(sorted(RANDOM_FIELDS)), min_size=1, max_size=3, unique=True)):
-        kw, b = draw(RANDOM_FIELDS[name])
-        settings_.update(kw)
-        bad |= b
-    return "random", settings_, bad
+    return ("random", *_draw_fields(draw, RANDOM_FIELDS, 3))
 
 
 def check(scenario, settings_: dict, bad: set, steps: int = 3) -> str:

@@ -23,13 +23,14 @@ mask passed where an action belongs is a bug, not a command.
 
 from __future__ import annotations
 
-import numbers
 import reprlib
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from numba.extending import register_jitable
+
+from uavspoof_env.config import is_number
 
 
 def action_dim(coordination: str) -> int:
@@ -139,12 +140,8 @@ def _non_finite(a: np.ndarray, agents: Sequence[str], dim: int) -> None:
 
 
 def _is_real(e: Any) -> bool:
-    # bool and timedelta64 are numbers.Integral to Python and numpy, but not actions
-    if isinstance(e, (bool, np.bool_, np.timedelta64)):
-        return False
-    if isinstance(e, numbers.Real):
-        return True
-    return isinstance(e, np.ndarray) and e.ndim == 0 and e.dtype.kind in "fiu"
+    """A real number (:func:`uavspoof_env.config.is_number`: not a bool or timedelta64), or a 0-d array of one."""
+    return is_number(e) or (isinstance(e, np.ndarray) and e.ndim == 0 and e.dtype.kind in "fiu")
 
 
 def _beyond_float64(e: Any) -> bool:

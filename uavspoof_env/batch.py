@@ -105,21 +105,27 @@ class BatchedWorlds:
         obs_dim)`` (a copy; ``None`` when none ended)."""
         self.check_started()
         # real, finite numbers of the shape, else an error naming agent and world: before any state changes
-        a = act.as_array(actions, self.agent_names, self.action_dim, shape or (self.num_envs, self.action_dim))
-        a = a.reshape(self.n_worlds, self.n_agents, self.action_dim)
+        return self.step_array(
+            act.as_array(actions, self.agent_names, self.action_dim, shape or (self.num_envs, self.action_dim))
+        )
+
+    def step_array(self, actions: np.ndarray):
+        """:meth:`step` for actions already checked by :func:`uavspoof_env.actions.as_array` (float,
+        finite, one row per UAV in world-major order): the views that check earlier call this."""
+        a = actions.reshape(self.n_worlds, self.n_agents, self.action_dim)
         restart, self._restart = self._restart, None
         if restart is None:
             out = self.world.step(a)
         else:  # next step: the reset replaces this step for the worlds that ended at the last one
             if len(restart) < self.n_worlds:
                 out = self.world.step(a)
+                for value in out.values():
+                    value[restart] = 0
             else:  # all of them (one world, or a common step limit): no step to throw away
                 zeros = np.zeros((self.n_worlds, self.n_agents))
                 out = {key: zeros.copy() for key in K.OUTCOME_KEYS}
                 out["terminated"], out["truncated"] = np.zeros((2, self.n_worlds), dtype=bool)
             self.reset_worlds(restart)
-            for value in out.values():
-                value[restart] = 0
             out["autoreset"] = np.zeros(self.n_worlds, dtype=bool)
             out["autoreset"][restart] = True
         obs = self.observations()

@@ -120,7 +120,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except ModuleNotFoundError as err:
         if err.name and err.name.split(".")[0] == "ray":
-            print('uavspoof: error: ray is not installed; the ray backend and rllib-ppo need: pip install -e ".[ray]"', file=sys.stderr)
+            print(
+                'uavspoof: error: ray is not installed; the ray backend and rllib-ppo need: pip install -e ".[ray]"',
+                file=sys.stderr,
+            )
             return 2
         if err.name and err.name.split(".")[0] in TRAIN_EXTRA:
             print(

@@ -21,7 +21,9 @@ def add_commands(sub) -> None:
     p.set_defaults(func=lambda a: __import__("baselines.reproduce", fromlist=["main"]).main(a), resume_hint=EPISODES_KEPT)
 
     p = sub.add_parser("train", help="train a learned policy (stable-baselines3)")
-    p.add_argument("--algo", choices=("ppo", "sac", "rllib-ppo"), default="ppo", help="stable-baselines3 PPO/SAC, or RLlib multi-agent PPO")
+    p.add_argument(
+        "--algo", choices=("ppo", "sac", "rllib-ppo"), default="ppo", help="stable-baselines3 PPO/SAC, or RLlib multi-agent PPO"
+    )
     p.add_argument("--setup", choices=("end_to_end", "residual"), default="end_to_end", help="what the policy outputs")
     p.add_argument("--timesteps", type=int, default=200_000, help="agent-steps of training")
     p.add_argument("--seed", type=int, default=0, help="training seed")

@@ -87,7 +87,7 @@ def _show(value: Any, limit: int = 80) -> str:
     return r if len(r) <= limit else r[: limit - 3] + "..."
 
 
-def _is_number(v: Any) -> bool:
+def is_number(v: Any) -> bool:
     """A real Python or numpy number; bools (``True``, ``np.True_``) and ``np.timedelta64`` (an
     integer to numpy) are not numbers here."""
     return isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_, np.timedelta64))
@@ -96,7 +96,7 @@ def _is_number(v: Any) -> bool:
 def check_real(name: str, v: Any, low: float, high: float, ends: str = "[]", unit: str = "") -> float:
     """``v`` as a float, checked against ``low``/``high`` (``ends`` as in :data:`BOUNDS`).
     Compared before conversion, so a huge int is refused, never an ``OverflowError``."""
-    if not _is_number(v):
+    if not is_number(v):
         raise TypeError(f"{name}: expected a real number, got {_show(v)}")
     x = v.item() if isinstance(v, np.generic) else v  # exact; numpy would cast the bounds to float16
     above = x > low if ends[0] == "(" else x >= low
@@ -115,7 +115,7 @@ def check_setting(name: str, v: Any) -> float:
 def check_int(name: str, v: Any, low: int, high: int, why: str = "") -> int:
     """``v`` as an int in ``[low, high]`` (``why`` explains the bounds); a non-integral number is
     a ``ValueError``."""
-    if not _is_number(v):
+    if not is_number(v):
         raise TypeError(f"{name}: expected an int, got {_show(v)}")
     if not isinstance(v, numbers.Integral):
         raise ValueError(f"{name}: must be an int, got {_show(v)}")

@@ -14,7 +14,8 @@ from pettingzoo import ParallelEnv
 
 from uavspoof_env import actions as act
 from uavspoof_env import kernel as K
-from uavspoof_env.config import ScenarioConfig, make_scenario
+from uavspoof_env.batch import scenario_config
+from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.world import World
 
 
@@ -63,13 +64,9 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
 
     def __init__(self, scenario: str | ScenarioConfig = "paper", render_mode: str | None = None, **overrides: Any):
         EzPickle.__init__(self, scenario=scenario, render_mode=render_mode, **overrides)
-        if "max_cycles" in overrides:  # PettingZoo's (and MPE's) name for the step limit
-            if "max_steps" in overrides:
-                raise ValueError("max_cycles: give max_cycles or max_steps, not both")
-            overrides["max_steps"] = overrides.pop("max_cycles")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode: must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
-        self.config = make_scenario(scenario, **overrides)
+        self.config = scenario_config(scenario, overrides)  # max_cycles: PettingZoo's (and MPE's) name for max_steps
         self.render_mode = render_mode
         self.world = World(self.config, num_envs=1)
         n = self.config.num_agents

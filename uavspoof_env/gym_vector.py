@@ -228,7 +228,7 @@ class SingleAgentVectorEnv(UAVSpoofVectorEnv):
         full = self.others.act_array(self._obs.astype(float)).astype(np.float32).astype(float)
         full = full.reshape(b.n_worlds, b.n_agents, b.action_dim)
         full[:, self._li] = a
-        return b.step(full, full.shape)
+        return b.step_array(full)  # the learner's checked above; the scripted others' are finite
 
     def _per_env(self, values):
         return values[:, self._li]

@@ -315,16 +315,3 @@ def standard_normal(rng, out):
 def covariance_matrices(abc):
     """:func:`uavspoof_env.core.estimator.covariance_from_axes`, compiled: ``(n, 6) -> (n, 4, 4)``."""
     return estimator.covariance_from_axes(abc)
-
-
-def first_non_finite(a: np.ndarray) -> int:
-    """Flat index of the first non-finite entry of ``a``, or -1."""
-    return int(_first_non_finite(a.reshape(-1)))
-
-
-@_compiled
-def _first_non_finite(flat):
-    for j in range(flat.size):
-        if not np.isfinite(flat[j]):
-            return j
-    return -1

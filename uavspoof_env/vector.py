@@ -66,7 +66,7 @@ class UAVSpoofVecEnv(VecEnv):
         self._actions = act.as_array(actions, b.agent_names, b.action_dim, (b.num_envs, b.action_dim))
 
     def step_wait(self):
-        obs, out, done_w, final = self.batch.step(self._actions)
+        obs, out, done_w, final = self.batch.step_array(self._actions)  # checked in step_async
         rewards = out["reward"].reshape(-1).astype(np.float32)
         dones = np.repeat(done_w, self.n_agents)
         infos = [{"cost": c} for c in out["cost"].reshape(-1).tolist()]

@@ -109,6 +109,13 @@ def velocity_governor(v_x, v_y, u_x, u_y, dt: float, v_max: float, u_max: float)
     return clip_norm_xy((n_x - v_x) / dt, (n_y - v_y) / dt, u_max)
 
 
+def velocity_governor_rows(v: np.ndarray, u: np.ndarray, dt: float, v_max: float, u_max: float) -> np.ndarray:
+    """:func:`velocity_governor` on stacks of 2-vectors ``(..., 2)`` (velocities ``v``, commands
+    ``u``), for policies that simulate many candidate commands at once."""
+    u = clip_norm(u, u_max)
+    return clip_norm((clip_norm(v + dt * u, v_max) - v) / dt, u_max)
+
+
 def plant_step(x: np.ndarray, u: np.ndarray, w: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``x_{k+1} = A x_k + B u_k + w_k`` (Eq. (1a))."""
     return cmul(x, A.T) + cmul(u, B.T) + w
