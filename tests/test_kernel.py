@@ -12,7 +12,7 @@ from uavspoof_env import make_scenario, uav_spoof_v0
 from uavspoof_env.batch import BatchedWorlds
 from uavspoof_env.core import consensus
 from uavspoof_env.observation import layout
-from uavspoof_env.world import World
+from uavspoof_env.world import World, thread_chunks
 
 
 def test_compiled_noise_draw_is_numpys_stream():
@@ -38,6 +38,50 @@ def _run(num_threads, n_worlds=9, steps=120, **kw):
 def test_results_do_not_depend_on_the_number_of_threads(num_threads):
     for a, b in zip(_run(1), _run(num_threads)):
         np.testing.assert_array_equal(a, b)
+
+
+def test_threads_with_the_compiled_draw_give_the_serial_world(monkeypatch):
+    """Threads draw the noise chunk by chunk (handing each over as it is drawn): the stream, and so
+    the world, is the serial one, with the compiled draw and with one generator per world."""
+    monkeypatch.setattr("uavspoof_env.world.COMPILED_NOISE_MIN", 1)
+    ref = _run(1, n_worlds=40, steps=60)
+    for a, b in zip(ref, _run(3, n_worlds=40, steps=60)):
+        np.testing.assert_array_equal(a, b)
+    worlds = []
+    for threads in (1, 3):
+        w = World(make_scenario("paper"), num_envs=7, num_threads=threads)
+        w.seed(list(range(7)))
+        w.reset()
+        rng = np.random.default_rng(1)
+        for _ in range(30):
+            w.step(rng.uniform(-1, 1, (7, 3, 3)))
+        worlds.append(w.X.copy())
+        w.close()
+    np.testing.assert_array_equal(*worlds)
+
+
+def test_thread_chunks_cover_the_worlds_in_order():
+    for E, t in [(1, 1), (9, 2), (9, 4), (2, 4), (8192, 2), (8192, 16)]:
+        b = thread_chunks(E, t)
+        assert len(b) == t + 1 and b[0] == 0 and b[-1] == E and np.all(np.diff(b) >= 0)
+    b = thread_chunks(8192, 2, noise_cost=0.35)  # the worker waits for its noise, so it gets more
+    assert b[1] == round(8192 * 1.35 / 2.35)
+
+
+def test_float32_actions_fly_the_float64_world():
+    """The world widens float32 actions in the kernel, exactly as a float64 copy would."""
+    runs = []
+    for dtype in (np.float32, np.float64):
+        w = World(make_scenario("paper"), num_envs=5)
+        w.seed(2)
+        w.reset()
+        rng = np.random.default_rng(4)
+        for _ in range(50):
+            a = rng.uniform(-1.3, 1.3, (5, 3, 3)).astype(np.float32)
+            out = w.step(a.astype(dtype))
+        runs.append((w.X.copy(), w.observations().copy(), out["reward"]))
+    for x, y in zip(*runs):
+        np.testing.assert_array_equal(x, y)
 
 
 def test_compiled_noise_and_numpy_noise_give_the_same_world(monkeypatch):

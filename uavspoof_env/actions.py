@@ -51,8 +51,10 @@ def unknown_agent(agent: Any, agents: Sequence[str]) -> UnknownAgentError:
 
 
 def as_array(value: Any, agents: str | Sequence[str], dim: int, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    """User actions as a float64 array of real, finite numbers, or a ``TypeError``/``ValueError``
-    naming the agent and saying what was expected. The result may share memory with ``value``.
+    """User actions as a float64 array of real, finite numbers (a float32 array stays float32:
+    the world step widens it exactly, and a copy to float64 costs more than the check), or a
+    ``TypeError``/``ValueError`` naming the agent and saying what was expected. The result may
+    share memory with ``value``.
 
     ``agents`` one name: ``value`` is that agent's action, shape ``(dim,)``. A list of ``N``
     names: ``value`` has ``shape`` (default ``(N, dim)``) and row ``r`` of its ``(-1, dim)``
@@ -64,7 +66,7 @@ def as_array(value: Any, agents: str | Sequence[str], dim: int, shape: tuple[int
     if shape is None:
         shape = (dim,) if one else (len(names), dim)
     if type(value) is np.ndarray and value.dtype.char in "efd" and value.shape == shape:
-        a = value.astype(np.float64, copy=False)  # fast path: what policies and SB3 give
+        a = value if value.dtype.char in "fd" else value.astype(np.float64)  # fast path: what policies and SB3 give
     else:
         a = _real(value, shape, names, dim, agents if one else "actions")
     if not np.isfinite(a).all():

@@ -30,6 +30,8 @@ from uavspoof_env.observation import obs_dim
 
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
+# time to draw one world's noise / time to step it (benchmarks/kernel_profile.py: 0.3-0.4); sizes the thread chunks
+NOISE_COST = 0.35
 
 
 def _recycled(pool: list[np.ndarray], shape: tuple, dtype) -> np.ndarray:
@@ -58,12 +60,30 @@ def _field(offset: int, width: int = 2, array: str = "X"):
     return property(get, set_)
 
 
+def thread_chunks(E: int, threads: int, noise_cost: float = NOISE_COST) -> np.ndarray:
+    """Bounds ``(threads + 1,)`` of contiguous chunks of ``E`` worlds, one per thread, sized so that
+    all threads finish together when the calling thread first draws the noise of every chunk in
+    order (handing each worker its chunk once drawn) and then steps the last chunk: worker ``j``
+    finishes at ``noise_cost * (m_1 + ... + m_j) + m_j``, the calling thread at ``noise_cost * E +
+    m_last`` (in units of one world's step)."""
+    c = []  # worker chunk sizes per unit of the common finish time T
+    for _ in range(threads - 1):
+        c.append((1.0 - noise_cost * sum(c)) / (1.0 + noise_cost))
+    T = E * (1.0 + noise_cost) / (sum(c) + 1.0)
+    sizes = [max(0.0, T * x) for x in c]
+    bounds = np.round(np.cumsum([0.0] + sizes)).astype(int).clip(0, E)
+    return np.append(bounds, E)
+
+
 class World:
     """Batched state and dynamics. Shared settings come from ``config``; per-env mission data
     (paths, spoofer, ``rho``, step limit) can differ between envs (:meth:`set_mission`).
 
     ``num_threads > 1`` steps contiguous chunks of worlds on that many threads (the kernel runs
-    without the GIL; the noise is drawn beforehand in one stream), so results do not depend on it.
+    without the GIL). The noise stays one stream, drawn in world order by the calling thread: it
+    draws each worker's chunk, hands it over and draws the next while the workers step, then steps
+    the last chunk itself (:func:`thread_chunks` sizes them so all finish together). So results do
+    not depend on the number of threads.
     """
 
     def __init__(self, config: ScenarioConfig, num_envs: int = 1, num_threads: int = 1):
@@ -103,7 +123,7 @@ class World:
         self._obs_pool: list[np.ndarray] = []  # step buffers, reused once nothing else refers to them
         self._out_pool: list[np.ndarray] = []
         self.num_threads = min(int(num_threads), E)
-        self._chunks = np.linspace(0, E, self.num_threads + 1).astype(int)
+        self._chunks = thread_chunks(E, self.num_threads)
         self._pool = ThreadPoolExecutor(self.num_threads - 1, thread_name_prefix="uavspoof") if self.num_threads > 1 else None
         self.B[..., K.TRUSTED] = True
         self.set_mission(c)
@@ -241,6 +261,15 @@ class World:
             for j, e in enumerate(ids):
                 self.rngs[e].standard_normal(out=out[j])
 
+    def _draw_noise(self, lo: int, hi: int) -> None:
+        """The step's standard normals of worlds ``[lo, hi)``, next in their stream: in compiled code
+        for many worlds, numpy's call for a few (the same numbers either way)."""
+        out = self._noise[lo:hi]
+        if self.rngs is None and out.size >= COMPILED_NOISE_MIN:
+            K.standard_normal(self.rng, out)
+        else:
+            self._normals(out, self._all[lo:hi])
+
     def reset(self, env_ids=slice(None)) -> None:
         """Put the envs ``env_ids`` at the start of their mission: UAVs at rest on ``P^(0)``,
         estimate drawn from ``N(x_0, P0)``, detector cleared, coordination states at 0.
@@ -282,28 +311,28 @@ class World:
         """Advance every env one step with the normalised actions ``(E, N, action_dim)`` (mapped by
         :mod:`uavspoof_env.actions`). Returns the step's reward, costs and tracking error ``(E, N)``
         and the episode flags ``terminated``, ``truncated`` ``(E,)``; :meth:`observations` then
-        holds the new observations. Actions must be finite (the envs check them)."""
-        a = np.ascontiguousarray(actions, dtype=np.float64)
+        holds the new observations. Actions must be finite (the envs check them); float32 actions
+        are widened in the kernel (exactly, as a float64 copy would be)."""
+        dtype = np.float32 if getattr(actions, "dtype", None) == np.float32 else np.float64
+        a = np.ascontiguousarray(actions, dtype=dtype)
         E, N = self.E, self.N
         if a.ndim != 3 or a.shape[:2] != (E, N) or a.shape[2] != (2 if self.config.coordination == "env" else 3):
             raise ValueError(f"actions: expected shape ({E}, {N}, action_dim), got {a.shape}")
-        if self._noise.size >= COMPILED_NOISE_MIN and self.rngs is None:  # one stream either way
-            K.standard_normal(self.rng, self._noise)
-        else:
-            self._normals(self._noise, self._all)
         out = _recycled(self._out_pool, (len(K.OUTCOME_KEYS), E, N), np.float64)
         truncated = np.empty(E, dtype=bool)
         obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
         args = (a, self._noise, self.X, self.B, self.I, self.k, self.terminated, self.C, self.W, self.max_steps, self.Q)
         args += (self.K_gps, self.neighbours, out, truncated, obs)
-        if self._pool is None:
-            K.step_worlds(0, E, *args)
-        else:
-            bounds = self._chunks  # the calling thread steps the first chunk, the pool the others
-            jobs = [self._pool.submit(K.step_worlds, bounds[t], bounds[t + 1], *args) for t in range(1, self.num_threads)]
-            K.step_worlds(bounds[0], bounds[1], *args)
-            for job in jobs:
-                job.result()
+        bounds, jobs = self._chunks, []
+        for t in range(self.num_threads):  # the workers' chunks first, the calling thread's last
+            lo, hi = bounds[t], bounds[t + 1]
+            self._draw_noise(lo, hi)
+            if t < self.num_threads - 1:
+                jobs.append(self._pool.submit(K.step_worlds, lo, hi, *args))
+            else:
+                K.step_worlds(lo, hi, *args)
+        for job in jobs:
+            job.result()
         self._obs = obs
         result = dict(zip(K.OUTCOME_KEYS, out))
         result["terminated"] = self.terminated.copy()
