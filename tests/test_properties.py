@@ -39,6 +39,23 @@ def test_clip_norm_bound_and_direction(v, bound):
         assert np.dot(c, v) >= 0
 
 
+def test_clip_norm_skips_the_square_root_only_where_it_cannot_act():
+    """At the rim of the disk, to the last bits: the form that tests ``x^2 + y^2 > bound^2`` before
+    taking the square root gives what taking it first gives."""
+    rng = np.random.default_rng(0)
+
+    def sqrt_first(x, y, bound):
+        n = np.sqrt(x * x + y * y)
+        return (x * (bound / n), y * (bound / n)) if n > bound else (x, y)
+
+    for bound in (1e-6, 0.1, 2.0, 5.0, 7.3, 1e3, *rng.uniform(1e-6, 1e3, 20)):
+        theta = rng.uniform(0, 2 * np.pi, 500)
+        for scale in (1.0 - 4e-16, 1.0 - 2e-16, 1.0, 1.0 + 2e-16, 1.0 + 4e-16):
+            for x, y in zip(bound * scale * np.cos(theta), bound * scale * np.sin(theta)):
+                for xx in (x, np.nextafter(x, np.inf), np.nextafter(x, -np.inf)):
+                    assert model.clip_norm_xy(xx, y, bound) == sqrt_first(xx, y, bound)
+
+
 @given(st.floats(0.0, 3e-3))
 def test_z_action_roundtrip(z):
     top = 3e-3
