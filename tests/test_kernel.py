@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from uavspoof_env import kernel as K
+from uavspoof_env import normals
 from uavspoof_env import make_scenario, uav_spoof_v0
 from uavspoof_env.batch import BatchedWorlds
 from uavspoof_env.core import consensus
@@ -15,12 +16,34 @@ from uavspoof_env.observation import layout
 from uavspoof_env.world import World, thread_chunks
 
 
-def test_compiled_noise_draw_is_numpys_stream():
-    a, b = np.random.default_rng(42), np.random.default_rng(42)
-    out = np.empty((37, 5, 8))
-    K.standard_normal(a, out)
-    np.testing.assert_array_equal(out, b.standard_normal((37, 5, 8)))
+@pytest.mark.parametrize("seed", [0, 42, 2**63 + 5])
+def test_compiled_noise_draw_is_numpys_stream(seed):
+    """PCG64 and the ziggurat written out (uavspoof_env.normals) give numpy's numbers, over enough
+    draws to pass through the tail (about 1 in 45,000) and wedge (about 1 in 140) paths many
+    times, and leave the generator where numpy's call leaves it."""
+    a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+    out = np.empty((250, 1000, 8))
+    st = normals.get_state(a)
+    K.standard_normals(st, out)
+    normals.set_state(a, st)
+    ref = b.standard_normal(out.shape)
+    np.testing.assert_array_equal(out, ref)
+    assert (np.abs(ref) > 3.6541528853610088).sum() > 20  # the tail path, beyond the ziggurat's r
     np.testing.assert_array_equal(a.standard_normal(3), b.standard_normal(3))  # both generators advanced alike
+    np.testing.assert_array_equal(a.integers(0, 2**62, 3), b.integers(0, 2**62, 3))
+
+
+def test_a_generator_other_than_pcg64_falls_back_to_numpys_draw():
+    runs = []
+    for bitgen in (np.random.Philox, np.random.Philox):
+        w = World(make_scenario("paper"), num_envs=200)
+        w.rng = np.random.Generator(bitgen(9))
+        w.reset()
+        for _ in range(5):
+            w.step(np.zeros((200, 3, 3)))
+        runs.append(w.X.copy())
+    np.testing.assert_array_equal(*runs)
+    assert not normals.is_pcg64(w.rng) and not w._compiled_draw(w._noise.size)
 
 
 def _run(num_threads, n_worlds=9, steps=120, **kw):

@@ -26,7 +26,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from uavspoof_env import actions
+from uavspoof_env import actions, normals
 from uavspoof_env.core import bezier, consensus, detector, escape, estimator, model, spoofer
 
 # X: per-UAV float64 fields (pairs are (x, y))
@@ -59,7 +59,7 @@ CHUNK_UAVS = 256  # UAVs per chunk of worlds in step_worlds
 
 
 def _source_hash() -> str:
-    files = [Path(m.__file__) for m in (actions, bezier, consensus, detector, escape, estimator, model, spoofer)]
+    files = [Path(m.__file__) for m in (actions, normals, bezier, consensus, detector, escape, estimator, model, spoofer)]
     return hashlib.sha1(b"".join(f.read_bytes() for f in files)).hexdigest()[:10]
 
 
@@ -74,14 +74,19 @@ def _compiled(fn):
 
 
 @_compiled
-def _step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated):
+def _step_worlds(e0, e1, e_end, st, nxt, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated):
     """One step of the worlds ``[e0, e1)`` (see the module docstring for the arrays). Each UAV's
     state is read into local variables named after the paper's symbols, advanced, and written back.
 
     One function body on purpose: numba reference-counts every array passed to a call, even an
     inlined one (atomic counts on 13 arrays per world, and on ``C`` per path evaluation); moving
     the world body here from an inlined function made the kernel 21-27 % faster, bit for bit the
-    same. The shared parameters are read once, into locals."""
+    same. The shared parameters are read once, into locals.
+
+    Noise: with a PCG64 state ``st`` (:mod:`uavspoof_env.normals`; ``st.size == 0``: read
+    ``noise``) each UAV draws the next UAV's 8 normals while it computes, so the draw overlaps the
+    arithmetic; ``nxt`` carries the normals drawn ahead across calls, and the last UAV of world
+    ``e_end - 1`` draws none, so the stream advances exactly as ``standard_normal((E, N, 8))``."""
     N = X.shape[1]
     dt, v_max, u_max, delta, threshold = Q[DT], Q[V_MAX], Q[U_MAX], Q[DELTA], Q[THRESHOLD]
     q_r_x, q_r_y, q_v_x, q_v_y = Q[Q_R], Q[Q_R + 1], Q[Q_V], Q[Q_V + 1]
@@ -94,6 +99,12 @@ def _step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K
     k_e, k_s, z_top, arrival_r2 = Q[K_E], Q[K_S], Q[Z_TOP], Q[ARRIVAL_R2]
     w_track, w_coord, w_effort = Q[W_TRACK], Q[W_COORD], Q[W_EFFORT]
     zeta_x, zeta_y = Q[ZETA], Q[ZETA + 1]
+    draw = st.size > 0
+    hi, lo, inc_hi, inc_lo = np.uint64(0), np.uint64(0), np.uint64(0), np.uint64(0)
+    p0 = p1 = p2 = p3 = p4 = p5 = p6 = p7 = 0.0  # the next UAV's normals, drawn ahead
+    if draw:
+        hi, lo, inc_hi, inc_lo = st[0], st[1], st[2], st[3]
+        p0, p1, p2, p3, p4, p5, p6, p7 = nxt[0], nxt[1], nxt[2], nxt[3], nxt[4], nxt[5], nxt[6], nxt[7]
     for e in range(e0, e1):
         k[e] += 1
         kk = k[e]
@@ -116,8 +127,22 @@ def _step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K
             # plant (Eq. (1a); B has no dt^2/2 position term, as printed) behind the velocity governor
             u_x, u_y = model.velocity_governor(v_x, v_y, u_x, u_y, dt, v_max, u_max)
             v_prev_x, v_prev_y = v_x, v_y
-            w_r_x, w_r_y = noise[e, i, 0] * sd_wr_x, noise[e, i, 1] * sd_wr_y
-            w_v_x, w_v_y = noise[e, i, 2] * sd_wv_x, noise[e, i, 3] * sd_wv_y
+            if draw:  # standard normals: drawn during the last UAV; draw the next UAV's now
+                n0, n1, n2, n3, n4, n5, n6, n7 = p0, p1, p2, p3, p4, p5, p6, p7
+                if e < e_end - 1 or i < N - 1:
+                    p0, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                    p1, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                    p2, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                    p3, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                    p4, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                    p5, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                    p6, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                    p7, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+            else:
+                n0, n1, n2, n3 = noise[e, i, 0], noise[e, i, 1], noise[e, i, 2], noise[e, i, 3]
+                n4, n5, n6, n7 = noise[e, i, 4], noise[e, i, 5], noise[e, i, 6], noise[e, i, 7]
+            w_r_x, w_r_y = n0 * sd_wr_x, n1 * sd_wr_y
+            w_v_x, w_v_y = n2 * sd_wv_x, n3 * sd_wv_y
             r_x, v_x = model.axis_plant_step(r_x, v_prev_x, u_x, w_r_x, w_v_x, dt)
             r_y, v_y = model.axis_plant_step(r_y, v_prev_y, u_y, w_r_y, w_v_y, dt)
             # coordination state (Eq. (4)) and the virtual target g_i(s_i)
@@ -132,10 +157,10 @@ def _step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K
             else:
                 steps_inside, d_x, d_y = 0.0, 0.0, 0.0
             # sensors (Eqs. (1b, 1c)); IMU innovation y^I - C^I (A x_hat + B u - x_hat) = y^I - dt u
-            y_G_x = model.axis_gps_measurement(r_x, d_x, noise[e, i, 4] * sd_G_x)
-            y_G_y = model.axis_gps_measurement(r_y, d_y, noise[e, i, 5] * sd_G_y)
-            innov_I_x = model.axis_imu_measurement(v_x, v_prev_x, noise[e, i, 6] * sd_I_x) - dt * u_x
-            innov_I_y = model.axis_imu_measurement(v_y, v_prev_y, noise[e, i, 7] * sd_I_y) - dt * u_y
+            y_G_x = model.axis_gps_measurement(r_x, d_x, n4 * sd_G_x)
+            y_G_y = model.axis_gps_measurement(r_y, d_y, n5 * sd_G_y)
+            innov_I_x = model.axis_imu_measurement(v_x, v_prev_x, n6 * sd_I_x) - dt * u_x
+            innov_I_y = model.axis_imu_measurement(v_y, v_prev_y, n7 * sd_I_y) - dt * u_y
             # detector (Eq. (9), Eq. (10), Eq. (11), Eq. (12)) on the estimate that has not fused spoofed GPS
             a_x, b_x, c_x = X[e, i, PA], X[e, i, PB], X[e, i, PC]
             a_y, b_y, c_y = X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1]
@@ -238,6 +263,9 @@ def _step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K
             for i in range(N):
                 out[REWARD, e, i] += Q[W_ARRIVAL]
         truncated[e] = kk >= max_steps[e] and not terminated[e]
+    if draw:
+        st[0], st[1] = hi, lo
+        nxt[0], nxt[1], nxt[2], nxt[3], nxt[4], nxt[5], nxt[6], nxt[7] = p0, p1, p2, p3, p4, p5, p6, p7
 
 
 @_compiled
@@ -288,23 +316,35 @@ def write_observations(e0, e1, X, B, I, k, C, W, Q, neighbours, obs):
 
 
 @_compiled
-def step_worlds(e0, e1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated, obs):
+def step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated, obs):
     """The world step for worlds ``[e0, e1)``, then their observations, a chunk of worlds at a time
-    (so the observations are written while the chunk's state is still in cache)."""
+    (so the observations are written while the chunk's state is still in cache). The noise: drawn
+    inline from the PCG64 state ``st`` (advanced in place), or read from ``noise`` (``st`` empty)."""
     chunk = max(1, CHUNK_UAVS // X.shape[1])
+    nxt = np.empty(8)  # the normals drawn ahead for the next UAV
+    if st.size > 0 and e1 > e0:
+        _fill_normals(st, nxt)  # the first UAV's
     for c0 in range(e0, e1, chunk):
         c1 = min(c0 + chunk, e1)
-        _step_worlds(c0, c1, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated)
+        _step_worlds(c0, c1, e1, st, nxt, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated)
         write_observations(c0, c1, X, B, I, k, C, W, Q, neighbours, obs)
 
 
-@_compiled
-def standard_normal(rng, out):
-    """Fill ``out`` with ``rng``'s standard normals: the stream of ``rng.standard_normal(out.shape)``,
-    drawn in compiled code (about 3x numpy's call for thousands of UAVs; numpy's call is cheaper for a few)."""
+@numba.njit(inline="always")
+def _fill_normals(st, out):
     flat = out.reshape(-1)
+    hi, lo, inc_hi, inc_lo = st[0], st[1], st[2], st[3]
     for j in range(flat.size):
-        flat[j] = rng.standard_normal()
+        flat[j], hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+    st[0], st[1] = hi, lo
+
+
+@_compiled
+def standard_normals(st, out):
+    """Fill ``out`` with standard normals from the PCG64 state ``st`` (advanced in place): the
+    numbers of ``rng.standard_normal(out.shape)`` for ``st = normals.get_state(rng)``. For the
+    threaded step, which draws each chunk's noise before handing it over."""
+    _fill_normals(st, out)
 
 
 @_compiled

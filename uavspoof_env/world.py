@@ -23,6 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from uavspoof_env import kernel as K
+from uavspoof_env import normals
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.core import bezier, consensus, detector, estimator
 from uavspoof_env.core.estimator import axis_gain, axis_prior, axis_update_covariance
@@ -30,6 +31,7 @@ from uavspoof_env.observation import obs_dim
 
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
+_NO_STATE = np.empty(0, dtype=np.uint64)  # the kernel reads the noise buffer
 # time to draw one world's noise / time to step it (benchmarks/kernel_profile.py: 0.3-0.4); sizes the thread chunks
 NOISE_COST = 0.35
 
@@ -261,12 +263,18 @@ class World:
             for j, e in enumerate(ids):
                 self.rngs[e].standard_normal(out=out[j])
 
+    def _compiled_draw(self, size: int) -> bool:
+        """Whether ``size`` normals come from compiled code (:mod:`uavspoof_env.normals`): one
+        PCG64 generator and enough numbers to beat numpy's call (the same numbers either way)."""
+        return self.rngs is None and size >= COMPILED_NOISE_MIN and normals.is_pcg64(self.rng)
+
     def _draw_noise(self, lo: int, hi: int) -> None:
-        """The step's standard normals of worlds ``[lo, hi)``, next in their stream: in compiled code
-        for many worlds, numpy's call for a few (the same numbers either way)."""
+        """The step's standard normals of worlds ``[lo, hi)`` into the noise buffer, next in their stream."""
         out = self._noise[lo:hi]
-        if self.rngs is None and out.size >= COMPILED_NOISE_MIN:
-            K.standard_normal(self.rng, out)
+        if self._compiled_draw(out.size):
+            st = normals.get_state(self.rng)
+            K.standard_normals(st, out)
+            normals.set_state(self.rng, st)
         else:
             self._normals(out, self._all[lo:hi])
 
@@ -323,16 +331,21 @@ class World:
         obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
         args = (a, self._noise, self.X, self.B, self.I, self.k, self.terminated, self.C, self.W, self.max_steps, self.Q)
         args += (self.K_gps, self.neighbours, out, truncated, obs)
-        bounds, jobs = self._chunks, []
-        for t in range(self.num_threads):  # the workers' chunks first, the calling thread's last
-            lo, hi = bounds[t], bounds[t + 1]
-            self._draw_noise(lo, hi)
-            if t < self.num_threads - 1:
-                jobs.append(self._pool.submit(K.step_worlds, lo, hi, *args))
-            else:
-                K.step_worlds(lo, hi, *args)
-        for job in jobs:
-            job.result()
+        if self._pool is None and self._compiled_draw(self._noise.size):  # the kernel draws as it goes
+            st = normals.get_state(self.rng)
+            K.step_worlds(0, E, st, *args)
+            normals.set_state(self.rng, st)
+        else:  # noise drawn into the buffer first, chunk by chunk when threaded
+            bounds, jobs = self._chunks, []
+            for t in range(self.num_threads):  # the workers' chunks first, the calling thread's last
+                lo, hi = bounds[t], bounds[t + 1]
+                self._draw_noise(lo, hi)
+                if t < self.num_threads - 1:
+                    jobs.append(self._pool.submit(K.step_worlds, lo, hi, _NO_STATE, *args))
+                else:
+                    K.step_worlds(lo, hi, _NO_STATE, *args)
+            for job in jobs:
+                job.result()
         self._obs = obs
         result = dict(zip(K.OUTCOME_KEYS, out))
         result["terminated"] = self.terminated.copy()
