@@ -113,6 +113,8 @@ class UAVSpoofVectorEnv(VectorEnv):
 
     def _flags(self, flags: np.ndarray) -> np.ndarray:
         """``(n_worlds,)`` flags to ``(num_envs,)``."""
+        if not flags.any():  # most steps: zeros are cheaper than a repeat
+            return np.zeros(self.num_envs, dtype=bool)
         return np.repeat(flags, self.batch.n_agents)
 
     def _final(self, final: np.ndarray) -> np.ndarray:

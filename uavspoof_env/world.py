@@ -121,6 +121,7 @@ class World:
         self.max_steps = np.zeros(E, dtype=np.int64)
         self.ctrl = np.zeros((E, N, 4, 2))
         self._noise = np.empty((E, N, 8))
+        self._action_shape = (E, N, 2 if c.coordination == "env" else 3)
         self._obs: np.ndarray | None = None
         self._obs_pool: list[np.ndarray] = []  # step buffers, reused once nothing else refers to them
         self._out_pool: list[np.ndarray] = []
@@ -311,7 +312,7 @@ class World:
         """Observation of every agent, ``(E, N, obs_dim)`` float32, layout :data:`observation.FIELDS`.
         A fresh buffer after every step and full reset, never written again by a later step."""
         if self._obs is None:
-            self._obs = np.empty((self.E, self.N, self.obs_dim), dtype=np.float32)
+            self._obs = _recycled(self._obs_pool, (self.E, self.N, self.obs_dim), np.float32)
             K.write_observations(0, self.E, self.X, self.B, self.I, self.k, self.C, self.W, self.Q, self.neighbours, self._obs)
         return self._obs
 
@@ -321,13 +322,15 @@ class World:
         and the episode flags ``terminated``, ``truncated`` ``(E,)``; :meth:`observations` then
         holds the new observations. Actions must be finite (the envs check them); float32 actions
         are widened in the kernel (exactly, as a float64 copy would be)."""
-        dtype = np.float32 if getattr(actions, "dtype", None) == np.float32 else np.float64
-        a = np.ascontiguousarray(actions, dtype=dtype)
+        a = actions
+        if type(a) is not np.ndarray or a.dtype.char not in "fd" or not a.flags.c_contiguous:
+            a = np.ascontiguousarray(actions, dtype=np.float64)
         E, N = self.E, self.N
-        if a.ndim != 3 or a.shape[:2] != (E, N) or a.shape[2] != (2 if self.config.coordination == "env" else 3):
-            raise ValueError(f"actions: expected shape ({E}, {N}, action_dim), got {a.shape}")
+        if a.shape != self._action_shape:
+            raise ValueError(f"actions: expected shape {self._action_shape}, got {a.shape}")
         out = _recycled(self._out_pool, (len(K.OUTCOME_KEYS), E, N), np.float64)
         truncated = np.empty(E, dtype=bool)
+        self._obs = None  # so the last buffer is reused (still in cache) unless a caller holds it
         obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
         args = (a, self._noise, self.X, self.B, self.I, self.k, self.terminated, self.C, self.W, self.max_steps, self.Q)
         args += (self.K_gps, self.neighbours, out, truncated, obs)
