@@ -1,7 +1,8 @@
 """Where a vector-env step spends its time: the Gymnasium ``VectorEnv`` step, ``World.step``, the
-compiled kernel alone (physics, reward and observations), the observation writer alone, and the
-noise draw (compiled and numpy), at each ``--worlds`` count. Minimum over repeats of the mean of a
-block of steps (the machine is shared). Writes ``results/kernel_profile.json`` and ``.md``.
+compiled kernel with its inline noise draw (physics, noise, reward, observations), the kernel
+reading noise drawn beforehand, the observation writer alone, and the noise drawn on its own
+(compiled and numpy), at each ``--worlds`` count. Minimum over repeats of the mean of a block of
+steps (the machine is shared). Writes ``results/kernel_profile.json`` and ``.md``.
 
     python benchmarks/kernel_profile.py [--worlds 1 1024 8192]
 """
@@ -28,7 +29,9 @@ def _best(fn, steps: int, repeats: int = 7) -> float:
 
 def profile(n_worlds: int) -> dict[str, float]:
     from uavspoof_env import kernel as K
+    from uavspoof_env import normals
     from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+    from uavspoof_env.world import _NO_STATE
 
     vec = UAVSpoofVectorEnv(n_worlds=n_worlds, seed=0)
     vec.reset(seed=0)
@@ -36,23 +39,27 @@ def profile(n_worlds: int) -> dict[str, float]:
     for i in range(3):
         vec.step(acts[i])
     w = vec.batch.world
-    a = acts[0].reshape(n_worlds, w.N, 3).astype(np.float64)
+    a = acts[0].reshape(n_worlds, w.N, 3)
     E, N = w.E, w.N
     out, truncated = np.empty((len(K.OUTCOME_KEYS), E, N)), np.empty(E, dtype=bool)
     obs = np.empty((E, N, w.obs_dim), dtype=np.float32)
     state = (w.X, w.B, w.I, w.k, w.terminated, w.C, w.W, w.max_steps, w.Q, w.K_gps, w.neighbours)
+    st = normals.get_state(np.random.default_rng(1))
     steps = max(5, 20_000 // (n_worlds * N))
     rows = {
         "Gymnasium VectorEnv.step": _best(lambda i: vec.step(acts[i % 8]), steps),
         "World.step": _best(lambda i: w.step(a), steps),
-        "kernel: step_worlds (physics, reward, observations)": _best(
-            lambda i: K.step_worlds(0, E, a, w._noise, *state, out, truncated, obs), steps
+        "kernel: step_worlds, noise drawn inline": _best(
+            lambda i: K.step_worlds(0, E, st, a, w._noise, *state, out, truncated, obs), steps
+        ),
+        "kernel: step_worlds, noise read from a buffer": _best(
+            lambda i: K.step_worlds(0, E, _NO_STATE, a, w._noise, *state, out, truncated, obs), steps
         ),
         "kernel: write_observations alone": _best(
             lambda i: K.write_observations(0, E, w.X, w.B, w.I, w.k, w.C, w.W, w.Q, w.neighbours, obs), steps
         ),
-        "noise, compiled draw (8 normals per UAV)": _best(lambda i: K.standard_normal(w.rng, w._noise), steps),
-        "noise, numpy draw": _best(lambda i: w.rng.standard_normal(out=w._noise), steps),
+        "noise alone, compiled (8 normals per UAV)": _best(lambda i: K.standard_normals(st, w._noise), steps),
+        "noise alone, numpy": _best(lambda i: w.rng.standard_normal(out=w._noise), steps),
     }
     return {k: round(v, 2) for k, v in rows.items()}
 
