@@ -5,7 +5,7 @@ without the GIL); a threading layer that spins, as OpenMP's does, collapses when
 Reports world-steps/s, medians of rounds, and the threaded/serial ratio per condition. Writes
 ``results/threads.json`` and ``.md``.
 
-    python benchmarks/threads.py [--worlds 1024 8192] [--threads 2] [--seconds 1] [--rounds 3]
+    python benchmarks/threads.py [--worlds 1024 2048 8192] [--threads 2] [--seconds 1] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ def main() -> None:
     from uavspoof_env.gym_vector import UAVSpoofVectorEnv
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--worlds", type=int, nargs="+", default=[1024, 8192])
+    ap.add_argument("--worlds", type=int, nargs="+", default=[1024, 2048, 8192])
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seconds", type=float, default=1.0)
     ap.add_argument("--rounds", type=int, default=3)
@@ -62,17 +62,18 @@ def main() -> None:
                     hog.wait()
         print(f"round {r} done", flush=True)
     rows = [
-        f"| worlds | condition | serial (world-steps/s) | {args.threads} threads (world-steps/s) | threaded / serial |",
-        "|---|---|---|---|---|",
+        f"| worlds | condition | serial (world-steps/s) | num_threads={args.threads} (world-steps/s) | threads used | threaded / serial |",
+        "|---|---|---|---|---|---|",
     ]
     res = {}
     for n in args.worlds:
         for cond in ("idle", "busy"):
             s, p = np.array(runs[f"{n}/1/{cond}"]), np.array(runs[f"{n}/{args.threads}/{cond}"])
             ratio = float(np.median(p / s))
-            res[f"{n}/{cond}"] = {"serial": s.tolist(), "threaded": p.tolist(), "ratio_median": ratio}
+            used = envs[(n, args.threads)][0].batch.world.num_threads  # fewer than asked for small batches
+            res[f"{n}/{cond}"] = {"serial": s.tolist(), "threaded": p.tolist(), "threads_used": used, "ratio_median": ratio}
             label = "idle" if cond == "idle" else "another process busy-loops on a core"
-            rows.append(f"| {n} | {label} | {np.median(s):,.0f} | {np.median(p):,.0f} | {ratio:.2f}x |")
+            rows.append(f"| {n} | {label} | {np.median(s):,.0f} | {np.median(p):,.0f} | {used} | {ratio:.2f}x |")
     meta = {"command": "python benchmarks/threads.py " + " ".join(sys.argv[1:]), "threads": args.threads, "rounds": args.rounds}
     write("threads", {"meta": meta, "results": res}, rows)
 

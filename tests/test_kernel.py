@@ -48,6 +48,7 @@ def test_a_generator_other_than_pcg64_falls_back_to_numpys_draw():
 
 def _run(num_threads, n_worlds=9, steps=120, **kw):
     b = BatchedWorlds(n_worlds, "paper", seed=3, num_threads=num_threads, attacker=(5.0, 5.0), r_effect=40.0, max_steps=50, **kw)
+    assert b.world.num_threads == num_threads  # the threads asked for are used (small_chunks)
     rng = np.random.default_rng(0)
     trace = [b.reset(seed=3).copy()]
     for _ in range(steps):
@@ -57,13 +58,19 @@ def _run(num_threads, n_worlds=9, steps=120, **kw):
     return trace
 
 
+@pytest.fixture
+def small_chunks(monkeypatch):
+    """Threads for any batch (the world uses fewer threads than asked below MIN_UAVS_PER_THREAD)."""
+    monkeypatch.setattr("uavspoof_env.world.MIN_UAVS_PER_THREAD", 1)
+
+
 @pytest.mark.parametrize("num_threads", [2, 4])
-def test_results_do_not_depend_on_the_number_of_threads(num_threads):
+def test_results_do_not_depend_on_the_number_of_threads(num_threads, small_chunks):
     for a, b in zip(_run(1), _run(num_threads)):
         np.testing.assert_array_equal(a, b)
 
 
-def test_threads_with_the_compiled_draw_give_the_serial_world(monkeypatch):
+def test_threads_with_the_compiled_draw_give_the_serial_world(monkeypatch, small_chunks):
     """Threads draw the noise chunk by chunk (handing each over as it is drawn): the stream, and so
     the world, is the serial one, with the compiled draw and with one generator per world."""
     monkeypatch.setattr("uavspoof_env.world.COMPILED_NOISE_MIN", 1)
@@ -81,6 +88,13 @@ def test_threads_with_the_compiled_draw_give_the_serial_world(monkeypatch):
         worlds.append(w.X.copy())
         w.close()
     np.testing.assert_array_equal(*worlds)
+
+
+def test_small_batches_run_on_fewer_threads_than_asked():
+    assert World(make_scenario("paper"), num_envs=1024, num_threads=2).num_threads == 1  # 3,072 UAVs
+    w = World(make_scenario("paper"), num_envs=2048, num_threads=4)  # 6,144 UAVs: two chunks of 3,072
+    assert w.num_threads == 2
+    w.close()
 
 
 def test_thread_chunks_cover_the_worlds_in_order():

@@ -32,6 +32,9 @@ from uavspoof_env.observation import obs_dim
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
 _NO_STATE = np.empty(0, dtype=np.uint64)  # the kernel reads the noise buffer
+# a thread's chunk is at least this many UAVs: below, handing it over costs more than the core gains
+# (2-core VM: 2 threads 0.69-0.94x at 1024 worlds of 3 UAVs, 1.09x at 2048, 1.25x at 4096, 1.3-1.4x at 8192)
+MIN_UAVS_PER_THREAD = 3072
 # time to draw one world's noise / time to step it (benchmarks/kernel_profile.py: 0.3-0.4); sizes the thread chunks
 NOISE_COST = 0.35
 
@@ -81,8 +84,9 @@ class World:
     """Batched state and dynamics. Shared settings come from ``config``; per-env mission data
     (paths, spoofer, ``rho``, step limit) can differ between envs (:meth:`set_mission`).
 
-    ``num_threads > 1`` steps contiguous chunks of worlds on that many threads (the kernel runs
-    without the GIL). The noise stays one stream, drawn in world order by the calling thread: it
+    ``num_threads > 1`` steps contiguous chunks of worlds on up to that many threads (the kernel
+    runs without the GIL), each chunk at least :data:`MIN_UAVS_PER_THREAD` UAVs; ``self.num_threads``
+    is the number used. The noise stays one stream, drawn in world order by the calling thread: it
     draws each worker's chunk, hands it over and draws the next while the workers step, then steps
     the last chunk itself (:func:`thread_chunks` sizes them so all finish together). So results do
     not depend on the number of threads.
@@ -125,7 +129,7 @@ class World:
         self._obs: np.ndarray | None = None
         self._obs_pool: list[np.ndarray] = []  # step buffers, reused once nothing else refers to them
         self._out_pool: list[np.ndarray] = []
-        self.num_threads = min(int(num_threads), E)
+        self.num_threads = max(1, min(int(num_threads), E, E * N // MIN_UAVS_PER_THREAD))
         self._chunks = thread_chunks(E, self.num_threads)
         self._pool = ThreadPoolExecutor(self.num_threads - 1, thread_name_prefix="uavspoof") if self.num_threads > 1 else None
         self.B[..., K.TRUSTED] = True
