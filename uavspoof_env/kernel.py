@@ -74,7 +74,7 @@ def _compiled(fn):
 
 
 @_compiled
-def _step_worlds(e0, e1, e_end, st, nxt, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated):
+def _step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated):
     """One step of the worlds ``[e0, e1)`` (see the module docstring for the arrays). Each UAV's
     state is read into local variables named after the paper's symbols, advanced, and written back.
 
@@ -83,10 +83,11 @@ def _step_worlds(e0, e1, e_end, st, nxt, a, noise, X, B, I, k, terminated, C, W,
     the world body here from an inlined function made the kernel 21-27 % faster, bit for bit the
     same. The shared parameters are read once, into locals.
 
-    Noise: with a PCG64 state ``st`` (:mod:`uavspoof_env.normals`; ``st.size == 0``: read
-    ``noise``) each UAV draws the next UAV's 8 normals while it computes, so the draw overlaps the
-    arithmetic; ``nxt`` carries the normals drawn ahead across calls, and the last UAV of world
-    ``e_end - 1`` draws none, so the stream advances exactly as ``standard_normal((E, N, 8))``."""
+    Noise: with a PCG64 state ``st`` (:mod:`uavspoof_env.normals`) each UAV draws its 8 normals
+    in order, the stream of ``standard_normal((E, N, 8))``, and ``st`` is advanced in place; with
+    ``st`` empty they are read from ``noise`` (drawn beforehand). Drawing inline saves the pass and
+    the buffer (7-10 % of the step); drawing one UAV ahead, to overlap the arithmetic, measured the
+    same, since the kernel is bound by instruction throughput, not latency."""
     N = X.shape[1]
     dt, v_max, u_max, delta, threshold = Q[DT], Q[V_MAX], Q[U_MAX], Q[DELTA], Q[THRESHOLD]
     q_r_x, q_r_y, q_v_x, q_v_y = Q[Q_R], Q[Q_R + 1], Q[Q_V], Q[Q_V + 1]
@@ -101,10 +102,8 @@ def _step_worlds(e0, e1, e_end, st, nxt, a, noise, X, B, I, k, terminated, C, W,
     zeta_x, zeta_y = Q[ZETA], Q[ZETA + 1]
     draw = st.size > 0
     hi, lo, inc_hi, inc_lo = np.uint64(0), np.uint64(0), np.uint64(0), np.uint64(0)
-    p0 = p1 = p2 = p3 = p4 = p5 = p6 = p7 = 0.0  # the next UAV's normals, drawn ahead
     if draw:
         hi, lo, inc_hi, inc_lo = st[0], st[1], st[2], st[3]
-        p0, p1, p2, p3, p4, p5, p6, p7 = nxt[0], nxt[1], nxt[2], nxt[3], nxt[4], nxt[5], nxt[6], nxt[7]
     for e in range(e0, e1):
         k[e] += 1
         kk = k[e]
@@ -127,17 +126,15 @@ def _step_worlds(e0, e1, e_end, st, nxt, a, noise, X, B, I, k, terminated, C, W,
             # plant (Eq. (1a); B has no dt^2/2 position term, as printed) behind the velocity governor
             u_x, u_y = model.velocity_governor(v_x, v_y, u_x, u_y, dt, v_max, u_max)
             v_prev_x, v_prev_y = v_x, v_y
-            if draw:  # standard normals: drawn during the last UAV; draw the next UAV's now
-                n0, n1, n2, n3, n4, n5, n6, n7 = p0, p1, p2, p3, p4, p5, p6, p7
-                if e < e_end - 1 or i < N - 1:
-                    p0, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
-                    p1, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
-                    p2, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
-                    p3, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
-                    p4, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
-                    p5, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
-                    p6, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
-                    p7, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+            if draw:  # standard normals: w (4), v^G (2), v^I (2)
+                n0, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                n1, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                n2, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                n3, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                n4, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                n5, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                n6, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                n7, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
             else:
                 n0, n1, n2, n3 = noise[e, i, 0], noise[e, i, 1], noise[e, i, 2], noise[e, i, 3]
                 n4, n5, n6, n7 = noise[e, i, 4], noise[e, i, 5], noise[e, i, 6], noise[e, i, 7]
@@ -265,7 +262,6 @@ def _step_worlds(e0, e1, e_end, st, nxt, a, noise, X, B, I, k, terminated, C, W,
         truncated[e] = kk >= max_steps[e] and not terminated[e]
     if draw:
         st[0], st[1] = hi, lo
-        nxt[0], nxt[1], nxt[2], nxt[3], nxt[4], nxt[5], nxt[6], nxt[7] = p0, p1, p2, p3, p4, p5, p6, p7
 
 
 @_compiled
@@ -321,22 +317,10 @@ def step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, Q
     (so the observations are written while the chunk's state is still in cache). The noise: drawn
     inline from the PCG64 state ``st`` (advanced in place), or read from ``noise`` (``st`` empty)."""
     chunk = max(1, CHUNK_UAVS // X.shape[1])
-    nxt = np.empty(8)  # the normals drawn ahead for the next UAV
-    if st.size > 0 and e1 > e0:
-        _fill_normals(st, nxt)  # the first UAV's
     for c0 in range(e0, e1, chunk):
         c1 = min(c0 + chunk, e1)
-        _step_worlds(c0, c1, e1, st, nxt, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated)
+        _step_worlds(c0, c1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated)
         write_observations(c0, c1, X, B, I, k, C, W, Q, neighbours, obs)
-
-
-@numba.njit(inline="always")
-def _fill_normals(st, out):
-    flat = out.reshape(-1)
-    hi, lo, inc_hi, inc_lo = st[0], st[1], st[2], st[3]
-    for j in range(flat.size):
-        flat[j], hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
-    st[0], st[1] = hi, lo
 
 
 @_compiled
@@ -344,7 +328,11 @@ def standard_normals(st, out):
     """Fill ``out`` with standard normals from the PCG64 state ``st`` (advanced in place): the
     numbers of ``rng.standard_normal(out.shape)`` for ``st = normals.get_state(rng)``. For the
     threaded step, which draws each chunk's noise before handing it over."""
-    _fill_normals(st, out)
+    flat = out.reshape(-1)
+    hi, lo, inc_hi, inc_lo = st[0], st[1], st[2], st[3]
+    for j in range(flat.size):
+        flat[j], hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+    st[0], st[1] = hi, lo
 
 
 @_compiled

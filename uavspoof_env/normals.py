@@ -1,6 +1,6 @@
 """numpy's default generator, written out for compiled code: PCG64 (the 128-bit LCG with XSL-RR
 output) and numpy's ziggurat ``random_standard_normal``, so the step kernel draws the noise inline,
-while it computes, instead of in a pass of its own before it.
+UAV by UAV, instead of in a pass of its own before it.
 
 The numbers are numpy's, in numpy's order: ``standard_normal`` called ``n`` times on the state of
 ``default_rng(seed)`` gives ``default_rng(seed).standard_normal(n)`` bit for bit, and the state
