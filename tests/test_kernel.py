@@ -33,6 +33,15 @@ def test_compiled_noise_draw_is_numpys_stream(seed):
     np.testing.assert_array_equal(a.integers(0, 2**62, 3), b.integers(0, 2**62, 3))
 
 
+def test_a_compiled_draw_that_is_not_numpys_stream_is_caught_and_numpy_draws(monkeypatch):
+    from uavspoof_env import world as world_module
+
+    assert world_module._compiled_stream_is_numpys.__wrapped__()  # this numpy's stream
+    monkeypatch.setattr(K, "standard_normals", lambda st, out: out.fill(0.0))
+    with pytest.warns(RuntimeWarning, match="drawing with numpy"):
+        assert not world_module._compiled_stream_is_numpys.__wrapped__()
+
+
 def test_a_generator_other_than_pcg64_falls_back_to_numpys_draw():
     runs = []
     for bitgen in (np.random.Philox, np.random.Philox):

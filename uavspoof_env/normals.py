@@ -22,7 +22,15 @@ import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic, register_jitable
-from numba.np.random._constants import fi_double, ki_double, wi_double, ziggurat_nor_inv_r, ziggurat_nor_r
+
+try:  # numba's private copy of numpy's tables: without it the world draws with numpy instead
+    from numba.np.random._constants import fi_double, ki_double, wi_double, ziggurat_nor_inv_r, ziggurat_nor_r
+
+    AVAILABLE = True
+except ImportError:  # pragma: no cover - a numba that moved them
+    fi_double = ki_double = wi_double = np.zeros(256)
+    ziggurat_nor_inv_r = ziggurat_nor_r = 0.0
+    AVAILABLE = False
 
 PCG64_MULTIPLIER = (2549297995355413924 << 64) | 4865540595714422341  # PCG_DEFAULT_MULTIPLIER_128
 _MASK64 = (1 << 64) - 1
@@ -112,7 +120,7 @@ def _rejected(idx, rabs, x, hi, lo, inc_hi, inc_lo):
 
 def is_pcg64(rng: np.random.Generator) -> bool:
     """Whether ``rng`` runs on PCG64 (``default_rng``'s), the bit generator written out here."""
-    return type(rng.bit_generator) is np.random.PCG64
+    return AVAILABLE and type(rng.bit_generator) is np.random.PCG64
 
 
 def get_state(rng: np.random.Generator) -> np.ndarray:

@@ -17,7 +17,9 @@ entries ``(a, b, c)`` (see :mod:`uavspoof_env.core.estimator`), each ``(E, N, 2)
 
 from __future__ import annotations
 
+import functools
 import sys
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -63,6 +65,20 @@ def _field(offset: int, width: int = 2, array: str = "X"):
         getattr(self, array)[..., sl] = value
 
     return property(get, set_)
+
+
+@functools.cache
+def _compiled_stream_is_numpys() -> bool:
+    """Once per process: the compiled draw gives numpy's numbers (a numpy that changed its
+    ziggurat or PCG64 would make it differ); if not, warn and let numpy draw."""
+    rng, ref = np.random.default_rng(20261215), np.random.default_rng(20261215)
+    st, out = normals.get_state(rng), np.empty(100_000)
+    K.standard_normals(st, out)
+    normals.set_state(rng, st)
+    same = np.array_equal(out, ref.standard_normal(out.size)) and rng.standard_normal() == ref.standard_normal()
+    if not same:
+        warnings.warn("uavspoof_env: the compiled noise draw differs from this numpy's stream; drawing with numpy", RuntimeWarning)
+    return same
 
 
 def thread_chunks(E: int, threads: int, noise_cost: float = NOISE_COST) -> np.ndarray:
@@ -270,8 +286,9 @@ class World:
 
     def _compiled_draw(self, size: int) -> bool:
         """Whether ``size`` normals come from compiled code (:mod:`uavspoof_env.normals`): one
-        PCG64 generator and enough numbers to beat numpy's call (the same numbers either way)."""
-        return self.rngs is None and size >= COMPILED_NOISE_MIN and normals.is_pcg64(self.rng)
+        PCG64 generator, enough numbers to beat numpy's call, and numpy's stream reproduced by the
+        compiled draw in this process (the same numbers either way)."""
+        return self.rngs is None and size >= COMPILED_NOISE_MIN and normals.is_pcg64(self.rng) and _compiled_stream_is_numpys()
 
     def _draw_noise(self, lo: int, hi: int) -> None:
         """The step's standard normals of worlds ``[lo, hi)`` into the noise buffer, next in their stream."""
