@@ -130,6 +130,34 @@ def test_float32_actions_fly_the_float64_world():
         np.testing.assert_array_equal(x, y)
 
 
+def test_actions_of_any_float_layout_fly_the_same_world():
+    """Byte-swapped, read-only, strided or float16 actions are converted (the kernel is compiled
+    for native, writeable, contiguous float32/float64 only) and fly what their values, widened to
+    float64, fly."""
+    acts = np.random.default_rng(6).uniform(-1, 1, (20, 4 * 3, 3))
+    forms = {
+        "big-endian float64": lambda a: a.astype(">f8"),
+        "big-endian float32": lambda a: a.astype(">f4"),
+        "float32": lambda a: a.astype(np.float32),
+        "read-only": lambda a: np.frombuffer(a.tobytes(), dtype=np.float64).reshape(a.shape),
+        "strided": lambda a: np.repeat(a, 2, axis=1)[:, ::2],
+        "float16": lambda a: a.astype(np.float16),
+    }
+
+    def fly(actions):
+        b = BatchedWorlds(4, "paper", seed=1)
+        b.reset(seed=1)
+        for a in actions:
+            obs = b.step(a)[0]
+        return obs.copy(), b.world.X.copy()
+
+    for name, form in forms.items():
+        given = [form(a) for a in acts]
+        widened = [np.array(a, dtype=np.float64) for a in given]
+        for x, y in zip(fly(given), fly(widened)):
+            np.testing.assert_array_equal(x, y, err_msg=name)
+
+
 def test_compiled_noise_and_numpy_noise_give_the_same_world(monkeypatch):
     ref = _run(1)
     monkeypatch.setattr("uavspoof_env.world.COMPILED_NOISE_MIN", 1)  # always the compiled draw

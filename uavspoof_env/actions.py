@@ -50,6 +50,14 @@ def unknown_agent(agent: Any, agents: Sequence[str]) -> UnknownAgentError:
     return UnknownAgentError(f"{_short(agent)}: unknown agent; the agents are {list(agents)}")
 
 
+def kernel_ready(a: np.ndarray) -> bool:
+    """Whether the step kernel takes the array ``a`` as it is: float32 or float64 in native byte
+    order, C-contiguous, aligned and writeable (the types it is compiled for; anything else is
+    converted to float64 first, rather than compiling another specialization)."""
+    f = a.flags
+    return a.dtype.char in "fd" and a.dtype.isnative and f.c_contiguous and f.aligned and f.writeable
+
+
 def as_array(value: Any, agents: str | Sequence[str], dim: int, shape: tuple[int, ...] | None = None) -> np.ndarray:
     """User actions as a float64 array of real, finite numbers (a float32 array stays float32:
     the world step widens it exactly, and a copy to float64 costs more than the check), or a
@@ -66,7 +74,7 @@ def as_array(value: Any, agents: str | Sequence[str], dim: int, shape: tuple[int
     if shape is None:
         shape = (dim,) if one else (len(names), dim)
     if type(value) is np.ndarray and value.dtype.char in "efd" and value.shape == shape:
-        a = value if value.dtype.char in "fd" else value.astype(np.float64)  # fast path: what policies and SB3 give
+        a = value if kernel_ready(value) else value.astype(np.float64)  # fast path: what policies and SB3 give
     else:
         a = _real(value, shape, names, dim, agents if one else "actions")
     if not np.isfinite(a).all():

@@ -26,6 +26,7 @@ import numpy as np
 
 from uavspoof_env import kernel as K
 from uavspoof_env import normals
+from uavspoof_env.actions import kernel_ready
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.core import bezier, consensus, detector, estimator
 from uavspoof_env.core.estimator import axis_gain, axis_prior, axis_update_covariance
@@ -344,7 +345,7 @@ class World:
         holds the new observations. Actions must be finite (the envs check them); float32 actions
         are widened in the kernel (exactly, as a float64 copy would be)."""
         a = actions
-        if type(a) is not np.ndarray or a.dtype.char not in "fd" or not a.flags.c_contiguous:
+        if type(a) is not np.ndarray or not kernel_ready(a):
             a = np.ascontiguousarray(actions, dtype=np.float64)
         E, N = self.E, self.N
         if a.shape != self._action_shape:
