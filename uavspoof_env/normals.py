@@ -74,9 +74,9 @@ def next_double(hi, lo, inc_hi, inc_lo):
 
 
 @register_jitable
-def standard_normal(hi, lo, inc_hi, inc_lo):
-    """numpy's ziggurat standard normal ``(x, hi, lo)``: the common case (99.3 % of draws) here,
-    small enough for the compiler to inline; the rest in :func:`_rejected`."""
+def _layer(hi, lo, inc_hi, inc_lo):
+    """One try of the ziggurat from a 64-bit draw (layer ``idx``: 8 bits, then the sign, then 52
+    bits ``rabs``): ``(x, inside, idx, rabs, hi, lo)``, ``inside`` when ``x`` is accepted at once."""
     r, hi, lo = next_uint64(hi, lo, inc_hi, inc_lo)
     idx = r & _U64(0xFF)
     r >>= _U64(8)
@@ -84,15 +84,23 @@ def standard_normal(hi, lo, inc_hi, inc_lo):
     x = np.float64(rabs) * wi_double[idx]
     if r & _U64(1):
         x = -x
-    if rabs < ki_double[idx]:
+    return x, rabs < ki_double[idx], idx, rabs, hi, lo
+
+
+@register_jitable
+def standard_normal(hi, lo, inc_hi, inc_lo):
+    """numpy's ziggurat standard normal ``(x, hi, lo)``: the common case (99.3 % of draws) here,
+    small enough for the compiler to inline; the rest in :func:`_rejected`."""
+    x, inside, idx, rabs, hi, lo = _layer(hi, lo, inc_hi, inc_lo)
+    if inside:
         return x, hi, lo
     return _rejected(idx, rabs, x, hi, lo, inc_hi, inc_lo)
 
 
 @register_jitable
 def _rejected(idx, rabs, x, hi, lo, inc_hi, inc_lo):
-    """The ziggurat past its first test: the tail (``idx == 0``) or the wedge of this draw, then
-    numpy's loop again from a fresh draw while rejected."""
+    """The ziggurat past its first test: the tail (``idx == 0``) or the wedge of this try, then
+    numpy's loop again from a fresh try while rejected."""
     while True:
         if idx == 0:
             while True:
@@ -107,14 +115,8 @@ def _rejected(idx, rabs, x, hi, lo, inc_hi, inc_lo):
         u, hi, lo = next_double(hi, lo, inc_hi, inc_lo)
         if (fi_double[idx - 1] - fi_double[idx]) * u + fi_double[idx] < np.exp(-0.5 * x * x):
             return x, hi, lo
-        r, hi, lo = next_uint64(hi, lo, inc_hi, inc_lo)
-        idx = r & _U64(0xFF)
-        r >>= _U64(8)
-        rabs = (r >> _U64(1)) & _U64(0x000FFFFFFFFFFFFF)
-        x = np.float64(rabs) * wi_double[idx]
-        if r & _U64(1):
-            x = -x
-        if rabs < ki_double[idx]:
+        x, inside, idx, rabs, hi, lo = _layer(hi, lo, inc_hi, inc_lo)
+        if inside:
             return x, hi, lo
 
 
