@@ -199,8 +199,9 @@ def _step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, 
             X[e, i, RH], X[e, i, RH + 1], X[e, i, VH], X[e, i, VH + 1] = rh_x, rh_y, vh_x, vh_y
             X[e, i, RG], X[e, i, RG + 1], X[e, i, VG], X[e, i, VG + 1] = rg_x, rg_y, vg_x, vg_y
             X[e, i, U], X[e, i, U + 1], X[e, i, D], X[e, i, D + 1] = u_x, u_y, d_x, d_y
-            X[e, i, G] = bezier.horner((C[e, i, COEF_X], C[e, i, COEF_X + 1], C[e, i, COEF_X + 2], C[e, i, COEF_X + 3]), s)
-            X[e, i, G + 1] = bezier.horner((C[e, i, COEF_Y], C[e, i, COEF_Y + 1], C[e, i, COEF_Y + 2], C[e, i, COEF_Y + 3]), s)
+            g_x = bezier.horner((C[e, i, COEF_X], C[e, i, COEF_X + 1], C[e, i, COEF_X + 2], C[e, i, COEF_X + 3]), s)
+            g_y = bezier.horner((C[e, i, COEF_Y], C[e, i, COEF_Y + 1], C[e, i, COEF_Y + 2], C[e, i, COEF_Y + 3]), s)
+            X[e, i, G], X[e, i, G + 1] = g_x, g_y
             X[e, i, DH], X[e, i, DH + 1] = d_hat_x, d_hat_y
             X[e, i, PA], X[e, i, PB], X[e, i, PC] = a_x, b_x, c_x
             X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1] = a_y, b_y, c_y
@@ -214,12 +215,25 @@ def _step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, 
                     X[e, i, PA : PA + 2], X[e, i, PB : PB + 2], X[e, i, PC : PC + 2], Q[ZETA : ZETA + 4], Q[ESC_THRESHOLD],
                     Q[ESC_FULL] > 0, dt, Q[Q_R : Q_R + 2], Q[Q_C : Q_C + 2], int(Q[ESC_MAX]),
                 )  # fmt: skip
-            # the reward's progress term (actual progress, capped at rho); the rest needs every new s
-            out[REWARD, e, i] = W[e, W_PROGRESS] * min(s - s_prev, W[e, RHO])
-        # outcome: needs every UAV's new s (disagreement) and arrivals
+            # outcome of this UAV: arrival, costs, tracking error, the reward but for its coordination term
+            track_err = np.sqrt((g_x - r_x) ** 2 + (g_y - r_y) ** 2)
+            if s >= 1.0 and not B[e, i, ARRIVED]:
+                dx, dy = r_x - C[e, i, GOAL], r_y - C[e, i, GOAL + 1]
+                if dx * dx + dy * dy <= arrival_r2:
+                    B[e, i, ARRIVED] = True
+                    I[e, i, ARRIVAL] = kk
+                    any_new = True
+            err = abs(r_x - rh_x) > zeta_x or abs(r_y - rh_y) > zeta_y
+            k_a = I[e, i, K_A]
+            late = inside and B[e, i, KNOWN] and k_a >= 0 and kk > k_a + I[e, i, K_ESC]
+            cost_zone, cost_estimation = 1.0 if late else 0.0, 1.0 if err else 0.0
+            out[COST_ZONE, e, i], out[COST_ESTIMATION, e, i] = cost_zone, cost_estimation
+            out[COST, e, i] = cost_zone + cost_estimation
+            out[TRACKING_ERROR, e, i] = track_err
+            # progress (actual, capped at rho) and tracking; the coordination term needs every new s
+            out[REWARD, e, i] = W[e, W_PROGRESS] * min(s - s_prev, W[e, RHO]) - w_track * track_err
+        # disagreement: needs every UAV's new s
         for i in range(N):
-            r_x, r_y, s = X[e, i, R], X[e, i, R + 1], X[e, i, S]
-            track_err = np.sqrt((X[e, i, G] - r_x) ** 2 + (X[e, i, G + 1] - r_y) ** 2)
             neighbour_sum, degree = 0.0, 0
             for m in range(neighbours.shape[1]):  # neighbour list, padded with -1
                 j = neighbours[i, m]
@@ -227,28 +241,10 @@ def _step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, 
                     break
                 neighbour_sum += X[e, j, S]
                 degree += 1
-            dis = consensus.neighbour_disagreement(s, neighbour_sum, degree)
+            dis = consensus.neighbour_disagreement(X[e, i, S], neighbour_sum, degree)
             X[e, i, DIS] = dis
-            if s >= 1.0 and not B[e, i, ARRIVED]:
-                dx, dy = r_x - C[e, i, GOAL], r_y - C[e, i, GOAL + 1]
-                if dx * dx + dy * dy <= arrival_r2:
-                    B[e, i, ARRIVED] = True
-                    I[e, i, ARRIVAL] = kk
-                    any_new = True
-            err = abs(r_x - X[e, i, RH]) > zeta_x or abs(r_y - X[e, i, RH + 1]) > zeta_y
-            k_a = I[e, i, K_A]
-            late = B[e, i, IN_ZONE] and B[e, i, KNOWN] and k_a >= 0 and kk > k_a + I[e, i, K_ESC]
-            cost_zone, cost_estimation = 1.0 if late else 0.0, 1.0 if err else 0.0
             u_x, u_y = X[e, i, U], X[e, i, U + 1]
-            out[COST_ZONE, e, i], out[COST_ESTIMATION, e, i] = cost_zone, cost_estimation
-            out[COST, e, i] = cost_zone + cost_estimation
-            out[TRACKING_ERROR, e, i] = track_err
-            out[REWARD, e, i] = (
-                out[REWARD, e, i]  # the progress term
-                - w_track * track_err
-                - w_coord * abs(dis)
-                - w_effort * (u_x * u_x + u_y * u_y)
-            )
+            out[REWARD, e, i] = out[REWARD, e, i] - w_coord * abs(dis) - w_effort * (u_x * u_x + u_y * u_y)
         finished = False  # the last UAV of the world arrived this step
         if any_new:
             all_arrived = True
