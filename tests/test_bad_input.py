@@ -129,6 +129,19 @@ def test_sb3_vec_env_sets_render_mode_without_a_warning():
     assert vec.render_mode is None
 
 
+def test_sb3_vec_env_flies_the_actions_it_checked_not_a_later_write_to_the_buffer():
+    from uavspoof_env.vector import UAVSpoofVecEnv
+
+    for dtype in (np.float32, np.float64):
+        env = UAVSpoofVecEnv(n_worlds=2, seed=0)
+        env.reset()
+        a = np.zeros((env.num_envs, 3), dtype=dtype)
+        env.step_async(a)
+        a[:] = np.nan  # the caller reuses its buffer before step_wait
+        obs, *_ = env.step_wait()
+        assert np.isfinite(obs).all() and np.isfinite(env.batch.world.X).all(), dtype
+
+
 def test_unknown_reward_key_names_the_valid_ones():
     import pytest
 

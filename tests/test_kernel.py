@@ -101,9 +101,26 @@ def test_threads_with_the_compiled_draw_give_the_serial_world(monkeypatch, small
 
 def test_small_batches_run_on_fewer_threads_than_asked():
     assert World(make_scenario("paper"), num_envs=1024, num_threads=2).num_threads == 1  # 3,072 UAVs
-    w = World(make_scenario("paper"), num_envs=2048, num_threads=4)  # 6,144 UAVs: two chunks of 3,072
+    w = World(make_scenario("paper"), num_envs=2048, num_threads=4)  # 6,144 UAVs: one thread per 3,072
     assert w.num_threads == 2
     w.close()
+
+
+def test_a_closed_threaded_world_steps_serially_and_the_same(small_chunks):
+    """After close() the world steps on the calling thread, with one generator per world too (the
+    threaded branch used to draw the first chunk and then fail on the stopped pool)."""
+    runs = []
+    for close in (False, True):
+        w = World(make_scenario("paper"), num_envs=8, num_threads=2)
+        w.seed(list(range(8)))
+        w.reset()
+        for t in range(6):
+            if close and t == 3:
+                w.close()
+            w.step(np.full((8, 3, 3), 0.3))
+        runs.append(w.X.copy())
+        w.close()
+    np.testing.assert_array_equal(*runs)
 
 
 def test_thread_chunks_cover_the_worlds_in_order():

@@ -56,6 +56,10 @@ def test_clip_norm_skips_the_square_root_only_where_it_cannot_act():
                     assert model.clip_norm_xy(xx, y, bound) == sqrt_first(xx, y, bound)
 
 
+def test_clip_norm_of_an_overflowing_vector_is_the_root_first_result():
+    assert model.clip_norm_xy(1e300, 1e300, 1e300) == (0.0, 0.0)  # x^2 + y^2 = inf: bound / inf, as before
+
+
 @given(st.floats(0.0, 3e-3))
 def test_z_action_roundtrip(z):
     top = 3e-3

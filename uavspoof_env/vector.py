@@ -63,7 +63,8 @@ class UAVSpoofVecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         b = self.batch
         b.check_started()  # refuse here, not in step_wait: a refused action must not stay stored
-        self._actions = act.as_array(actions, b.agent_names, b.action_dim, (b.num_envs, b.action_dim))
+        # a copy: the caller's buffer may change before step_wait, and only checked actions may fly
+        self._actions = act.as_array(actions, b.agent_names, b.action_dim, (b.num_envs, b.action_dim)).copy()
 
     def step_wait(self):
         obs, out, done_w, final = self.batch.step_array(self._actions)  # checked in step_async

@@ -20,7 +20,7 @@ from __future__ import annotations
 import functools
 import sys
 import warnings
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 
 import numpy as np
 
@@ -35,7 +35,7 @@ from uavspoof_env.observation import obs_dim
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
 _NO_STATE = np.empty(0, dtype=np.uint64)  # the kernel reads the noise buffer
-# a thread's chunk is at least this many UAVs: below, handing it over costs more than the core gains
+# at most one thread per this many UAVs: for fewer, handing a chunk over costs more than the core gains
 # (2-core VM: 2 threads 0.69-0.94x at 1024 worlds of 3 UAVs, 1.09x at 2048, 1.25x at 4096, 1.3-1.4x at 8192)
 MIN_UAVS_PER_THREAD = 3072
 # time to draw one world's noise / time to step it (benchmarks/kernel_profile.py: 0.3-0.4); sizes the thread chunks
@@ -102,8 +102,9 @@ class World:
     (paths, spoofer, ``rho``, step limit) can differ between envs (:meth:`set_mission`).
 
     ``num_threads > 1`` steps contiguous chunks of worlds on up to that many threads (the kernel
-    runs without the GIL), each chunk at least :data:`MIN_UAVS_PER_THREAD` UAVs; ``self.num_threads``
-    is the number used. The noise stays one stream, drawn in world order by the calling thread: it
+    runs without the GIL), at most one thread per :data:`MIN_UAVS_PER_THREAD` UAVs;
+    ``self.num_threads`` is the number used. The world's generators must not be drawn from by
+    another thread during a step (the compiled draw copies the state out and back). The noise stays one stream, drawn in world order by the calling thread: it
     draws each worker's chunk, hands it over and draws the next while the workers step, then steps
     the last chunk itself (:func:`thread_chunks` sizes them so all finish together). So results do
     not depend on the number of threads.
@@ -362,13 +363,16 @@ class World:
             normals.set_state(self.rng, st)
         else:  # noise drawn into the buffer first, chunk by chunk when threaded
             bounds, jobs = self._chunks, []
-            for t in range(self.num_threads):  # the workers' chunks first, the calling thread's last
-                lo, hi = bounds[t], bounds[t + 1]
-                self._draw_noise(lo, hi)
-                if t < self.num_threads - 1:
-                    jobs.append(self._pool.submit(K.step_worlds, lo, hi, _NO_STATE, *args))
-                else:
-                    K.step_worlds(lo, hi, _NO_STATE, *args)
+            try:
+                for t in range(self.num_threads):  # the workers' chunks first, the calling thread's last
+                    lo, hi = bounds[t], bounds[t + 1]
+                    self._draw_noise(lo, hi)
+                    if t < self.num_threads - 1:
+                        jobs.append(self._pool.submit(K.step_worlds, lo, hi, _NO_STATE, *args))
+                    else:
+                        K.step_worlds(lo, hi, _NO_STATE, *args)
+            finally:  # an interrupt (Ctrl-C) still waits for the workers: none writes after step returns
+                wait(jobs)
             for job in jobs:
                 job.result()
         self._obs = obs
@@ -378,7 +382,8 @@ class World:
         return result
 
     def close(self) -> None:
-        """Stop the worker threads (``num_threads > 1``)."""
+        """Stop the worker threads (``num_threads > 1``); the world steps serially after it."""
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None
+        self.num_threads, self._chunks = 1, thread_chunks(self.E, 1)

@@ -78,10 +78,12 @@ def clip_norm_xy(x: float, y: float, bound: float):
 
     The square root only near or past the bound: ``x^2 + y^2 <= bound^2`` (both rounded) implies
     ``sqrt(x^2 + y^2) <= bound`` exactly, since the rounded ``sqrt(bound * bound)`` is ``bound``
-    and the rounded square root is monotone (bounds >= 1e-6, far from underflow). The step's
-    kernel saves 7-9 % with it, bit for bit the same."""
+    and the rounded square root is monotone. Exact (the same as taking the root first) for
+    bounds in [1e-150, 1e150], whose squares neither underflow nor overflow (the settings bound
+    ``u_max`` and ``v_max`` to [1e-6, 1e3]); an overflowing ``x^2 + y^2`` takes the root path, as
+    before. The step's kernel saves 7-9 % with it, bit for bit the same."""
     q = x * x + y * y
-    if q > bound * bound:
+    if q > bound * bound or q == np.inf:
         n = np.sqrt(q)
         if n > bound:  # the division only where the bound acts (inside, bound / bound = 1 exactly)
             scale = bound / n
