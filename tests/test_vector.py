@@ -102,6 +102,19 @@ def test_next_step_resets_one_world_while_the_others_step():
     assert partial > 0  # the case this test is about happened
 
 
+def test_info_masks_are_arrays_of_their_own():
+    """A caller (or a wrapper) that changes one info mask in place changes no other key's, and
+    no later step's."""
+    env = UAVSpoofVectorEnv(n_worlds=2, seed=0)
+    env.reset(seed=0)
+    a = np.zeros((env.num_envs, 3), dtype=np.float32)
+    _, _, _, _, infos = env.step(a)
+    infos["_cost"][:] = False
+    assert infos["_cost_zone"].all() and infos["_tracking_error"].all()
+    _, _, _, _, infos = env.step(a)
+    assert all(infos["_" + key].all() for key in ("cost", "cost_zone", "cost_estimation", "tracking_error"))
+
+
 def test_autoreset_mode_argument():
     for given in (AutoresetMode.SAME_STEP, "SameStep", "same_step", "SAME_STEP"):
         assert UAVSpoofVectorEnv(autoreset_mode=given).metadata["autoreset_mode"] is AutoresetMode.SAME_STEP

@@ -95,7 +95,6 @@ class UAVSpoofVectorEnv(VectorEnv):
         self.single_action_space = spaces.Box(-1.0, 1.0, (act_dim,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
-        self._all = np.ones(self.num_envs, dtype=bool)
 
     # the view: how sub-environments map onto the worlds' UAVs (overridden by the per-world views)
     def _layout(self) -> tuple[int, int, int]:
@@ -128,9 +127,9 @@ class UAVSpoofVectorEnv(VectorEnv):
     def step(self, actions):
         obs, out, done_w, final = self._step_worlds(actions)
         infos: dict[str, Any] = {}
-        mask = self._all if "autoreset" not in out else ~self._flags(out["autoreset"])
-        for key in INFO_KEYS:
-            infos[key], infos["_" + key] = self._per_env(out[key]), mask
+        mask = np.ones(self.num_envs, dtype=bool) if "autoreset" not in out else ~self._flags(out["autoreset"])
+        for key in INFO_KEYS:  # a mask of its own per key: a caller may change one in place
+            infos[key], infos["_" + key] = self._per_env(out[key]), mask.copy()
         if final is not None:
             done = self._flags(done_w)
             final_obs = np.full(self.num_envs, None, dtype=object)
