@@ -357,11 +357,15 @@ class World:
         obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
         args = (a, self._noise, self.X, self.B, self.I, self.k, self.terminated, self.C, self.W, self.max_steps, self.Q)
         args += (self.K_gps, self.neighbours, out, truncated, obs)
-        if self._pool is None and self._compiled_draw(self._noise.size):  # the kernel draws as it goes
-            st = normals.get_state(self.rng)
-            K.step_worlds(0, E, st, *args)
-            normals.set_state(self.rng, st)
-        else:  # noise drawn into the buffer first, chunk by chunk when threaded
+        if self._pool is None:
+            if self._compiled_draw(self._noise.size):  # the kernel draws as it goes
+                st = normals.get_state(self.rng)
+                K.step_worlds(0, E, st, *args)
+                normals.set_state(self.rng, st)
+            else:  # a few normals: numpy's call into the buffer is cheaper
+                self._normals(self._noise, self._all)
+                K.step_worlds(0, E, _NO_STATE, *args)
+        else:  # threads: noise drawn into the buffer chunk by chunk, each handed over once drawn
             bounds, jobs = self._chunks, []
             try:
                 for t in range(self.num_threads):  # the workers' chunks first, the calling thread's last
