@@ -229,23 +229,24 @@ def _copy(value):
     return value.copy() if isinstance(value, np.ndarray) else value
 
 
-class Centralized(Form):
+class GymId(Form):
+    """A registered Gymnasium id (``name``), made with ``gym.make``."""
+
+    def make(self):
+        return gym.make(self.name, max_steps=MAX_STEPS)
+
+
+class Centralized(GymId):
     name = "UAVSpoof-Centralized-v0"
     whole = "action"
     shape = (9,)
 
-    def make(self):
-        return gym.make(self.name, max_steps=MAX_STEPS)
 
-
-class SingleAgent(Form):
+class SingleAgent(GymId):
     name = "UAVSpoof-SingleAgent-v0"
     agents = ["uav_1"]
     whole = "uav_1"
     shape = (3,)
-
-    def make(self):
-        return gym.make(self.name, max_steps=MAX_STEPS)
 
 
 class GymVector(Form):

@@ -63,8 +63,9 @@ class UAVSpoofVecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         b = self.batch
         b.check_started()  # refuse here, not in step_wait: a refused action must not stay stored
-        # a copy: the caller's buffer may change before step_wait, and only checked actions may fly
-        self._actions = act.as_array(actions, b.agent_names, b.action_dim, (b.num_envs, b.action_dim)).copy()
+        a = act.as_array(actions, b.agent_names, b.action_dim, (b.num_envs, b.action_dim))
+        # the caller's buffer may change before step_wait, and only checked actions may fly: own them
+        self._actions = a.copy() if a is actions or a.base is not None else a
 
     def step_wait(self):
         obs, out, done_w, final = self.batch.step_array(self._actions)  # checked in step_async
