@@ -1,6 +1,6 @@
 """Learned policies (stable-baselines3): training, loading and evaluation.
 
->>> policy = agents.load_policy("docs/models/ppo_end_to_end", env)
+>>> policy = agents.load_policy("reference/models/ppo_end_to_end", env)
 
 Nothing is imported until used, so ``agents.evaluate`` runs the scripted policies on the base
 install; learned policies need the ``train`` extra (``pip install -e ".[train]"``).

@@ -30,14 +30,16 @@ class FeatureVecEnv(VecEnvWrapper):
     and the baseline's own coordination input ``a_base[2]``; ``a_base`` (the bi-level baseline's
     action) is appended to the features."""
 
+    venv: UAVSpoofVecEnv  # what it wraps (VecEnvWrapper types it as any VecEnv)
+
     def __init__(self, venv: UAVSpoofVecEnv, residual: bool = False):
         self.residual = residual
         self.n_agents = venv.n_agents
-        dim = DIM + (venv.action_space.shape[0] if residual else 0)
+        dim = DIM + (venv.batch.action_dim if residual else 0)
         act_space = spaces.Box(-1.0, 1.0, (2,), np.float32) if residual else venv.action_space
         super().__init__(venv, observation_space=spaces.Box(-np.inf, np.inf, (dim,), np.float32), action_space=act_space)
-        self._raw = None
-        self._base = None
+        self._raw: np.ndarray | None = None
+        self._base: np.ndarray | None = None
         if residual:
             from agents.residual import BaselinePool
 
@@ -60,6 +62,7 @@ class FeatureVecEnv(VecEnvWrapper):
     def step_async(self, actions):
         actions = np.asarray(actions, dtype=float)
         if self.residual:
+            assert self._base is not None  # set by reset() and every step
             actions = residual_action(self._base, actions)
         self.venv.step_async(actions)
 
@@ -72,6 +75,7 @@ class FeatureVecEnv(VecEnvWrapper):
                 infos[i]["terminal_observation"], self.n_agents, self.venv.config.max_degree
             )
             if self.residual:
+                assert self._base is not None
                 infos[i]["terminal_observation"] = np.concatenate([infos[i]["terminal_observation"], self._base[i]])
         return self._obs(raw), rew, dones, infos
 

@@ -159,7 +159,7 @@ def evaluate(
     out.mkdir(parents=True, exist_ok=True)
     log = out / "episodes.jsonl"
     policies = list(dict.fromkeys(policies))
-    specs = {}  # (policy, index) -> what determines that episode
+    specs: dict[tuple[str, int], dict] = {}  # (policy, index) -> what determines that episode
     for p in policies:
         pol = policy_spec(p)
         specs |= {(p, i): episode_spec(pol, suite, i) for i in range(episodes)}

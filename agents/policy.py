@@ -9,7 +9,7 @@ import numpy as np
 
 from agents.envs import residual_action
 from agents.features import features
-from baselines.policy import Policy
+from uavspoof_env.policy import Policy
 
 
 class LearnedPolicy(Policy):
@@ -20,7 +20,7 @@ class LearnedPolicy(Policy):
         self.model, self.settings, self.path = model, settings, path
         self.name = Path(path).name or f"{settings['algo']}_{settings['setup']}"
         self.residual = settings["setup"] == "residual"
-        self.base = None
+        self.base: Policy | None = None  # the residual models' bi-level baseline
         if env is not None:
             self.bind(env)
 
@@ -43,6 +43,7 @@ class LearnedPolicy(Policy):
     def act_array(self, obs: np.ndarray) -> np.ndarray:
         x = features(obs, len(self.agents), self.config.max_degree)
         if self.residual:
+            assert self.base is not None, "a residual policy flies after bind(env)"
             base = self.base.act_array(obs)
             x = np.concatenate([x, base], axis=1)
         a, _ = self.model.predict(x.astype(np.float32), deterministic=True)
@@ -78,5 +79,6 @@ def load_policy(path: str | Path, env=None):
         return RLlibPolicy(model_path, settings, env)
     from stable_baselines3 import PPO, SAC
 
-    model = {"ppo": PPO, "sac": SAC}[settings["algo"]].load(model_path, device="cpu")
+    algos: dict[str, type[PPO] | type[SAC]] = {"ppo": PPO, "sac": SAC}
+    model = algos[settings["algo"]].load(model_path, device="cpu")
     return LearnedPolicy(model, settings, env, str(model_path.parent))

@@ -30,8 +30,8 @@ from pettingzoo.utils.wrappers import BaseParallelWrapper
 from agents.envs import training_sampler
 from agents.features import DIM, features
 from baselines.backends import ray_session
-from baselines.policy import Policy
 from uavspoof_env import uav_spoof_v0
+from uavspoof_env.policy import Policy
 
 ENV_NAME = "uavspoof_training_missions"
 POLICY_ID = "shared"

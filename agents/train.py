@@ -18,6 +18,7 @@ import platform
 import re
 import time
 from pathlib import Path
+from typing import Any
 
 ALGOS = ("ppo", "sac")
 
@@ -61,7 +62,9 @@ def checkpoints(out: Path) -> list[tuple[int, Path]]:
     """``(steps, model zip)`` of every checkpoint in ``out``, newest first."""
     found = []
     for p in (Path(out) / "checkpoints").glob("model_*_steps.zip"):
-        found.append((int(re.search(r"model_(\d+)_steps", p.name).group(1)), p))
+        m = re.search(r"model_(\d+)_steps", p.name)
+        if m is not None:  # the glob's * may hold other than digits
+            found.append((int(m.group(1)), p))
     return sorted(found, reverse=True)
 
 
@@ -251,12 +254,12 @@ def trim_logs(out: Path, step: int) -> None:
         keep = [r for r in records if Event.FromString(r).step <= step]
         if len(keep) < len(records):
 
-            def write(fh, keep=keep):
+            def write_events(fh, keep=keep):
                 w = RecordWriter(fh)
                 for r in keep:
                     w.write(r)
 
-            _atomic_write(f, write)
+            _atomic_write(f, write_events)
 
 
 def train(
@@ -289,7 +292,7 @@ def train(
             f"out: {out} holds checkpoints of an earlier run; pass --resume to continue it, or choose another folder"
         )
     out.mkdir(parents=True, exist_ok=True)
-    settings = {
+    settings: dict[str, Any] = {
         "algo": algo,
         "setup": setup,
         "timesteps": timesteps,

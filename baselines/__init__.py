@@ -3,36 +3,51 @@
 >>> import baselines
 >>> policy = baselines.make_policy("bilevel", env)
 >>> policy.reset(seed=0); actions = policy.act(observations)
+
+The factories below are also registered by name with the environment (the entry point group
+``uavspoof_env.policies`` in ``pyproject.toml``), so ``others="bilevel"`` of
+``UAVSpoof-SingleAgent-v0`` and :func:`uavspoof_env.registry.make_policy` find them.
 """
 
 from __future__ import annotations
 
-from baselines.policy import Policy
+from typing import Any
+
+from uavspoof_env.policy import Policy
 
 
-def _bilevel(env, **kw):
-    from baselines.bilevel import BiLevel  # imports casadi
+def make_bilevel(env: Any, **kw: Any) -> Policy:
+    """The paper's bi-level controller (:class:`baselines.bilevel.BiLevel`; imports casadi)."""
+    from baselines.bilevel import BiLevel
 
     return BiLevel(env, **kw)
 
 
-def _scripted(name):
-    def make(env, **kw):
-        from baselines import scripted
+def make_pd_only(env: Any, **kw: Any) -> Policy:
+    """Coordination and PD on the always-GPS estimate (:class:`baselines.scripted.PDOnly`)."""
+    from baselines.scripted import PDOnly
 
-        return {"pd_only": scripted.PDOnly, "pd_detect": scripted.PDDetect}[name](env, **kw)
-
-    return make
+    return PDOnly(env, **kw)
 
 
-POLICIES = {"bilevel": _bilevel, "pd_only": _scripted("pd_only"), "pd_detect": _scripted("pd_detect")}
+def make_pd_detect(env: Any, **kw: Any) -> Policy:
+    """Coordination with the attack term and PD on the resilient estimate (:class:`baselines.scripted.PDDetect`)."""
+    from baselines.scripted import PDDetect
+
+    return PDDetect(env, **kw)
 
 
-def make_policy(name: str, env, **kwargs) -> Policy:
-    """A scripted policy by name: ``bilevel``, ``pd_only`` or ``pd_detect``."""
-    if name not in POLICIES:
-        raise ValueError(f"policy: unknown policy {name!r}; choose from {sorted(POLICIES)}")
-    return POLICIES[name](env, **kwargs)
+POLICIES = {"bilevel": make_bilevel, "pd_only": make_pd_only, "pd_detect": make_pd_detect}
 
 
-__all__ = ["POLICIES", "Policy", "make_policy"]
+def make_policy(name: str, env: Any, **kwargs: Any) -> Policy:
+    """A scripted policy by name: ``bilevel``, ``pd_only`` or ``pd_detect`` (any other name
+    registered with :mod:`uavspoof_env.registry` too)."""
+    if name in POLICIES:
+        return POLICIES[name](env, **kwargs)
+    from uavspoof_env import registry
+
+    return registry.make_policy(name, env, **kwargs)
+
+
+__all__ = ["POLICIES", "Policy", "make_bilevel", "make_pd_detect", "make_pd_only", "make_policy"]

@@ -1,4 +1,4 @@
-"""Zone avoidance for the robust controller after an escape (SPEC decision 7, paper's remark).
+"""Zone avoidance for the robust controller after an escape (paper's remark; docs/decisions.md#after-the-escape).
 
 Once the attacker's zone is known, the PD does not track a virtual target that lies inside the
 zone (or behind it) directly: its reference walks around the circle of radius ``r_effect + margin``

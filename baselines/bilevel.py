@@ -5,8 +5,8 @@ Coordination level: Eq. (5) with the attack term ``z_hat`` over the communicatio
 Safety-critical level, per UAV, switched by the detector's alarm:
 
 - robust controller: PD tracking with velocity feed-forward (:mod:`baselines.pd`); once the
-  attacker's zone is known its reference walks around the zone (:mod:`baselines.avoid`, SPEC
-  decision 7), so the UAV does not re-enter it;
+  attacker's zone is known its reference walks around the zone (:mod:`baselines.avoid`,
+  docs/decisions.md#after-the-escape), so the UAV does not re-enter it;
 - escape controller (ESC, :mod:`baselines.esc`) while the alarm is up and the attacker is known:
   Program III.1 with horizon ``N = k_esc + 50`` (any length: 40 blocked stages, built once per
   process) and the deadline ``k_a + k_esc`` fixed in absolute time, re-solved every step,
@@ -14,14 +14,16 @@ Safety-critical level, per UAV, switched by the detector's alarm:
   UAV accelerates straight away from the attacker for that step and the failure is counted.
 
 A detection long after the zone entry (a slowly ramped bias absorbed by the GPS-fusing filter,
-issue 9) leaves the env's estimate far off and the alarm clearing on it while the UAV is deep
-inside. Then (:mod:`baselines.rollback`) the policy flies on an estimate rolled back to its zone
+docs/decisions.md#late-detections) leaves the env's estimate far off and the alarm clearing on it
+while the UAV is deep inside. Then (:mod:`baselines.rollback`) the policy flies on an estimate rolled back to its zone
 entry and, alarm or not, dashes out at ``u_max`` in the direction that leaves
 ``r_effect + margin`` soonest (:meth:`BiLevel._dash`, in place of the ESC) until that estimate is
 first out of it. A prompt detection (every ``paper`` episode) changes nothing.
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -35,6 +37,7 @@ from uavspoof_env.core import bezier, model
 
 class BiLevel(CoordinatedPD):
     name = "bilevel"
+    stateless = False  # who is escaping, each ESC's warm start, the rollback monitor
 
     def __init__(
         self,
@@ -52,7 +55,7 @@ class BiLevel(CoordinatedPD):
         m = model.system_matrices(c.dt)
         self.A, self.B = m["A"], m["B"]
         self.weights, self.horizon_extra = weights, horizon_extra
-        self.esc_settings = {"solver": solver, "stages": stages, "solver_options": solver_options}
+        self.esc_settings: dict[str, Any] = {"solver": solver, "stages": stages, "solver_options": solver_options}
         # the robust controller circles the zone outside the radius where the monitor denies GPS
         # (r_effect + known_zone_margin), or its estimate drifts while it circles
         self.avoid_margin = max(avoid_margin, self.config.known_zone_margin + 5.0)
@@ -148,11 +151,11 @@ class BiLevel(CoordinatedPD):
         inside = D_hat < r_eff + self.weights.margin
         self._latched &= inside  # released at the first exit
         escape = (alarm | self._latched) & known & inside
-        for i in np.flatnonzero(self._escaping & ~escape):
+        for i in np.flatnonzero(self._escaping & ~escape).tolist():
             if i in self._esc:
                 self._esc[i].reset()  # back to the robust controller: next escape starts cold
         self._escaping = escape
-        for i in np.flatnonzero(escape):
+        for i in np.flatnonzero(escape).tolist():
             if self._latched[i]:
                 u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin)
             else:
@@ -164,7 +167,8 @@ class BiLevel(CoordinatedPD):
         """The fastest way out after a late detection: full acceleration ``u_max`` in the fixed
         direction whose flight behind the velocity governor first reaches ``D > R``, re-chosen every
         step. Deep inside and heading for the centre, the ESC's coasting start leads it straight
-        through the centre (issue 9: 2 steps late); turning off sideways is out 10 steps sooner."""
+        through the centre (2 steps late in a late-detection mission); turning off sideways is out
+        10 steps sooner."""
         c = self.config
         th = np.linspace(0.0, 2 * np.pi, n_dir, endpoint=False)
         u_dir = c.u_max * np.stack([np.cos(th), np.sin(th)], 1)

@@ -8,13 +8,13 @@ r"""Escape controller (ESC): Program III.1 in CasADi, solved by FATROP (default)
 
     U_{rep}(D) = \tfrac12 \beta \left(\tfrac1D - \tfrac1{r}\right)^2 \text{ for } D \le r, \ 0 \text{ otherwise}
 
-Three choices make it a real-time controller for any horizon (issue 9):
+Three choices make it a real-time controller for any horizon:
 
 - **Move blocking, built once.** The horizon of ``N`` steps (``k_esc + 50``: 177 in the paper
-  preset, up to 33,778 in the settings of issue 9) is covered by ``M`` stages (default 40):
-  stage ``j`` holds ``u_j`` for ``L_j`` steps, from step ``t_j`` to ``t_{j+1} = t_j + L_j``. The
-  first ``fine_steps`` (10) stages are one step long; the deadline ``k^a + k^{esc}`` is a stage
-  boundary, and the stages grow geometrically away from both (:func:`stage_grid`), so the escape
+  preset, up to 33,778 in slowly ramped-bias missions, docs/decisions.md#late-detections) is
+  covered by ``M`` stages (default 40): stage ``j`` holds ``u_j`` for ``L_j`` steps, from step
+  ``t_j`` to ``t_{j+1} = t_j + L_j``. The first ``fine_steps`` (10) stages are one step long; the
+  deadline ``k^a + k^{esc}`` is a stage boundary, and the stages grow geometrically away from both (:func:`stage_grid`), so the escape
   just before the deadline and the first steps after it are resolved whatever the horizon. The
   lengths are parameters: one program serves every horizon and every step. For the double
   integrator (``A = I + E``, ``E^2 = 0``) holding ``u`` for ``L`` steps is exact:
@@ -43,8 +43,8 @@ Three choices make it a real-time controller for any horizon (issue 9):
 
 The built CasADi solvers are shared by every controller with the same settings in a process.
 
-Weights (the paper gives only ``beta = 1e4``; SPEC decision 6): with unit tracking weights the
-potential is negligible near the boundary and the UAV flies through the zone. We keep
+Weights (the paper gives only ``beta = 1e4``; docs/decisions.md#esc-weights): with unit tracking
+weights the potential is negligible near the boundary and the UAV flies through the zone. We keep
 ``beta = 1e4`` and scale the tracking and effort weights down (``Q = diag(1e-6, 1e-6, 1e-5, 1e-5)``,
 ``R = 1e-5 I``) so that 100 m of tracking error weighs as much as 1 m of penetration of the
 radius, and the potential acts on ``r = r_effect + margin`` (margin 10 m, about two standard deviations of the
@@ -59,12 +59,18 @@ import gc
 import math
 import time
 from dataclasses import dataclass, field
+from typing import Any
 
 import casadi as ca
 import numpy as np
 
 SOLVERS = ("fatrop", "ipopt")
-IPOPT_WARM = {"warm_start_init_point": "yes", "mu_init": 1e-3, "warm_start_bound_push": 1e-6, "warm_start_mult_bound_push": 1e-6}
+IPOPT_WARM: dict[str, Any] = {
+    "warm_start_init_point": "yes",
+    "mu_init": 1e-3,
+    "warm_start_bound_push": 1e-6,
+    "warm_start_mult_bound_push": 1e-6,
+}
 
 
 @dataclass(frozen=True)
@@ -93,7 +99,7 @@ class ESCResult:
     @property
     def X(self) -> np.ndarray | None:
         """Predicted states at every step (4, N+1): each ``u_j`` held over steps ``[t_j, t_{j+1})``."""
-        if self.U_stages is None:
+        if self.U_stages is None or self.X_stages is None or self.t is None or self.model is None:
             return None
         return expand_plan(self.X_stages[:, 0], self.U_stages, self.t, *self.model)
 
@@ -180,7 +186,7 @@ class _Program:
         if not np.allclose(E @ E, 0.0):
             raise ValueError("A: the ESC's exact move blocking needs a double integrator, A = I + E with E @ E = 0")
         self.M = M
-        E, B_ = ca.DM(E), ca.DM(np.asarray(B, float))
+        E_, B_ = ca.DM(E), ca.DM(np.asarray(B, float))
         # decision variables, stage order [x_0, u_0, x_1, u_1, ..., x_M] -------------------------
         X = [ca.SX.sym(f"x_{j}", 4) for j in range(M + 1)]
         U = [ca.SX.sym(f"u_{j}", 2) for j in range(M)]
@@ -194,7 +200,7 @@ class _Program:
         r = ca.SX.sym("r")  # r_effect + margin
         # objective ------------------------------------------------------------------------------
         Q = ca.diag(ca.vertcat(w.q_r, w.q_r, w.q_v, w.q_v))
-        J = 0
+        J: Any = 0  # a CasADi expression from the first term on
         for j in range(M):
             e = X[j + 1] - G[:, j]  # x_tilde at t_{j+1}
             D = ca.sqrt(ca.sumsqr(X[j + 1][:2] - x_a) + 1e-6)
@@ -209,8 +215,8 @@ class _Program:
             ubg.extend([hi] * expr.shape[0])
 
         for j in range(M):
-            A_L = ca.DM.eye(4) + L[j] * E  # A^L
-            B_L = L[j] * B_ + 0.5 * L[j] * (L[j] - 1) * (E @ B_)  # sum_{i<L} A^i B
+            A_L = ca.DM.eye(4) + L[j] * E_  # A^L
+            B_L = L[j] * B_ + 0.5 * L[j] * (L[j] - 1) * (E_ @ B_)  # sum_{i<L} A^i B
             add(X[j + 1] - (A_L @ X[j] + B_L @ U[j]), 0.0, 0.0)
             if j == 0:
                 add(X[0] - x_hat0, 0.0, 0.0)
@@ -219,7 +225,7 @@ class _Program:
             add(ca.sumsqr(U[j]), -np.inf, u_max**2)  # |u_j| <= u_max
         add(ca.sumsqr(X[M][2:]) - V2[M - 1], -np.inf, 0.0)
         self.lbg, self.ubg = np.array(lbg), np.array(ubg)
-        self.bounds = {"lbg": ca.DM(self.lbg), "ubg": ca.DM(self.ubg)}  # converted once (~30 us a call)
+        self.bounds = {"lbg": ca.DM(self.lbg), "ubg": ca.DM(self.ubg)}  # converted once, not at every call
         # solver: a cold and a warm instance -------------------------------------------------------
         nlp = {
             "x": ca.vertcat(*[z for j in range(M) for z in (X[j], U[j])], X[M]),
@@ -227,7 +233,9 @@ class _Program:
             "f": J,
             "g": ca.vertcat(*g),
         }
-        ipopt = {
+        cold: dict[str, Any]
+        warm: dict[str, Any]
+        ipopt: dict[str, Any] = {
             "print_level": 0,
             "sb": "yes",
             "max_iter": 200,
@@ -237,8 +245,8 @@ class _Program:
             "acceptable_iter": 5,
         }
         if solver == "fatrop":
-            fatrop = {"print_level": 0, "tol": 1e-4}
-            common = {
+            fatrop: dict[str, Any] = {"print_level": 0, "tol": 1e-4}
+            common: dict[str, Any] = {
                 "structure_detection": "auto",
                 "equality": [bool(lo == hi) for lo, hi in zip(lbg, ubg)],
                 "expand": True,
@@ -339,8 +347,8 @@ class EscapeController:
         (N+1,) of steps at or after the deadline; return the first control and the plan.
 
         Python's cyclic garbage collector is paused for the call (a full collection of the
-        process's heap takes 35-55 ms on the 2-core test machine and would otherwise land in ~1 in
-        3,000 solves); a collection that falls due runs after it. A real-time host would
+        process's heap takes longer than a solve and would otherwise land in ~1 in 3,000 solves);
+        a collection that falls due runs after it. A real-time host would
         ``gc.freeze()`` after start-up.
         """
         collecting = gc.isenabled()
@@ -390,13 +398,14 @@ class EscapeController:
         if not ok:
             self._prev = None
             return ESCResult(np.zeros(2), False, status, time.perf_counter() - t_start, iterations, fallback=fallback)
+        assert sol is not None  # a converged call returns its iterate
         X, U = self._unpack(sol["x"])
         self._prev = {"t": t, "X": X, "U": U, "lam_g": sol["lam_g"]}
         solve_time = time.perf_counter() - t_start
         return ESCResult(U[:, 0].copy(), True, status, solve_time, iterations, fallback, t, X, U, (self.E, self.B))
 
     # the pieces of a solve ----------------------------------------------------------------------------
-    def _retry(self, sol: dict | None, guess: dict, x0: np.ndarray, t: np.ndarray, zone: tuple) -> tuple:
+    def _retry(self, sol: dict | None, guess: dict, x0: np.ndarray, t: np.ndarray, zone: tuple) -> tuple[Any, dict]:
         """Solver and start of the second call of a failed solve. FATROP's: Ipopt from FATROP's
         last iterate (it stalls next to the solution), warm with its multipliers if that iterate is
         feasible, else cold from it, else (not finite) cold from the same guess. Ipopt's (warm):
@@ -448,6 +457,7 @@ class EscapeController:
             X[:2, out] = x_a[:, None] + rel[:, out] * (r / np.maximum(D[out], 1e-6))
             return {"x0": self._pack(X, np.zeros((2, self.M)))}
         prev = self._prev
+        assert prev is not None  # warm only after a converged solve
         tp = prev["t"] - 1  # the previous grid, in this step's time
         X = np.vstack([np.interp(t, tp, row) for row in prev["X"]])
         X[:, 0] = x0

@@ -4,7 +4,7 @@ r"""Robust controller: PD tracking of the virtual target (footnote, Sec. Simulat
 
     u = k_p\,(g_i(s_i) - \hat r) + k_d\,(\dot g_i - \hat v), \qquad \|u\| \le u_{max}
 
-``k_i = 0.315`` in the paper is the derivative gain (SPEC decision 2; damping ratio 0.704).
+``k_i = 0.315`` in the paper is the derivative gain (damping ratio 0.704; docs/decisions.md#pd-gains).
 ``\dot g_i = g_i'(s_i) z_i / dt`` uses the actual progress, not ``rho`` (a UAV fed ``rho`` settles
 about 20 m from a waiting target).
 """

@@ -1,56 +1,8 @@
-"""The policy interface every policy in the project shares (scripted and learned).
-
-``policy.reset(seed)``, then ``actions = policy.act(observations)`` with PettingZoo dicts. A policy
-reads only observations (what a real UAV has) and the environment's published settings
-(``env.config``: gains, limits, graph), never the infos.
-"""
+"""The policy interface, :class:`uavspoof_env.policy.Policy` (it lives next to the environment,
+which flies policies by name; kept importable from here)."""
 
 from __future__ import annotations
 
-import numpy as np
+from uavspoof_env.policy import Policy
 
-from uavspoof_env.observation import config_layout
-
-
-class Policy:
-    """Base class: stacks the observation dict into ``(N, obs_dim)`` and back."""
-
-    name = "policy"
-
-    def __init__(self, env):
-        self.env = env
-        self.config = env.config
-        self.agents = list(env.possible_agents)
-        self.layout = config_layout(env.config)
-
-    def reset(self, seed: int | None = None) -> None:
-        """Clear internal state at the start of an episode."""
-
-    def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        # a policy built for another team would read the wrong slots and fly garbage: refuse it
-        width = self.layout["time"].stop
-        unknown = observations.keys() - set(self.agents)
-        if unknown or any(np.shape(o) != (width,) for o in observations.values()):
-            got = {np.shape(o) for o in observations.values()}
-            raise ValueError(
-                f"observations: this {self.name} policy was built for {len(self.agents)} UAVs "
-                f"({self.agents}, observations of shape ({width},)), got {len(observations)} UAVs "
-                f"({list(observations)}, shapes {sorted(got)})"
-            )
-        idx = [i for i, a in enumerate(self.agents) if a in observations]
-        obs = np.stack([observations[self.agents[i]] for i in idx]).astype(float)
-        full = np.zeros((len(self.agents), obs.shape[1]))
-        full[idx] = obs
-        acts = self.act_array(full)
-        return {self.agents[i]: acts[i].astype(np.float32) for i in idx}
-
-    def act_array(self, obs: np.ndarray) -> np.ndarray:
-        """Actions ``(N, action_dim)`` from observations ``(N, obs_dim)``."""
-        raise NotImplementedError
-
-    def field(self, obs: np.ndarray, name: str) -> np.ndarray:
-        return obs[..., self.layout[name]]
-
-    def stats(self) -> dict:
-        """Counters a policy wants reported (solver failures, solve times)."""
-        return {}
+__all__ = ["Policy"]

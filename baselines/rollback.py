@@ -2,21 +2,23 @@ r"""Roll the estimate back to the zone entry when an attack is detected long aft
 
 Before the first detection the on-board filter fuses GPS, so a slowly ramped bias is absorbed into
 the estimate (position *and* velocity) until the CUSUM alarm fires, sometimes 100+ steps after the
-UAV entered the zone (issue 9). The env's estimator then runs on the IMU from that corrupted state:
-its velocity error makes the position error grow (to 36 m in issue 9's mission), and the alarm,
-tested on the same corrupted estimate, clears while the UAV is still deep inside.
+UAV entered the zone (docs/decisions.md#late-detections). The env's estimator then runs on the IMU
+from that corrupted state: its velocity error makes the position error grow (to 36 m in one such
+mission), and the alarm, tested on the same corrupted estimate, clears while the UAV is still deep
+inside.
 
-At the first detection the attacker's zone becomes known (SPEC decision 8), which bounds when the
-spoofing can have started: GPS is clean outside the zone. If the policy's estimate had been inside
-``r_effect + entry_margin`` for more than ``late`` steps, the monitor takes the last step ``j`` at
+At the first detection the attacker's zone becomes known (docs/decisions.md#attacker-knowledge),
+which bounds when the spoofing can have started: GPS is clean outside the zone. If the policy's
+estimate had been inside ``r_effect + entry_margin`` for more than ``late`` steps, the monitor takes the last step ``j`` at
 which it was outside and dead-reckons from there with the accelerations it commanded,
 ``\hat x_{k+1} = A \hat x_k + B u_k`` behind the velocity governor. From then on it keeps its own
 estimate: positions from its own velocity, velocities from the increments of the env's
 (IMU-informed) estimate, except where they jump (the env's filter switching mode or fusing GPS
 again), where it dead-reckons instead. It hands back to the env's estimate once both have been
 outside ``r_effect + known_zone_margin`` for ``settle`` steps: the env's filter fuses GPS exactly
-there (the monitor, SPEC decision 8), GPS is clean outside the zone, and 20 steps re-converge it.
-Not sooner: the env's estimate, still far off, could put the UAV back inside.
+there (the monitor, docs/decisions.md#gps-trust-in-a-known-zone), GPS is clean outside the zone,
+and 20 steps re-converge it. Not sooner: the env's estimate, still far off, could put the UAV back
+inside.
 
 A prompt detection (every ``paper`` episode: a few steps after entry) changes nothing: the
 absorbed error is then small, and dead-reckoning would only add its own drift.
@@ -36,7 +38,7 @@ class RollbackMonitor:
         self.c, self.A, self.B, self.H = config, A, B, history
         self.entry_margin, self.late, self.settle = entry_margin, late, settle
         # dead-reckoning covariance P_n = A P_{n-1} A^T + Sigma_w from P_0 = 0: the longest roll
-        # back whose position std per axis stays within max_std (130 steps in issue 9: 4.3 m)
+        # back whose position std per axis stays within max_std (130 steps in the late-detection mission: 4.3 m)
         W = np.asarray(config.Sigma_w, float)
         P, W = np.zeros((4, 4)), (W if W.ndim == 2 else np.diag(W))
         self.max_back = 0

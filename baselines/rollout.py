@@ -89,7 +89,7 @@ def run_episodes_batched(env, policy, seeds: list[int]) -> list[dict]:
     world.seed(list(seeds))
     world.reset()
     policy.reset(None)
-    rec = {k: [] for k in BATCH_TRACE}
+    rec: dict[str, list] = {k: [] for k in BATCH_TRACE}
     cost_zone, cost_est, effort = np.zeros((E, N)), np.zeros((E, N)), np.zeros((E, N))
     steps = np.zeros(E, dtype=np.int64)
     active = np.ones(E, dtype=bool)
@@ -187,4 +187,9 @@ def _die_with_parent() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
     parent = multiprocessing.parent_process()
     if parent is not None:
-        threading.Thread(target=lambda: (parent.join(), os._exit(1)), name="die-with-parent", daemon=True).start()
+
+        def die_with_parent(parent: multiprocessing.process.BaseProcess = parent) -> None:
+            parent.join()
+            os._exit(1)
+
+        threading.Thread(target=die_with_parent, name="die-with-parent", daemon=True).start()

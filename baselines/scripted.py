@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from baselines.pd import K_D, K_P, pd_law
-from baselines.policy import Policy
 from uavspoof_env.actions import u_to_action, z_to_action
 from uavspoof_env.core import consensus
+from uavspoof_env.policy import Policy
 
 
 class CoordinatedPD(Policy):
@@ -23,6 +23,7 @@ class CoordinatedPD(Policy):
     name = "pd_detect"
     estimate = "x_hat"
     use_attack_term = True
+    stateless = True  # each row from its own observation: one call can fly many worlds
 
     def __init__(self, env, k_p: float = K_P, k_d: float = K_D):
         super().__init__(env)

@@ -31,9 +31,12 @@ PACKAGES = ("uavspoof_env", "baselines", "agents")  # the source an episode can 
 NOT_EPISODE_CODE = (
     "uavspoof_env/cli.py",
     "uavspoof_env/cli_commands.py",
+    "uavspoof_env/registry.py",  # finds a policy by name; the policy's own code is hashed
+    "baselines/cli.py",
     "baselines/store.py",
     "baselines/backends.py",
     "baselines/figures.py",
+    "agents/cli.py",
     "agents/train.py",  # a learned policy is keyed by its model file
 )
 LIBRARIES = ("numpy", "scipy", "numba", "casadi")  # their versions can change the floating point too
@@ -104,8 +107,8 @@ def load(path: str | Path, say: Callable[[str], None] = print) -> dict[str, dict
     if end < len(data):
         with path.open("r+b") as fh:
             fh.truncate(end)
-        line = data.count(b"\n") + 1
-        say(f"{path}: dropped a half-written last line (line {line}, {len(data) - end} bytes); its episode runs again")
+        torn = data.count(b"\n") + 1
+        say(f"{path}: dropped a half-written last line (line {torn}, {len(data) - end} bytes); its episode runs again")
     records, old = {}, 0
     for n, line in enumerate(data[:end].splitlines(), 1):
         if not line.strip():

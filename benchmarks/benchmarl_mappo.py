@@ -1,6 +1,6 @@
 """Reference MAPPO result through BenchMARL: train on the ``paper`` task, evaluate on the ``paper`` suite.
 
-    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (README, "Using it from RL libraries")
+    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (docs/integrations.md#install)
     python benchmarks/benchmarl_mappo.py --frames 300000          # about 10 min on 2 cores
 
 BenchMARL's own ``Experiment`` trains MAPPO (its yaml defaults for the algorithm and the MLPs,

@@ -1,7 +1,8 @@
 """Two checkouts of the project side by side: the Gymnasium ``VectorEnv`` step of each, timed in
 alternating rounds (one worker process per checkout, so each imports its own ``uavspoof_env``),
 and whether both fly the same worlds bit for bit (a hash of the state, observations and rewards
-after every block of steps). For A/B measurements of a change, e.g. against a ``git worktree`` of
+after every block of steps; the state arrays are looked up under their current names or those of
+older checkouts). For A/B measurements of a change, e.g. against a ``git worktree`` of
 an older commit. Writes ``results/compare_trees.json`` and ``.md``.
 
     git worktree add /tmp/before <commit>
@@ -28,6 +29,9 @@ from uavspoof_env.gym_vector import UAVSpoofVectorEnv
 n_worlds, steps = int(sys.argv[1]), int(sys.argv[2])
 vec = UAVSpoofVectorEnv(n_worlds=n_worlds, seed=0)
 vec.reset(seed=0)
+w = vec.batch.world
+# the world's state arrays: fields, flags, counters (named X, B, I in older checkouts)
+state = [getattr(w, new) if hasattr(w, new) else getattr(w, old) for new, old in (("fields", "X"), ("flags", "B"), ("counters", "I"))]
 acts = np.random.default_rng(0).uniform(-1.2, 1.2, (16, vec.num_envs, 3)).astype(np.float32)
 h, k = hashlib.sha256(), 0
 for line in sys.stdin:  # one line per round: time a block of steps, report its time and the hash so far
@@ -36,7 +40,9 @@ for line in sys.stdin:  # one line per round: time a block of steps, report its 
         obs, rew, term, trunc, info = vec.step(acts[k % 16])
         k += 1
     dt = (time.perf_counter() - t0) / steps
-    h.update(obs.tobytes()); h.update(rew.tobytes()); h.update(vec.batch.world.X.tobytes())
+    h.update(obs.tobytes()); h.update(rew.tobytes())
+    for arr in state:
+        h.update(arr.tobytes())
     print(json.dumps({"us_per_step": dt * 1e6, "hash": h.hexdigest()}), flush=True)
 """
 
@@ -44,7 +50,12 @@ for line in sys.stdin:  # one line per round: time a block of steps, report its 
 def start(tree: Path, n_worlds: int, steps: int) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(tree.resolve())}
     return subprocess.Popen(
-        [sys.executable, "-c", WORKER, str(n_worlds), str(steps)], cwd=tree, env=env, text=True, stdin=subprocess.PIPE, stdout=subprocess.PIPE
+        [sys.executable, "-c", WORKER, str(n_worlds), str(steps)],
+        cwd=tree,
+        env=env,
+        text=True,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
     )
 
 
@@ -62,7 +73,10 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--steps", type=int, default=200, help="steps per round")
     args = ap.parse_args()
-    rows = ["| worlds | A (µs per step) | B (µs per step) | A / B (median of rounds) | same worlds bit for bit |", "|---|---|---|---|---|"]
+    rows = [
+        "| worlds | A (µs per step) | B (µs per step) | A / B (median of rounds) | same worlds bit for bit |",
+        "|---|---|---|---|---|",
+    ]
     res = {}
     for n in args.worlds:
         procs = {"a": start(args.a, n, args.steps), "b": start(args.b, n, args.steps)}

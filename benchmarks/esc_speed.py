@@ -8,7 +8,7 @@
    configuration's own previous plan; the first solve of each escape is cold and left out).
 3. Fly the episode itself with the default ESC and with the reference (closed loop).
 
-Configurations: the controller before issue 9 (``baselines/esc.py`` at commit 16883fa, read from
+Configurations: the earlier controller (``baselines/esc.py`` at commit 16883fa, read from
 git: Ipopt on Program III.1 at every step, a hard speed bound; it times the solver call only);
 Ipopt on the same program in the current code (``stages = N``, the reference: same options, a
 speed bound that equals ``v_max`` unless the estimate is faster); FATROP on it; and both on ``M``
@@ -44,7 +44,7 @@ from uavspoof_env.core import model
 
 OUT = Path(__file__).parent / "results"
 REFERENCE = "ipopt, every step"
-BEFORE = "before issue 9: ipopt, every step"
+BEFORE = "earlier controller: ipopt, every step"
 BEFORE_COMMIT = "16883fa"
 
 
@@ -188,7 +188,7 @@ def markdown(res: dict) -> str:
         f"({res['scenario']}, horizon N = k_esc + 50 = {res['horizon_N']}), one process, alternating order. Times are whole "
         "`EscapeController.solve` calls; cold: every problem from the coasting guess; warm: the sequence, each solve from "
         "the previous plan (the first of each escape left out). Reference: Ipopt on Program III.1 at every step; "
-        f"'before issue 9' is the controller at commit {BEFORE_COMMIT} (it times its solver call only).",
+        f"'earlier controller' is the controller at commit {BEFORE_COMMIT} (it times its solver call only).",
         "",
         "| solver, stages | cold median / p95 / max (ms) | warm median / p95 / max (ms) | iterations cold / warm "
         "| warm median vs reference | failed / finished by Ipopt | first control vs reference, median / max (m/s^2) "

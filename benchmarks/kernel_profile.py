@@ -28,8 +28,7 @@ def _best(fn, steps: int, repeats: int = 7) -> float:
 
 
 def profile(n_worlds: int) -> dict[str, float]:
-    from uavspoof_env import kernel as K
-    from uavspoof_env import normals
+    from uavspoof_env import kernel, normals
     from uavspoof_env.gym_vector import UAVSpoofVectorEnv
     from uavspoof_env.world import _NO_STATE
 
@@ -41,24 +40,27 @@ def profile(n_worlds: int) -> dict[str, float]:
     w = vec.batch.world
     a = acts[0].reshape(n_worlds, w.N, 3)
     E, N = w.E, w.N
-    out, truncated = np.empty((len(K.OUTCOME_KEYS), E, N)), np.empty(E, dtype=bool)
+    out, truncated = np.empty((len(kernel.OUTCOME_KEYS), E, N)), np.empty(E, dtype=bool)
     obs = np.empty((E, N, w.obs_dim), dtype=np.float32)
-    state = (w.X, w.B, w.I, w.k, w.terminated, w.C, w.W, w.max_steps, w.Q, w.K_gps, w.neighbours)
+    state = (w.fields, w.flags, w.counters, w.k, w.terminated, w.paths, w.mission, w.max_steps, w.params, w.K_gps, w.neighbours)
     st = normals.get_state(np.random.default_rng(1))
     steps = max(5, 20_000 // (n_worlds * N))
     rows = {
         "Gymnasium VectorEnv.step": _best(lambda i: vec.step(acts[i % 8]), steps),
         "World.step": _best(lambda i: w.step(a), steps),
         "kernel: step_worlds, noise drawn inline": _best(
-            lambda i: K.step_worlds(0, E, st, a, w._noise, *state, out, truncated, obs), steps
+            lambda i: kernel.step_worlds(0, E, st, a, w._noise, *state, out, truncated, obs), steps
         ),
         "kernel: step_worlds, noise read from a buffer": _best(
-            lambda i: K.step_worlds(0, E, _NO_STATE, a, w._noise, *state, out, truncated, obs), steps
+            lambda i: kernel.step_worlds(0, E, _NO_STATE, a, w._noise, *state, out, truncated, obs), steps
         ),
         "kernel: write_observations alone": _best(
-            lambda i: K.write_observations(0, E, w.X, w.B, w.I, w.k, w.C, w.W, w.Q, w.neighbours, obs), steps
+            lambda i: kernel.write_observations(
+                0, E, w.fields, w.flags, w.counters, w.k, w.paths, w.mission, w.params, w.neighbours, obs
+            ),
+            steps,
         ),
-        "noise alone, compiled (8 normals per UAV)": _best(lambda i: K.standard_normals(st, w._noise), steps),
+        "noise alone, compiled (8 normals per UAV)": _best(lambda i: kernel.standard_normals(st, w._noise), steps),
         "noise alone, numpy": _best(lambda i: w.rng.standard_normal(out=w._noise), steps),
     }
     return {k: round(v, 2) for k, v in rows.items()}

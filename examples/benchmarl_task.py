@@ -1,6 +1,6 @@
 """BenchMARL: this environment as a BenchMARL task, trained by BenchMARL's own ``Experiment`` runner.
 
-    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (README, "Using it from RL libraries")
+    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (docs/integrations.md#install)
     python examples/benchmarl_task.py --algorithm mappo --frames 2000   # a smoke run, under a minute
     python examples/benchmarl_task.py --algorithm masac --frames 2000 --max-steps 200
     python examples/benchmarl_task.py --algorithm ippo --batched --n-envs 32 --frames 64000   # one batched world
@@ -13,7 +13,7 @@ which BenchMARL logs (the safety cost as ``collection/uav/info/cost``). With ``"
 in the task config the env is instead ``torchrl_batched.UAVSpoofTorchEnv``: the ``num_envs``
 missions BenchMARL asks for are one batched world stepped in one compiled call, which BenchMARL
 treats as vectorised (as it does VMAS); it collects many times faster than ``PettingZooWrapper``
-envs in a ``SerialEnv`` (README, "Using it from RL libraries"). Same observations, actions,
+envs in a ``SerialEnv`` (docs/integrations.md#install). Same observations, actions,
 rewards and state; its infos are the costs and the tracking error.
 
 Use it from Python like any BenchMARL task::

@@ -7,7 +7,7 @@ Both routes share one policy over every UAV (parameter sharing): each UAV of eac
 SB3 sub-environment.
 
 1. ``uavspoof_env.vector.UAVSpoofVecEnv``: the batched world itself, one compiled step for all
-   worlds (about 2x the training throughput of route 2, README "Training throughput").
+   worlds (about 2x the training throughput of route 2, docs/performance.md#training-throughput).
 2. SuperSuit: ``pettingzoo_env_to_vec_env_v1`` then ``concat_vec_envs_v1(..., base_class="stable_baselines3")``.
    **SuperSuit's SB3 wrapper cannot take** ``PPO(..., seed=...)``: SB3 calls ``env.seed(seed)``,
    which SuperSuit's wrapper forwards to its ``ConcatVecEnv``, which has no ``seed`` method

@@ -1,6 +1,6 @@
 """Tianshou: PPO on the centralised id over ``SubprocVectorEnv``, and its ``PettingZooEnv`` wrapper on the AEC env.
 
-    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (README, "Using it from RL libraries")
+    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (docs/integrations.md#install)
     python examples/tianshou_ppo.py --steps 2000
 
 1. ``UAVSpoof-Centralized-v0`` (one agent flies every UAV) in ``SubprocVectorEnv`` workers. A

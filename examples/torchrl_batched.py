@@ -1,6 +1,6 @@
 """TorchRL: a batched TorchRL env over the project's one batched world (``uavspoof_env.world.World``).
 
-    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (README, "Using it from RL libraries")
+    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (docs/integrations.md#install)
     python examples/torchrl_batched.py --worlds 32 --steps 200 [--compare]
 
 ``PettingZooWrapper`` (``torchrl_pettingzoo.py``) steps one mission per env and pays TorchRL's

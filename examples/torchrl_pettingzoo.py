@@ -1,6 +1,6 @@
 """TorchRL: the parallel env through ``PettingZooWrapper``, a ``MultiAgentMLP`` policy, and ``GymEnv`` on the ids.
 
-    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (README, "Using it from RL libraries")
+    pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (docs/integrations.md#install)
     python examples/torchrl_pettingzoo.py --steps 200
 
 The wrapper groups ``uav_0 ... uav_{N-1}`` as one group ``"uav"``: observations are

@@ -107,7 +107,15 @@ def test_scripted_policies_evaluate_without_the_train_extra(tmp_path):
     assert ok.returncode == 0, ok.stderr
     assert (tmp_path / "e" / "results.md").exists()
     learned = run(
-        "evaluate", "--policy", "docs/models/ppo_end_to_end", "--episodes", "1", "--workers", "1", "--out", str(tmp_path / "l")
+        "evaluate",
+        "--policy",
+        "reference/models/ppo_end_to_end",
+        "--episodes",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "l"),
     )
     assert learned.returncode == 2 and 'pip install -e ".[train]"' in learned.stderr
     train = run("train", "--out", str(tmp_path / "t"))

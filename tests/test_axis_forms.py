@@ -6,8 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavspoof_env import kernel as K
-from uavspoof_env import make_scenario
+from uavspoof_env import kernel, make_scenario
 from uavspoof_env.actions import z_to_action
 from uavspoof_env.core import detector, escape, estimator, model
 from uavspoof_env.world import World
@@ -34,7 +33,7 @@ def _matrices(noise):
 
 def _P(a, b, c):
     """4x4 covariances from per-axis entries shaped (2, n)."""
-    return K.covariance_matrices(np.concatenate([a.T, b.T, c.T], axis=-1))
+    return kernel.covariance_matrices(np.concatenate([a.T, b.T, c.T], axis=-1))
 
 
 def _random_axis_P(rng, n):
@@ -161,8 +160,9 @@ def test_axis_covariance_stays_positive_definite(modes, noise):
 def _reference_run(cfg, E, steps, seed, actions):
     """The world's equations in their 4x4 matrix form, one env and one UAV at a time, drawing
     the same noise in the same order. The monitor as documented: the detector sees the
-    estimate that has not fused spoofed GPS (SPEC decision 3); GPS is fused unless the alarm is
-    up or, once the zone is known, while the estimate is within ``r_effect + margin`` of it."""
+    estimate that has not fused spoofed GPS (docs/decisions.md#detector-innovation); GPS is fused
+    unless the alarm is up or, once the zone is known, while the estimate is within ``r_effect +
+    margin`` of it (docs/decisions.md#gps-trust-in-a-known-zone)."""
     from uavspoof_env.core import spoofer
 
     rng = np.random.default_rng(seed)
@@ -231,7 +231,7 @@ def test_world_equals_matrix_form_simulation(case):
     acts = np.random.default_rng(9).uniform(-1.25, 1.25, (steps, E, 3, 3))  # normalised, beyond the box too
     acts[..., 2] = z_to_action(cfg.rho, cfg.z_top)
     w = World(cfg, num_envs=E)
-    assert (w.Q[K.Q_R] != w.Q[K.Q_R + 1]) == ("axes" in case)
+    assert (w.params[kernel.Q_R] != w.params[kernel.Q_R + 1]) == ("axes" in case)
     w.seed(11)
     w.reset()
     got, gated = [], 0

@@ -139,7 +139,7 @@ def test_sb3_vec_env_flies_the_actions_it_checked_not_a_later_write_to_the_buffe
         env.step_async(a)
         a[:] = np.nan  # the caller reuses its buffer before step_wait
         obs, *_ = env.step_wait()
-        assert np.isfinite(obs).all() and np.isfinite(env.batch.world.X).all(), dtype
+        assert np.isfinite(obs).all() and np.isfinite(env.batch.world.fields).all(), dtype
 
 
 def test_unknown_reward_key_names_the_valid_ones():
@@ -151,7 +151,7 @@ def test_unknown_reward_key_names_the_valid_ones():
         make_scenario("paper", reward={"foo": 1.0})
 
 
-# actions: only real numbers, refused when given, naming the agent (issue 11) ------------------------
+# actions: only real numbers, refused when given, naming the agent ---------------------------------
 GARBAGE = [
     (["0.5", "1", "-1"], TypeError),
     (np.array([0.5, 0.0, 0.0], dtype=complex), TypeError),

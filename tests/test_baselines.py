@@ -153,7 +153,7 @@ def test_episode_trace_shapes():
     assert np.all(np.abs(tr["d_hat"]) < 10.0)
 
 
-# --- the real-time ESC (issue 9): blocked horizon, always feasible, FATROP with Ipopt as reference ---
+# --- the real-time ESC: blocked horizon, always feasible, FATROP with Ipopt as reference ---
 
 
 @pytest.mark.parametrize(
@@ -281,7 +281,7 @@ def test_the_program_is_feasible_from_any_estimate(speed):
 @pytest.mark.parametrize("solver", ["fatrop", "ipopt"])
 @pytest.mark.parametrize("speed, turn", [(5.33, 0.0), (6.32, 0.0), (6.32, 2.0), (8.0, 1.0)])
 def test_solves_from_an_estimate_above_v_max(solver, speed, turn):
-    """The estimate can exceed v_max by noise (5.33-6.32 m/s in issue 9's fault case, where the hard
+    """The estimate can exceed v_max by noise (5.33-6.32 m/s in a recorded fault case, where the hard
     bound made Ipopt report Infeasible_Problem_Detected in 32 solves)."""
     esc = EscapeController(M["A"], M["B"], 177, solver=solver)
     x, goal, mask = _canned(esc, 50.0, 127, speed=speed, turn=turn)

@@ -37,7 +37,7 @@ def test_imu_only_gain_is_constant_for_the_double_integrator():
     K1 = estimator.gain(np.eye(4), np.array(False), A, C, D, SW_LIT, SY)
     K2 = estimator.gain(50 * np.eye(4), np.array(False), A, C, D, SW_LIT, SY)
     assert np.allclose(K1, K2)
-    assert np.allclose(K1[2:, 2:], 0.1 / 0.11 * np.eye(2))  # SPEC decision 1
+    assert np.allclose(K1[2:, 2:], 0.1 / 0.11 * np.eye(2))  # docs/decisions.md#gain-and-d
 
 
 def test_steady_state_matches_spec_sanity_values():
@@ -177,7 +177,7 @@ def test_escape_time_full_state_variant():
     P = estimator.steady_state_covariance(A, C, D, SW_LIT, SY)
     k_pos = escape.escape_time(P, np.array([10.0, 10.0]), 0.01, A, C, D, SW_LIT, SY)
     k_full = escape.escape_time(P, np.full(4, 10.0), 0.01, A, C, D, SW_LIT, SY, test="full")
-    assert k_full > k_pos  # a loose velocity tolerance delays the escape time (SPEC decision 4)
+    assert k_full > k_pos  # a loose velocity tolerance delays the escape time (docs/decisions.md#escape-time)
 
 
 def test_consensus_law_formula_and_agreement():

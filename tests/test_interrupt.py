@@ -1,4 +1,4 @@
-"""Interrupted runs (issue 11, item 8) and solver faults (item 9): nothing lost, nothing left running."""
+"""Interrupted runs and solver faults: nothing lost, nothing left running."""
 
 import importlib.util
 import shutil

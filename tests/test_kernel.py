@@ -7,9 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from uavspoof_env import kernel as K
-from uavspoof_env import normals
-from uavspoof_env import make_scenario, uav_spoof_v0
+from uavspoof_env import kernel, make_scenario, normals, uav_spoof_v0
 from uavspoof_env.batch import BatchedWorlds
 from uavspoof_env.core import consensus
 from uavspoof_env.observation import layout
@@ -24,7 +22,7 @@ def test_compiled_noise_draw_is_numpys_stream(seed):
     a, b = np.random.default_rng(seed), np.random.default_rng(seed)
     out = np.empty((250, 1000, 8))
     st = normals.get_state(a)
-    K.standard_normals(st, out)
+    kernel.standard_normals(st, out)
     normals.set_state(a, st)
     ref = b.standard_normal(out.shape)
     np.testing.assert_array_equal(out, ref)
@@ -37,7 +35,7 @@ def test_a_compiled_draw_that_is_not_numpys_stream_is_caught_and_numpy_draws(mon
     from uavspoof_env import world as world_module
 
     assert world_module._compiled_stream_is_numpys.__wrapped__()  # this numpy's stream
-    monkeypatch.setattr(K, "standard_normals", lambda st, out: out.fill(0.0))
+    monkeypatch.setattr(kernel, "standard_normals", lambda st, out: out.fill(0.0))
     with pytest.warns(RuntimeWarning, match="drawing with numpy"):
         assert not world_module._compiled_stream_is_numpys.__wrapped__()
 
@@ -50,7 +48,7 @@ def test_a_generator_other_than_pcg64_falls_back_to_numpys_draw():
         w.reset()
         for _ in range(5):
             w.step(np.zeros((200, 3, 3)))
-        runs.append(w.X.copy())
+        runs.append(w.fields.copy())
     np.testing.assert_array_equal(*runs)
     assert not normals.is_pcg64(w.rng) and not w._compiled_draw(w._noise.size)
 
@@ -94,7 +92,7 @@ def test_threads_with_the_compiled_draw_give_the_serial_world(monkeypatch, small
         rng = np.random.default_rng(1)
         for _ in range(30):
             w.step(rng.uniform(-1, 1, (7, 3, 3)))
-        worlds.append(w.X.copy())
+        worlds.append(w.fields.copy())
         w.close()
     np.testing.assert_array_equal(*worlds)
 
@@ -107,8 +105,7 @@ def test_small_batches_run_on_fewer_threads_than_asked():
 
 
 def test_a_closed_threaded_world_steps_serially_and_the_same(small_chunks):
-    """After close() the world steps on the calling thread, with one generator per world too (the
-    threaded branch used to draw the first chunk and then fail on the stopped pool)."""
+    """After close() the world steps on the calling thread, with one generator per world too."""
     runs = []
     for close in (False, True):
         w = World(make_scenario("paper"), num_envs=8, num_threads=2)
@@ -118,7 +115,7 @@ def test_a_closed_threaded_world_steps_serially_and_the_same(small_chunks):
             if close and t == 3:
                 w.close()
             w.step(np.full((8, 3, 3), 0.3))
-        runs.append(w.X.copy())
+        runs.append(w.fields.copy())
         w.close()
     np.testing.assert_array_equal(*runs)
 
@@ -142,7 +139,7 @@ def test_float32_actions_fly_the_float64_world():
         for _ in range(50):
             a = rng.uniform(-1.3, 1.3, (5, 3, 3)).astype(np.float32)
             out = w.step(a.astype(dtype))
-        runs.append((w.X.copy(), w.observations().copy(), out["reward"]))
+        runs.append((w.fields.copy(), w.observations().copy(), out["reward"]))
     for x, y in zip(*runs):
         np.testing.assert_array_equal(x, y)
 
@@ -166,7 +163,7 @@ def test_actions_of_any_float_layout_fly_the_same_world():
         b.reset(seed=1)
         for a in actions:
             obs = b.step(a)[0]
-        return obs.copy(), b.world.X.copy()
+        return obs.copy(), b.world.fields.copy()
 
     for name, form in forms.items():
         given = [form(a) for a in acts]
@@ -250,12 +247,12 @@ def test_import_compiles_nothing_and_a_new_process_loads_the_kernel_from_the_cac
     code = (
         "import numpy as np\n"
         "import uavspoof_env\n"
-        "from uavspoof_env import kernel as K\n"
-        "assert not K.step_worlds.signatures  # nothing compiled or loaded at import\n"
+        "from uavspoof_env import kernel\n"
+        "assert not kernel.step_worlds.signatures  # nothing compiled or loaded at import\n"
         "from uavspoof_env import uav_spoof_v0\n"
         "env = uav_spoof_v0.parallel_env(); env.reset(seed=0)\n"
         "env.step({a: np.zeros(3) for a in env.agents})\n"
-        "print(sum(K.step_worlds.stats.cache_hits.values()), sum(K.step_worlds.stats.cache_misses.values()))"
+        "print(sum(kernel.step_worlds.stats.cache_hits.values()), sum(kernel.step_worlds.stats.cache_misses.values()))"
     )
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)  # fills the cache if needed
     hits, misses = map(
@@ -265,8 +262,8 @@ def test_import_compiles_nothing_and_a_new_process_loads_the_kernel_from_the_cac
 
 
 def test_every_observation_field_is_where_the_layout_says():
-    """The kernel writes the observation at fixed offsets; check each field of
-    :data:`observation.FIELDS` against the world's state after detections in the zone."""
+    """The kernel writes the observation at the offsets it derives from :data:`observation.FIELDS`;
+    check each field against the world's state after detections in the zone."""
     from uavspoof_env.core import bezier
 
     env = uav_spoof_v0.parallel_env(attacker=(5.0, 5.0), r_effect=40.0, graph="line")

@@ -1,4 +1,4 @@
-"""The episode store of ``reproduce`` and ``evaluate`` (issue 10 item 9, issue 11 item 8): stored
+"""The episode store of ``reproduce`` and ``evaluate``: stored
 episodes are reused only when what determines them is unchanged; torn and damaged files."""
 
 import json
@@ -60,7 +60,7 @@ def test_damage_elsewhere_names_the_file_and_line(tmp_path):
         store.load(path)
 
 
-@pytest.mark.parametrize("folder", ["docs/reproduce", "docs/evaluation"])
+@pytest.mark.parametrize("folder", ["reference/reproduce", "reference/evaluation"])
 def test_committed_results_load_whole_and_keyed(folder, tmp_path):
     """The committed stores are in the keyed format, undamaged, one record per spec."""
     src = (ROOT / folder / "episodes.jsonl").read_bytes()

@@ -1,7 +1,7 @@
-"""Settings and scenario files (issue 11, items 5-7 and 10): every bad setting raises ``ValueError``
-or ``TypeError`` naming the field (and, for a scalar, the value); valid numpy scalars are accepted;
-the bounds keep every observation finite; a vector world refuses sampled missions it would not fly
-as given; TOML ``base`` chains. Then a seeded fuzz over settings, the random generator and TOML
+"""Settings and scenario files: every bad setting raises ``ValueError`` or ``TypeError`` naming
+the field (and, for a scalar, the value); valid numpy scalars are accepted; the bounds keep every
+observation finite; a vector world refuses sampled missions it would not fly as given; TOML
+``base`` chains. Then a seeded fuzz over settings, the random generator and TOML
 files (``benchmarks/fuzz_settings.py`` runs the same harness at scale)."""
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import baselines
-from uavspoof_env import ScenarioConfig, make_scenario, random_scenario, uav_spoof_v0
+from uavspoof_env import ScenarioConfig, kernel, make_scenario, random_scenario, uav_spoof_v0
 from uavspoof_env.config import (
     BOUNDS,
     LENGTH_MAX,
@@ -320,7 +320,7 @@ def test_sampled_mission_fields_are_loaded_per_world():
     for i, m in enumerate(missions):
         assert w.r_effect[i] == m.r_effect and w.rho[i] == m.rho and w.max_steps[i] == m.max_steps
         assert w.attacker[i].tolist() == list(m.attacker) and w.bias[i].tolist() == list(m.bias)
-        assert w.W[i, 3] == m.r_effect + m.known_zone_margin  # K.R_DENY: the monitor's known-zone radius
+        assert w.mission[i, kernel.R_DENY] == m.r_effect + m.known_zone_margin  # the monitor's known-zone radius
     assert venv.missions == missions
 
 

@@ -301,10 +301,10 @@ def test_vector_envs_refuse_garbage_actions_clearly(case):
         env = make()
         env.reset()
         shape = env.action_space.shape if form != "sb3" else (env.num_envs, 3)
-        k, X = env.batch.world.k.copy(), env.batch.world.X.copy()
+        k, fields = env.batch.world.k.copy(), env.batch.world.fields.copy()
         with pytest.raises(error, match=r"(actions|uav_\d \(world \d).*(expected .*real numbers|beyond the float64 range)"):
             env.step(make_bad(shape))
         np.testing.assert_array_equal(env.batch.world.k, k)
-        np.testing.assert_array_equal(env.batch.world.X, X)
+        np.testing.assert_array_equal(env.batch.world.fields, fields)
         env.step(np.zeros(shape))
         assert np.all(env.batch.world.k == k + 1), form

@@ -9,6 +9,9 @@
 - Vector envs with parameter sharing over one batched world (imported on demand):
   ``uavspoof_env.gym_vector.UAVSpoofVectorEnv`` (Gymnasium) and
   ``uavspoof_env.vector.UAVSpoofVecEnv`` (Stable-Baselines3).
+- Policies and ``uavspoof`` sub-commands by name (:mod:`uavspoof_env.registry`): the packages
+  built on the environment register theirs as entry points (``others="pd_detect"`` of the
+  single-agent id is one); the environment imports none of them.
 - ``gymnasium.make_vec(id, num_envs=n)`` on either id returns its native vector env (``n``
   worlds, one sub-environment each: ``gym_vector.CentralizedVectorEnv`` or
   ``SingleAgentVectorEnv``); ``vectorization_mode="sync"`` or ``"async"`` gives Gymnasium's.
@@ -59,7 +62,11 @@ _SUBMODULES = (
     "gym_vector",
     "kernel",
     "observation",
+    "policy",
+    "registry",
     "render",
+    "stages",
+    "task",
     "vector",
     "world",
 )

@@ -69,14 +69,17 @@ def as_array(value: Any, agents: str | Sequence[str], dim: int, shape: tuple[int
     flattening is agent ``agents[r % N]`` of world ``r // N``; so ``shape=(N * dim,)`` is the
     centralised action and ``shape=(n_worlds * N, dim)`` the vector envs' sub-environments.
     """
-    one = isinstance(agents, str)
-    names: Sequence[str] = (agents,) if one else agents
+    names: Sequence[str]
+    if isinstance(agents, str):
+        one, names, label = True, (agents,), agents
+    else:
+        one, names, label = False, agents, "actions"
     if shape is None:
         shape = (dim,) if one else (len(names), dim)
     if type(value) is np.ndarray and value.dtype.char in "efd" and value.shape == shape:
         a = value if kernel_ready(value) else value.astype(np.float64)  # fast path: what policies and SB3 give
     else:
-        a = _real(value, shape, names, dim, agents if one else "actions")
+        a = _real(value, shape, names, dim, label)
     if not np.isfinite(a).all():
         _non_finite(a, names, dim)
     return a

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from uavspoof_env import actions as act
-from uavspoof_env import kernel as K
+from uavspoof_env import kernel
 from uavspoof_env.config import ScenarioConfig, check_n_worlds, make_scenario
 from uavspoof_env.world import World
 
@@ -123,7 +123,7 @@ class BatchedWorlds:
                     value[restart] = 0
             else:  # all of them (one world, or a common step limit): no step to throw away
                 zeros = np.zeros((self.n_worlds, self.n_agents))
-                out = {key: zeros.copy() for key in K.OUTCOME_KEYS}
+                out = {key: zeros.copy() for key in kernel.OUTCOME_KEYS}
                 out["terminated"], out["truncated"] = np.zeros((2, self.n_worlds), dtype=bool)
             self.reset_worlds(restart)
             out["autoreset"] = np.zeros(self.n_worlds, dtype=bool)

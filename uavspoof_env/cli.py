@@ -2,7 +2,10 @@
 
 - ``uavspoof escape-time``: the escape time of a sensor set-up (Definition 1), on its own.
 - ``uavspoof reproduce``: the paper's simulation section with the bi-level baseline (main job).
-- ``uavspoof train`` / ``uavspoof evaluate``: learned policies (``agents``).
+- ``uavspoof train`` / ``uavspoof evaluate``: learned policies.
+
+Only ``escape-time`` is defined here; the others are registered by the packages that own them
+(entry point group ``uavspoof_env.commands``, :mod:`uavspoof_env.cli_commands`).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import shlex
 import signal
 import sys
 import threading
+from typing import Any
 
 import numpy as np
 
@@ -25,7 +29,7 @@ def escape_time_report(
     from uavspoof_env.config import make_scenario
     from uavspoof_env.core import escape, estimator, model
 
-    overrides = {}
+    overrides: dict[str, Any] = {}
     if alpha is not None:
         overrides["alpha"] = alpha
     if test is not None:
@@ -89,7 +93,14 @@ TRAIN_EXTRA = ("stable_baselines3", "torch", "supersuit", "tensorboard", "rich")
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="uavspoof", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from uavspoof_env import cli_commands
+
+    parser = argparse.ArgumentParser(
+        prog="uavspoof",
+        description=__doc__,
+        epilog=cli_commands.epilog() or None,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = parser.add_subparsers(dest="command", required=True)
     _show_defaults(sub)
 
@@ -101,9 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=_escape_time)
 
-    from uavspoof_env import cli_commands
-
-    cli_commands.add_commands(sub)
+    cli_commands.add_commands(sub, taken=("escape-time",))
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
     try:

@@ -1,11 +1,11 @@
 """PettingZoo parallel environment over a one-env :class:`~uavspoof_env.world.World`.
 
-The class docstring is the env card; the README copies it.
+The class docstring is the env card; docs/environment.md expands it.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
@@ -13,10 +13,13 @@ from gymnasium.utils import EzPickle
 from pettingzoo import ParallelEnv
 
 from uavspoof_env import actions as act
-from uavspoof_env import kernel as K
+from uavspoof_env import kernel
 from uavspoof_env.batch import scenario_config
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.world import World
+
+if TYPE_CHECKING:
+    from uavspoof_env.render import Renderer  # matplotlib: imported when rendering starts
 
 
 class _AgentDict(dict):
@@ -37,7 +40,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
     **Agents** ``uav_0 ... uav_{N-1}``.
 
     **Observation** ``Box(-inf, inf, (obs_dim,), float32)``, raw SI units, what the UAV has on
-    board (never the true state): see ``uavspoof_env.observation.FIELDS`` and the README table.
+    board (never the true state): see ``uavspoof_env.observation.FIELDS`` and the table in docs/environment.md.
 
     **Action** ``Box(-1, 1, (3,))``: normalised acceleration (mapped to the disk ``||u|| <= 2``)
     and the coordination input ``z_i >= 0``; ``(2,)`` with ``coordination="env"``, where the env
@@ -60,7 +63,12 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
     **Version history** v0: initial release.
     """
 
-    metadata = {"name": "uav_spoof_v0", "render_modes": ["human", "rgb_array"], "render_fps": 10, "is_parallelizable": True}
+    metadata: dict[str, Any] = {
+        "name": "uav_spoof_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
 
     def __init__(self, scenario: str | ScenarioConfig = "paper", render_mode: str | None = None, **overrides: Any):
         EzPickle.__init__(self, scenario=scenario, render_mode=render_mode, **overrides)
@@ -77,7 +85,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         self._act_space = spaces.Box(-1.0, 1.0, (self._dim,), np.float32)
         self.observation_spaces = _AgentDict((a, self._obs_space) for a in self.possible_agents)
         self.action_spaces = _AgentDict((a, self._act_space) for a in self.possible_agents)
-        self._renderer = None
+        self._renderer: Renderer | None = None
         self._seeded = False
 
     def observation_space(self, agent: str) -> spaces.Box:
@@ -123,15 +131,16 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
 
     def _infos(self, out: dict) -> dict[str, dict]:
         w = self.world
-        X = w.X[0, :, : K.D + 2].copy()  # (N, 18): one copy; each agent's arrays are views of its row
-        x, x_hat, x_gps = list(X[:, K.R : K.R + 4]), list(X[:, K.RH : K.RH + 4]), list(X[:, K.RG : K.RG + 4])
+        f = w.fields[0, :, : kernel.BIAS + 2].copy()  # (N, 18): one copy; each agent's arrays are views of its row
+        x, x_hat = list(f[:, kernel.POS : kernel.POS + 4]), list(f[:, kernel.POS_HAT : kernel.POS_HAT + 4])
+        x_gps = list(f[:, kernel.POS_GPS : kernel.POS_GPS + 4])
         d, u, P = (
-            list(X[:, K.D : K.D + 2]),
-            list(X[:, K.U : K.U + 2]),
-            list(K.covariance_matrices(w.X[0, :, K.PA : K.PC + 2])),
+            list(f[:, kernel.BIAS : kernel.BIAS + 2]),
+            list(f[:, kernel.ACCEL : kernel.ACCEL + 2]),
+            list(kernel.covariance_matrices(w.fields[0, :, kernel.P_RR : kernel.P_VV + 2])),
         )
-        scalars = w.X[0, :, K.S : K.CUSUM + 1].tolist()  # s, z, S per agent
-        flags, counters = w.B[0].tolist(), w.I[0].tolist()
+        scalars = w.fields[0, :, kernel.COORD_S : kernel.CUSUM + 1].tolist()  # s, z, S per agent
+        flags, counters = w.flags[0].tolist(), w.counters[0].tolist()
         zero = [0.0] * self.num_agents
         cost, cz, ce = ((out[key][0].tolist() if out else zero) for key in ("cost", "cost_zone", "cost_estimation"))
         infos = {}
@@ -143,17 +152,17 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
                 "x_hat_gps": x_gps[i],
                 "P": P[i],
                 "S": S_i,
-                "alarm": b[K.ALARM],
-                "gps_trusted": b[K.TRUSTED],
-                "in_zone": b[K.IN_ZONE],
+                "alarm": b[kernel.ALARM],
+                "gps_trusted": b[kernel.GPS_TRUSTED],
+                "in_zone": b[kernel.IN_ZONE],
                 "d": d[i],
-                "k_a": c[K.K_A],
-                "k_esc": c[K.K_ESC],
+                "k_a": c[kernel.DETECTION_STEP],
+                "k_esc": c[kernel.ESCAPE_STEPS],
                 "s": s_i,
                 "z": z_i,
                 "u": u[i],
-                "arrived": b[K.ARRIVED],
-                "arrival_step": c[K.ARRIVAL],
+                "arrived": b[kernel.ARRIVED],
+                "arrival_step": c[kernel.ARRIVAL_STEP],
                 "cost": cost[i],
                 "cost_zone": cz[i],
                 "cost_estimation": ce[i],

@@ -6,7 +6,8 @@
   infos.
 - ``UAVSpoof-SingleAgent-v0`` (:class:`SingleAgentEnv`): one UAV learns (``learner``, default the
   one the ``paper`` spoofer attacks, ``uav_1``), the others are flown by ``others`` (a policy name
-  from :mod:`baselines`, or any object with ``reset(seed)`` and ``act(observations)``).
+  registered with :mod:`uavspoof_env.registry`, the installed project's ``bilevel``, ``pd_only``
+  and ``pd_detect`` among them, or any object with ``reset(seed)`` and ``act(observations)``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from uavspoof_env import actions as act
+from uavspoof_env import registry
 from uavspoof_env.env import UAVSpoofParallelEnv
 
 
@@ -79,15 +81,14 @@ class SingleAgentEnv(_View):
         if learner not in self.agents:
             raise ValueError(f"learner: must be one of {self.agents}, got {learner!r}")
         self.learner = learner
-        if isinstance(others, str):
-            import baselines  # the scripted policies live in their own package
-
-            others = baselines.make_policy(others, self.par)
+        if isinstance(others, str):  # by name: a policy package registered it (uavspoof_env.registry)
+            others = registry.policy_factory(others, "others")(self.par)
         if not (hasattr(others, "act") and hasattr(others, "reset")):
             raise ValueError(f"others: expected a policy name or an object with act() and reset(), got {others!r}")
         self.others = others
         self.observation_space = self.par.observation_space(learner)
         self.action_space = self.par.action_space(learner)
+        self._dim = self.par.action_space(learner).shape[0]
         self._obs: dict = {}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -100,7 +101,7 @@ class SingleAgentEnv(_View):
         if not self.par.agents:  # before the others' policy sees an empty observation dict
             raise RuntimeError("step(): no episode running (not reset yet, or finished); call reset() first")
         # checked before the others' policy acts: a refused action must not advance its state
-        action = act.as_array(action, self.learner, self.action_space.shape[0])
+        action = act.as_array(action, self.learner, self._dim)
         acts = self.others.act(self._obs)
         acts[self.learner] = action
         self._obs, rew, term, trunc, infos = self.par.step(acts)

@@ -43,6 +43,7 @@ except ImportError:  # pragma: no cover - gymnasium 1.0, whose wrappers assume n
 
 
 from uavspoof_env import actions as act
+from uavspoof_env import registry
 from uavspoof_env.batch import BatchedWorlds, scenario_config
 from uavspoof_env.config import ScenarioConfig
 
@@ -175,11 +176,10 @@ class CentralizedVectorEnv(UAVSpoofVectorEnv):
 
 class SingleAgentVectorEnv(UAVSpoofVectorEnv):
     """``num_envs`` worlds, each one sub-environment: the UAV ``learner``, the others flown by the
-    scripted policy ``others`` (``"pd_detect"`` or ``"pd_only"``, stateless, so one call flies every
-    world), as :class:`~uavspoof_env.gym_envs.SingleAgentEnv`. For ``others="bilevel"`` or a policy
-    object use ``vectorization_mode="sync"``. Other arguments as :class:`UAVSpoofVectorEnv`."""
-
-    BATCHED_POLICIES = ("pd_detect", "pd_only")
+    policy registered as ``others`` (:mod:`uavspoof_env.registry`) whose class is ``stateless``
+    (:class:`uavspoof_env.policy.Policy`), so one call flies every world: ``"pd_detect"`` or
+    ``"pd_only"``; as :class:`~uavspoof_env.gym_envs.SingleAgentEnv`. For ``others="bilevel"`` or
+    a policy object use ``vectorization_mode="sync"``. Other arguments as :class:`UAVSpoofVectorEnv`."""
 
     def __init__(
         self,
@@ -195,23 +195,24 @@ class SingleAgentVectorEnv(UAVSpoofVectorEnv):
     ):
         if not isinstance(others, str):
             raise TypeError(
-                f"others: the native vector env takes a policy name {list(self.BATCHED_POLICIES)}, got {others!r}; "
+                f"others: the native vector env takes the name of a stateless policy (pd_detect, pd_only), got {others!r}; "
                 'for a policy object use gymnasium.make_vec(..., vectorization_mode="sync")'
-            )
-        if others not in self.BATCHED_POLICIES:
-            raise ValueError(
-                f"others: the native vector env flies the others with one of {list(self.BATCHED_POLICIES)}, got {others!r}; "
-                'for other policies use gymnasium.make_vec(..., vectorization_mode="sync")'
             )
         config = scenario_config(scenario, overrides)
         agents = [f"uav_{i}" for i in range(config.num_agents)]
         if learner not in agents:
             raise ValueError(f"learner: must be one of {agents}, got {learner!r}")
+        # built before the worlds: a policy that keeps state per world is refused first
+        policy = registry.policy_factory(others, "others")(SimpleNamespace(config=config, possible_agents=agents))
+        if not getattr(policy, "stateless", False):
+            raise ValueError(
+                f"others: the native vector env flies the others of every world with one call, so it needs a "
+                f"stateless policy (pd_detect, pd_only), got {others!r}, which keeps state per world; "
+                'for it use gymnasium.make_vec(..., vectorization_mode="sync")'
+            )
         self.learner, self._li = learner, agents.index(learner)
         super().__init__(num_envs, config, None, seed, num_threads, autoreset_mode, render_mode)
-        import baselines  # the scripted policies live in their own package
-
-        self.others = baselines.make_policy(others, SimpleNamespace(config=config, possible_agents=agents))
+        self.others = policy
         self._obs: np.ndarray | None = None  # every UAV's observations, what the others fly on
 
     def _layout(self):
@@ -225,6 +226,7 @@ class SingleAgentVectorEnv(UAVSpoofVectorEnv):
         b = self.batch
         b.check_started()
         a = act.as_array(actions, [self.learner], b.action_dim, self.action_space.shape)  # row e: world e
+        assert self._obs is not None  # set by reset(), which check_started() asks for
         # rounded to float32 as the single env's Policy.act gives them, so both fly the same episodes
         full = self.others.act_array(self._obs.astype(float)).astype(np.float32).astype(float)
         full = full.reshape(b.n_worlds, b.n_agents, b.action_dim)

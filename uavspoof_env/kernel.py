@@ -1,21 +1,28 @@
 """The compiled world step: one pass over worlds and UAVs, in numba.
 
 :func:`step_worlds` is the whole step of :class:`uavspoof_env.world.World` for the worlds
-``[e0, e1)``: action mapping, velocity governor, plant, spoofer, sensors, the on-board monitor
-(detector, both estimators, covariance, escape time), coordination state, reward, costs, episode
-flags and the observations. It is written as calls to the paper's per-axis closed forms in
-:mod:`uavspoof_env.core` (``register_jitable`` functions, compiled into this kernel), one line a
-stage, so the equations exist once.
+``[e0, e1)``, a pipeline of named stages on each UAV: action mapping and coordination input,
+plant (velocity governor, Eq. (1a)), spoofer, sensors, the on-board monitor (detector, GPS-trust
+gate, both estimators and the covariance, escape time), coordination state and virtual target,
+the task (arrival, costs, reward, episode flags), then the observations. The stages are
+``register_jitable`` functions of scalars: the paper's per-axis closed forms in
+:mod:`uavspoof_env.core` composed in :mod:`uavspoof_env.stages`, the task in
+:mod:`uavspoof_env.task`, the observation's derived values in :mod:`uavspoof_env.observation`;
+numba compiles them into this kernel, so the equations exist once.
 
-Memory layout (agent-major, so one UAV's fields share cache lines): ``X (E, N, NX)`` float64
-holds the vectors and scalars of each UAV at the offsets below, ``B (E, N, NB)`` its flags, ``I (E,
-N, NI)`` its step counters; ``C (E, N, NC)`` its path (power-basis coefficients, goal) and ``W (E,
-NW)`` each world's spoofer and rates; ``Q`` the shared parameters.
+State layout (agent-major, so one UAV's values share cache lines), with the offsets below:
+
+- ``fields (E, N, N_FIELDS)`` float64: each UAV's vectors (pairs are ``(x, y)``) and scalars;
+- ``flags (E, N, N_FLAGS)`` bool, ``counters (E, N, N_COUNTERS)`` int64 (step numbers, -1 unset);
+- ``paths (E, N, N_PATH)``: each UAV's path (power-basis coefficients of ``g_i`` per axis, goal);
+- ``mission (E, N_MISSION)``: each world's spoofer, rates and reward scale;
+- ``params (N_PARAMS,)``: the parameters all worlds share.
 
 Nothing here runs at import: numba compiles on the first step of a process, or loads the compiled
 code from its on-disk cache (``cache=True``). numba's cache checks only the timestamp of the file
-that holds the cached function, not of the ``core`` files compiled into it, so the cache key below
-includes a hash of those sources.
+that holds the cached function, not of the modules compiled into it (nor the module-level ints it
+froze, such as the observation offsets from :data:`uavspoof_env.observation.FIELDS`), so the cache
+key below includes a hash of those sources.
 """
 
 from __future__ import annotations
@@ -26,80 +33,117 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from uavspoof_env import actions, normals
+from uavspoof_env import actions, normals, observation, stages, task
 from uavspoof_env.core import bezier, consensus, detector, escape, estimator, model, spoofer
 
-# X: per-UAV float64 fields (pairs are (x, y))
-R, V, RH, VH, RG, VG, U, G, D, DH, PA, PB, PC = range(0, 26, 2)
-S, Z, CUSUM, INSIDE, DIS = range(26, 31)
-NX = 31
-# B: per-UAV flags
-ALARM, TRUSTED, IN_ZONE, KNOWN, ARRIVED = range(5)
-NB = 5
-# I: per-UAV step counters
-K_A, K_ESC, ARRIVAL = range(3)
-NI = 3
-# C: per-UAV path: power-basis coefficients of g_i, x then y (c_0..c_3), then the goal g_i(1)
+# fields: per-UAV float64 values; pairs are (x, y). POS/VEL the true state, *_HAT the on-board
+# estimate, *_GPS the always-GPS Est. 1, ACCEL the applied acceleration u, TARGET g_i(s_i), BIAS the
+# spoofer's d_k, BIAS_HAT the attack estimate d_hat_k, P_RR/P_RV/P_VV the per-axis entries a, b, c of
+# P_k; COORD_S/COORD_Z the coordination state s_i and input z_i, CUSUM the detector's S_k (these
+# three in this order), STEPS_INSIDE the steps in the zone, DISAGREEMENT sum_j (s_i - s_j)
+(POS, VEL, POS_HAT, VEL_HAT, POS_GPS, VEL_GPS, ACCEL, TARGET, BIAS, BIAS_HAT,
+ P_RR, P_RV, P_VV) = range(0, 26, 2)  # fmt: skip
+COORD_S, COORD_Z, CUSUM, STEPS_INSIDE, DISAGREEMENT = range(26, 31)
+N_FIELDS = 31
+# flags: per-UAV booleans
+ALARM, GPS_TRUSTED, IN_ZONE, ATTACKER_KNOWN, ARRIVED = range(5)
+N_FLAGS = 5
+# counters: per-UAV step numbers: k^a of the latest detection, its escape time k^esc (steps), arrival
+DETECTION_STEP, ESCAPE_STEPS, ARRIVAL_STEP = range(3)
+N_COUNTERS = 3
+# paths: per-UAV power-basis coefficients of g_i, x then y (c_0..c_3), then the goal g_i(1)
 COEF_X, COEF_Y, GOAL = 0, 4, 8
-NC = 10
-# W: per-world mission data
-XA, R_EFF, R_DENY, BIAS, RAMP, RHO, W_PROGRESS = 0, 2, 3, 4, 6, 7, 8
-NW = 9
-# Q: shared parameters; pairs are per axis (x, y)
+N_PATH = 10
+# mission: per-world attacker x^a, effective and GPS-deny radii, the full bias d, the bias ramp
+# (steps), rho and the progress weight w_p / rho
+ATTACKER, R_EFFECT, R_DENY, FULL_BIAS, RAMP_STEPS, RHO, W_PROGRESS = 0, 2, 3, 4, 6, 7, 8
+N_MISSION = 9
+# params: shared by all worlds; pairs are per axis (x, y)
 (DT, V_MAX, U_MAX, THRESHOLD, DELTA, ESC_THRESHOLD, ESC_FULL, DENY_KNOWN, ARRIVAL_R2, W_TRACK, W_COORD, W_EFFORT,
  W_ARRIVAL, Z_TOP, K_E, K_S, ENV_COORD, ESC_MAX) = range(18)  # fmt: skip
 Q_R, Q_V, SIGMA_G, SIGMA_I, KAPPA, Q_C = range(18, 30, 2)
 ZETA = 30  # 4 entries (position test: the first 2)
 NOISE_SCALE = 34  # 8 entries: w (4), v^G (2), v^I (2)
-NQ = 42
+N_PARAMS = 42
 # out: per-UAV step outcome
 REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
 CHUNK_UAVS = 256  # UAVs per chunk of worlds in step_worlds
 
 
+# what write_observations writes: observation field -> (its size, the neighbour-slot fields before it)
+_OBS_WRITTEN = {
+    "x_hat": (4, 0), "x_hat_gps": (4, 0), "target": (2, 0), "target_velocity": (2, 0), "goal": (2, 0), "s": (1, 0),
+    "z_prev": (1, 0), "disagreement": (1, 0), "neighbour_s": ("M", 0), "neighbour_mask": ("M", 1), "d_hat": (2, 2),
+    "S": (1, 2), "alarm": (1, 2), "P": (10, 2), "time_since_detection": (1, 2), "escape_time": (1, 2),
+    "attacker_known": (1, 2), "attacker": (2, 2), "r_effect": (1, 2), "time": (1, 2),
+}  # fmt: skip
+
+
+def _obs_offsets() -> dict[str, int]:
+    """Start of each observation field with no neighbour slots (the writer adds ``M`` per
+    neighbour-slot field before it), from :data:`uavspoof_env.observation.FIELDS`, checked against
+    what :func:`write_observations` writes."""
+    declared = {name: (size, observation.field_offset(name)[1]) for name, size, _ in observation.FIELDS}
+    if declared != _OBS_WRITTEN:
+        raise ImportError(
+            "uavspoof_env.observation.FIELDS differs from what kernel.write_observations writes (field: (size, "
+            f"neighbour-slot fields before it)): FIELDS {declared}, the writer {_OBS_WRITTEN}; update write_observations"
+        )
+    return {name: observation.field_offset(name)[0] for name in declared}
+
+
+_OBS = _obs_offsets()
+OBS_X_HAT, OBS_X_HAT_GPS, OBS_TARGET = _OBS["x_hat"], _OBS["x_hat_gps"], _OBS["target"]
+OBS_TARGET_VELOCITY, OBS_GOAL, OBS_S = _OBS["target_velocity"], _OBS["goal"], _OBS["s"]
+OBS_Z_PREV, OBS_DISAGREEMENT = _OBS["z_prev"], _OBS["disagreement"]
+OBS_NEIGHBOUR_S, OBS_NEIGHBOUR_MASK = _OBS["neighbour_s"], _OBS["neighbour_mask"]  # + 0 and + M
+# after the neighbour slots (+ 2 M)
+OBS_D_HAT, OBS_CUSUM, OBS_ALARM, OBS_P = _OBS["d_hat"], _OBS["S"], _OBS["alarm"], _OBS["P"]
+OBS_SINCE_DETECTION, OBS_ESCAPE_TIME, OBS_KNOWN = _OBS["time_since_detection"], _OBS["escape_time"], _OBS["attacker_known"]
+OBS_ATTACKER, OBS_R_EFFECT, OBS_TIME = _OBS["attacker"], _OBS["r_effect"], _OBS["time"]
+
+
 def _source_hash() -> str:
-    files = [Path(m.__file__) for m in (actions, normals, bezier, consensus, detector, escape, estimator, model, spoofer)]
-    return hashlib.sha1(b"".join(f.read_bytes() for f in files)).hexdigest()[:10]
+    modules = (actions, normals, observation, stages, task, bezier, consensus, detector, escape, estimator, model, spoofer)
+    return hashlib.sha1(b"".join(Path(str(m.__file__)).read_bytes() for m in modules)).hexdigest()[:10]
 
 
 _HASH = _source_hash()
 
 
 def _compiled(fn):
-    """``numba.njit`` with the on-disk cache keyed by this module and the core sources; no GIL,
-    so threads can step disjoint worlds at once."""
+    """``numba.njit`` with the on-disk cache keyed by this module and the sources compiled into it;
+    no GIL, so threads can step disjoint worlds at once."""
     fn.__qualname__ = f"{fn.__qualname__}_{_HASH}"
     return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 
 @_compiled
-def _step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated):
+def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, max_steps, params, K_gps,
+                 neighbours, out, truncated):  # fmt: skip
     """One step of the worlds ``[e0, e1)`` (see the module docstring for the arrays). Each UAV's
-    state is read into local variables named after the paper's symbols, advanced, and written back.
+    state is read from the arrays into local values named after the paper's symbols, passed
+    through the stages, and written back.
 
-    One function body on purpose: numba reference-counts every array passed to a call, even an
-    inlined one (atomic counts on 13 arrays per world, and on ``C`` per path evaluation); moving
-    the world body here from an inlined function made the kernel 21-27 % faster, bit for bit the
-    same. The shared parameters are read once, into locals.
+    One function body, with every array access in it, on purpose: numba reference-counts every
+    array passed to a call, even an inlined one (atomic counts on each array, per world and per
+    UAV), so the stages take and return scalars. The shared parameters are read once, into locals.
 
     Noise: with a PCG64 state ``st`` (:mod:`uavspoof_env.normals`) each UAV draws its 8 normals
     in order, the stream of ``standard_normal((E, N, 8))``, and ``st`` is advanced in place; with
-    ``st`` empty they are read from ``noise`` (drawn beforehand). Drawing inline saves the pass and
-    the buffer (7-10 % of the step); drawing one UAV ahead, to overlap the arithmetic, measured the
-    same, since the kernel is bound by instruction throughput, not latency."""
-    N = X.shape[1]
-    dt, v_max, u_max, delta, threshold = Q[DT], Q[V_MAX], Q[U_MAX], Q[DELTA], Q[THRESHOLD]
-    q_r_x, q_r_y, q_v_x, q_v_y = Q[Q_R], Q[Q_R + 1], Q[Q_V], Q[Q_V + 1]
-    sigma_G_x, sigma_G_y, sigma_I_x, sigma_I_y = Q[SIGMA_G], Q[SIGMA_G + 1], Q[SIGMA_I], Q[SIGMA_I + 1]
-    kappa_x, kappa_y = Q[KAPPA], Q[KAPPA + 1]
-    env_coord, deny_known = Q[ENV_COORD] > 0, Q[DENY_KNOWN] > 0
-    # standard deviations of the noise: w (r^x, r^y, v^x, v^y), v^G (x, y), v^I (x, y)
-    sd_wr_x, sd_wr_y, sd_wv_x, sd_wv_y = Q[NOISE_SCALE], Q[NOISE_SCALE + 1], Q[NOISE_SCALE + 2], Q[NOISE_SCALE + 3]
-    sd_G_x, sd_G_y, sd_I_x, sd_I_y = Q[NOISE_SCALE + 4], Q[NOISE_SCALE + 5], Q[NOISE_SCALE + 6], Q[NOISE_SCALE + 7]
-    k_e, k_s, z_top, arrival_r2 = Q[K_E], Q[K_S], Q[Z_TOP], Q[ARRIVAL_R2]
-    w_track, w_coord, w_effort = Q[W_TRACK], Q[W_COORD], Q[W_EFFORT]
-    zeta_x, zeta_y = Q[ZETA], Q[ZETA + 1]
+    ``st`` empty they are read from ``noise`` (drawn beforehand). Drawing inline saves a pass over
+    memory and the buffer (drawing one UAV ahead, to overlap the arithmetic, does not pay)."""
+    N = fields.shape[1]
+    dt, v_max, u_max, delta, threshold = params[DT], params[V_MAX], params[U_MAX], params[DELTA], params[THRESHOLD]
+    q_r, q_v = (params[Q_R], params[Q_R + 1]), (params[Q_V], params[Q_V + 1])
+    sigma_G, sigma_I = (params[SIGMA_G], params[SIGMA_G + 1]), (params[SIGMA_I], params[SIGMA_I + 1])
+    kappa, zeta = (params[KAPPA], params[KAPPA + 1]), (params[ZETA], params[ZETA + 1])
+    sd = (params[NOISE_SCALE], params[NOISE_SCALE + 1], params[NOISE_SCALE + 2], params[NOISE_SCALE + 3],
+          params[NOISE_SCALE + 4], params[NOISE_SCALE + 5], params[NOISE_SCALE + 6], params[NOISE_SCALE + 7])  # fmt: skip
+    env_coord, deny_known = params[ENV_COORD] > 0, params[DENY_KNOWN] > 0
+    k_e, k_s, z_top, arrival_r2 = params[K_E], params[K_S], params[Z_TOP], params[ARRIVAL_R2]
+    w_track, w_coord, w_effort, w_arrival = params[W_TRACK], params[W_COORD], params[W_EFFORT], params[W_ARRIVAL]
     draw = st.size > 0
     hi, lo, inc_hi, inc_lo = np.uint64(0), np.uint64(0), np.uint64(0), np.uint64(0)
     if draw:
@@ -107,26 +151,27 @@ def _step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, 
     for e in range(e0, e1):
         k[e] += 1
         kk = k[e]
-        g_idx = min(kk - 1, K_gps.shape[0] - 1)  # Est. 1 gains by steps since reset (last: the fixed point)
-        kg_r_x, kg_r_y, kg_v_x, kg_v_y = K_gps[g_idx, 0], K_gps[g_idx, 1], K_gps[g_idx, 2], K_gps[g_idx, 3]
-        xa_x, xa_y, r_eff, r_deny = W[e, XA], W[e, XA + 1], W[e, R_EFF], W[e, R_DENY]
-        any_new = False
+        row = min(kk - 1, K_gps.shape[0] - 1)  # Est. 1's gain by steps since reset (the last: its fixed point)
+        K_k = (K_gps[row, 0], K_gps[row, 1], K_gps[row, 2], K_gps[row, 3])
+        zone = (mission[e, ATTACKER], mission[e, ATTACKER + 1], mission[e, R_EFFECT])
+        deny_zone = (zone[0], zone[1], mission[e, R_DENY])
+        full_bias, ramp_steps = (mission[e, FULL_BIAS], mission[e, FULL_BIAS + 1]), mission[e, RAMP_STEPS]
+        rho, w_progress = mission[e, RHO], mission[e, W_PROGRESS]
+        any_arrival = False
         for i in range(N):
-            r_x, r_y, v_x, v_y = X[e, i, R], X[e, i, R + 1], X[e, i, V], X[e, i, V + 1]
-            rh_x, rh_y, vh_x, vh_y = X[e, i, RH], X[e, i, RH + 1], X[e, i, VH], X[e, i, VH + 1]
-            # action mapping (uavspoof_env.actions) and the coordination input
-            u_x, u_y = actions.u_from_action(a[e, i, 0], u_max), actions.u_from_action(a[e, i, 1], u_max)
-            if env_coord:  # Eq. (5) on what the UAV has on board (disagreement of the last step)
-                g_x, g_y = X[e, i, G], X[e, i, G + 1]
-                err = np.sqrt((g_x - rh_x) ** 2 + (g_y - rh_y) ** 2)
-                attacked = consensus.attacked_indicator(B[e, i, ALARM], B[e, i, KNOWN], g_x, g_y, xa_x, xa_y, r_eff)
-                z = consensus.coordination_input(err, X[e, i, DIS], attacked, W[e, RHO], k_e, k_s)
+            x = (fields[e, i, POS], fields[e, i, POS + 1], fields[e, i, VEL], fields[e, i, VEL + 1])
+            x_hat = (fields[e, i, POS_HAT], fields[e, i, POS_HAT + 1], fields[e, i, VEL_HAT], fields[e, i, VEL_HAT + 1])
+            alarm_prev, known = flags[e, i, ALARM], flags[e, i, ATTACKER_KNOWN]
+            # actions: the commanded acceleration, and z from the policy or from Eq. (5) on board
+            u = (actions.u_from_action(a[e, i, 0], u_max), actions.u_from_action(a[e, i, 1], u_max))
+            if env_coord:
+                target_prev = (fields[e, i, TARGET], fields[e, i, TARGET + 1])
+                dis_prev = fields[e, i, DISAGREEMENT]
+                z = stages.coordination_input(target_prev, x_hat, dis_prev, alarm_prev, known, zone, rho, k_e, k_s)
             else:
                 z = actions.z_from_action(a[e, i, 2], z_top)
-            # plant (Eq. (1a); B has no dt^2/2 position term, as printed) behind the velocity governor
-            u_x, u_y = model.velocity_governor(v_x, v_y, u_x, u_y, dt, v_max, u_max)
-            v_prev_x, v_prev_y = v_x, v_y
-            if draw:  # standard normals: w (4), v^G (2), v^I (2)
+            # noise: 8 standard normals, w (4), v^G (2), v^I (2)
+            if draw:
                 n0, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
                 n1, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
                 n2, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
@@ -135,188 +180,150 @@ def _step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, 
                 n5, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
                 n6, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
                 n7, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                n = (n0, n1, n2, n3, n4, n5, n6, n7)
             else:
-                n0, n1, n2, n3 = noise[e, i, 0], noise[e, i, 1], noise[e, i, 2], noise[e, i, 3]
-                n4, n5, n6, n7 = noise[e, i, 4], noise[e, i, 5], noise[e, i, 6], noise[e, i, 7]
-            w_r_x, w_r_y = n0 * sd_wr_x, n1 * sd_wr_y
-            w_v_x, w_v_y = n2 * sd_wv_x, n3 * sd_wv_y
-            r_x, v_x = model.axis_plant_step(r_x, v_prev_x, u_x, w_r_x, w_v_x, dt)
-            r_y, v_y = model.axis_plant_step(r_y, v_prev_y, u_y, w_r_y, w_v_y, dt)
-            # coordination state (Eq. (4)) and the virtual target g_i(s_i)
-            s_prev = X[e, i, S]
+                n = (noise[e, i, 0], noise[e, i, 1], noise[e, i, 2], noise[e, i, 3],
+                     noise[e, i, 4], noise[e, i, 5], noise[e, i, 6], noise[e, i, 7])  # fmt: skip
+            w, v_G, v_I = stages.scaled_noise(n, sd)
+            # plant, behind the velocity governor: the estimators get the applied u
+            # (docs/decisions.md#clipped-s-and-applied-acceleration)
+            x_prev = x
+            u, x = stages.plant(x_prev, u, w, dt, v_max, u_max)
+            # coordination state (Eq. (4)), kept in [0, 1]
+            s_prev = fields[e, i, COORD_S]
             s = consensus.coordination_step(s_prev, z)
-            # spoofer: bias inside the effective range, constant or ramping
-            inside = spoofer.in_zone(r_x, r_y, xa_x, xa_y, r_eff)
-            if inside:
-                steps_inside = X[e, i, INSIDE] + 1.0
-                frac = spoofer.bias_fraction(steps_inside, W[e, RAMP])
-                d_x, d_y = W[e, BIAS] * frac, W[e, BIAS + 1] * frac
-            else:
-                steps_inside, d_x, d_y = 0.0, 0.0, 0.0
-            # sensors (Eqs. (1b, 1c)); IMU innovation y^I - C^I (A x_hat + B u - x_hat) = y^I - dt u
-            y_G_x = model.axis_gps_measurement(r_x, d_x, n4 * sd_G_x)
-            y_G_y = model.axis_gps_measurement(r_y, d_y, n5 * sd_G_y)
-            innov_I_x = model.axis_imu_measurement(v_x, v_prev_x, n6 * sd_I_x) - dt * u_x
-            innov_I_y = model.axis_imu_measurement(v_y, v_prev_y, n7 * sd_I_y) - dt * u_y
-            # detector (Eq. (9), Eq. (10), Eq. (11), Eq. (12)) on the estimate that has not fused spoofed GPS
-            a_x, b_x, c_x = X[e, i, PA], X[e, i, PB], X[e, i, PC]
-            a_y, b_y, c_y = X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1]
-            alpha_x, beta_x = estimator.axis_prior(a_x, b_x, c_x, dt)
-            alpha_y, beta_y = estimator.axis_prior(a_y, b_y, c_y, dt)
-            r_prior_x, v_prior_x = estimator.axis_predict(rh_x, vh_x, u_x, dt)
-            r_prior_y, v_prior_y = estimator.axis_predict(rh_y, vh_y, u_y, dt)
-            d_hat_x = detector.axis_attack_estimate(y_G_x, r_prior_x)
-            d_hat_y = detector.axis_attack_estimate(y_G_y, r_prior_y)
-            P_d_x = detector.axis_attack_covariance(alpha_x, q_r_x, sigma_G_x)
-            P_d_y = detector.axis_attack_covariance(alpha_y, q_r_y, sigma_G_y)
-            S_k = detector.cusum_update(X[e, i, CUSUM], detector.axis_chi2_statistic(d_hat_x, d_hat_y, P_d_x, P_d_y), delta)
-            alarm = S_k > threshold
-            onset = alarm and not B[e, i, ALARM]
-            known = B[e, i, KNOWN]
-            # GPS fused unless the alarm is up; once the zone is known, exactly outside r_effect + margin
-            trusted = not alarm
-            if deny_known and known:
-                trusted = not spoofer.in_zone(rh_x, rh_y, xa_x, xa_y, r_deny)
-            gamma = 1.0 if trusted else 0.0
-            # estimator (the K_k law (below Eq. (7)), Eq. (6), Eq. (7)), per axis
-            k_r_x, k_v_x = estimator.axis_gain(alpha_x, beta_x, gamma, q_r_x, sigma_G_x)
-            k_r_y, k_v_y = estimator.axis_gain(alpha_y, beta_y, gamma, q_r_y, sigma_G_y)
-            rh_x, vh_x = estimator.axis_update_estimate(r_prior_x, v_prior_x, d_hat_x, innov_I_x, k_r_x, k_v_x, kappa_x)
-            rh_y, vh_y = estimator.axis_update_estimate(r_prior_y, v_prior_y, d_hat_y, innov_I_y, k_r_y, k_v_y, kappa_y)
-            a_x, b_x, c_x = estimator.axis_update_covariance(
-                alpha_x, beta_x, c_x, k_r_x, k_v_x, kappa_x, q_r_x, q_v_x, sigma_G_x, sigma_I_x
-            )
-            a_y, b_y, c_y = estimator.axis_update_covariance(
-                alpha_y, beta_y, c_y, k_r_y, k_v_y, kappa_y, q_r_y, q_v_y, sigma_G_y, sigma_I_y
-            )
-            # Est. 1 (always fuses GPS): the same update with the shared gain table
-            r_prior_x, v_prior_x = estimator.axis_predict(X[e, i, RG], X[e, i, VG], u_x, dt)
-            r_prior_y, v_prior_y = estimator.axis_predict(X[e, i, RG + 1], X[e, i, VG + 1], u_y, dt)
-            rg_x, vg_x = estimator.axis_update_estimate(r_prior_x, v_prior_x, y_G_x - r_prior_x, innov_I_x, kg_r_x, kg_v_x, kappa_x)
-            rg_y, vg_y = estimator.axis_update_estimate(r_prior_y, v_prior_y, y_G_y - r_prior_y, innov_I_y, kg_r_y, kg_v_y, kappa_y)
+            # spoofer and sensors
+            inside, steps_inside, d = stages.spoof(x, zone, fields[e, i, STEPS_INSIDE], full_bias, ramp_steps)
+            y_G, innov_I = stages.sensors(x, x_prev, d, u, v_G, v_I, dt)
+            # monitor: detector, GPS-trust gate, the resilient estimator and Est. 1
+            P = (fields[e, i, P_RR], fields[e, i, P_RR + 1], fields[e, i, P_RV], fields[e, i, P_RV + 1],
+                 fields[e, i, P_VV], fields[e, i, P_VV + 1])  # fmt: skip
+            prior, AP, d_hat, S = stages.detect(x_hat, u, y_G, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta)
+            alarm = S > threshold
+            trusted = task.gps_trusted(alarm, known, deny_known, x_hat, deny_zone)
+            x_hat, P = stages.estimate(prior, AP, P, d_hat, innov_I, trusted, kappa, q_r, q_v, sigma_G, sigma_I)
+            x_gps = (fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1])
+            x_gps = stages.estimate_gps(x_gps, u, y_G, innov_I, K_k, kappa, dt)
+            known = task.attacker_known(known, alarm, inside)
+            # virtual target g_i(s_i)
+            coef_x = (paths[e, i, COEF_X], paths[e, i, COEF_X + 1], paths[e, i, COEF_X + 2], paths[e, i, COEF_X + 3])
+            coef_y = (paths[e, i, COEF_Y], paths[e, i, COEF_Y + 1], paths[e, i, COEF_Y + 2], paths[e, i, COEF_Y + 3])
+            g = stages.target(coef_x, coef_y, s)
             # write the UAV back
-            X[e, i, R], X[e, i, R + 1], X[e, i, V], X[e, i, V + 1] = r_x, r_y, v_x, v_y
-            X[e, i, RH], X[e, i, RH + 1], X[e, i, VH], X[e, i, VH + 1] = rh_x, rh_y, vh_x, vh_y
-            X[e, i, RG], X[e, i, RG + 1], X[e, i, VG], X[e, i, VG + 1] = rg_x, rg_y, vg_x, vg_y
-            X[e, i, U], X[e, i, U + 1], X[e, i, D], X[e, i, D + 1] = u_x, u_y, d_x, d_y
-            g_x = bezier.horner((C[e, i, COEF_X], C[e, i, COEF_X + 1], C[e, i, COEF_X + 2], C[e, i, COEF_X + 3]), s)
-            g_y = bezier.horner((C[e, i, COEF_Y], C[e, i, COEF_Y + 1], C[e, i, COEF_Y + 2], C[e, i, COEF_Y + 3]), s)
-            X[e, i, G], X[e, i, G + 1] = g_x, g_y
-            X[e, i, DH], X[e, i, DH + 1] = d_hat_x, d_hat_y
-            X[e, i, PA], X[e, i, PB], X[e, i, PC] = a_x, b_x, c_x
-            X[e, i, PA + 1], X[e, i, PB + 1], X[e, i, PC + 1] = a_y, b_y, c_y
-            X[e, i, S], X[e, i, Z], X[e, i, CUSUM], X[e, i, INSIDE] = s, z, S_k, steps_inside
-            B[e, i, ALARM], B[e, i, TRUSTED], B[e, i, IN_ZONE] = alarm, trusted, inside
-            B[e, i, KNOWN] = known or (alarm and inside)  # SPEC decision 8
-            # detection: k^a and the escape time from P_{k^a} (Definition 1)
-            if onset:
-                I[e, i, K_A] = kk
-                I[e, i, K_ESC] = escape.axis_escape_time(
-                    X[e, i, PA : PA + 2], X[e, i, PB : PB + 2], X[e, i, PC : PC + 2], Q[ZETA : ZETA + 4], Q[ESC_THRESHOLD],
-                    Q[ESC_FULL] > 0, dt, Q[Q_R : Q_R + 2], Q[Q_C : Q_C + 2], int(Q[ESC_MAX]),
+            fields[e, i, POS], fields[e, i, POS + 1], fields[e, i, VEL], fields[e, i, VEL + 1] = x
+            fields[e, i, POS_HAT], fields[e, i, POS_HAT + 1], fields[e, i, VEL_HAT], fields[e, i, VEL_HAT + 1] = x_hat
+            fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1] = x_gps
+            fields[e, i, ACCEL], fields[e, i, ACCEL + 1] = u
+            fields[e, i, BIAS], fields[e, i, BIAS + 1] = d
+            fields[e, i, TARGET], fields[e, i, TARGET + 1] = g
+            fields[e, i, BIAS_HAT], fields[e, i, BIAS_HAT + 1] = d_hat
+            fields[e, i, P_RR], fields[e, i, P_RR + 1], fields[e, i, P_RV], fields[e, i, P_RV + 1] = P[0], P[1], P[2], P[3]
+            fields[e, i, P_VV], fields[e, i, P_VV + 1] = P[4], P[5]
+            fields[e, i, COORD_S], fields[e, i, COORD_Z], fields[e, i, CUSUM], fields[e, i, STEPS_INSIDE] = s, z, S, steps_inside
+            flags[e, i, ALARM], flags[e, i, GPS_TRUSTED], flags[e, i, IN_ZONE] = alarm, trusted, inside
+            flags[e, i, ATTACKER_KNOWN] = known
+            # detection: k^a and the escape time from P_{k^a} (Definition 1; docs/decisions.md#escape-time)
+            if alarm and not alarm_prev:
+                counters[e, i, DETECTION_STEP] = kk
+                counters[e, i, ESCAPE_STEPS] = escape.axis_escape_time(
+                    fields[e, i, P_RR : P_RR + 2], fields[e, i, P_RV : P_RV + 2], fields[e, i, P_VV : P_VV + 2],
+                    params[ZETA : ZETA + 4], params[ESC_THRESHOLD], params[ESC_FULL] > 0, dt, params[Q_R : Q_R + 2],
+                    params[Q_C : Q_C + 2], int(params[ESC_MAX]),
                 )  # fmt: skip
-            # outcome of this UAV: arrival, costs, tracking error, the reward but for its coordination term
-            track_err = np.sqrt((g_x - r_x) ** 2 + (g_y - r_y) ** 2)
-            if s >= 1.0 and not B[e, i, ARRIVED]:
-                dx, dy = r_x - C[e, i, GOAL], r_y - C[e, i, GOAL + 1]
-                if dx * dx + dy * dy <= arrival_r2:
-                    B[e, i, ARRIVED] = True
-                    I[e, i, ARRIVAL] = kk
-                    any_new = True
-            err = abs(r_x - rh_x) > zeta_x or abs(r_y - rh_y) > zeta_y
-            k_a = I[e, i, K_A]
-            late = inside and B[e, i, KNOWN] and k_a >= 0 and kk > k_a + I[e, i, K_ESC]
-            cost_zone, cost_estimation = 1.0 if late else 0.0, 1.0 if err else 0.0
+            # the task: arrival, costs, tracking error and the reward but for its terms that need every new s
+            if not flags[e, i, ARRIVED] and task.arrived(s, x, (paths[e, i, GOAL], paths[e, i, GOAL + 1]), arrival_r2):
+                flags[e, i, ARRIVED] = True
+                counters[e, i, ARRIVAL_STEP] = kk
+                any_arrival = True
+            track_err = task.tracking_error(g, x)
+            k_a, k_esc = counters[e, i, DETECTION_STEP], counters[e, i, ESCAPE_STEPS]
+            cost_zone, cost_estimation = task.costs(x, x_hat, zeta, inside, known, kk, k_a, k_esc)
             out[COST_ZONE, e, i], out[COST_ESTIMATION, e, i] = cost_zone, cost_estimation
             out[COST, e, i] = cost_zone + cost_estimation
             out[TRACKING_ERROR, e, i] = track_err
-            # progress (actual, capped at rho) and tracking; the coordination term needs every new s
-            out[REWARD, e, i] = W[e, W_PROGRESS] * min(s - s_prev, W[e, RHO]) - w_track * track_err
-        # disagreement: needs every UAV's new s
+            out[REWARD, e, i] = task.reward_own(s - s_prev, rho, w_progress, w_track, track_err)
+        # disagreement and the rest of the reward: they need every UAV's new s
         for i in range(N):
             neighbour_sum, degree = 0.0, 0
             for m in range(neighbours.shape[1]):  # neighbour list, padded with -1
                 j = neighbours[i, m]
                 if j < 0:
                     break
-                neighbour_sum += X[e, j, S]
+                neighbour_sum += fields[e, j, COORD_S]
                 degree += 1
-            dis = consensus.neighbour_disagreement(X[e, i, S], neighbour_sum, degree)
-            X[e, i, DIS] = dis
-            u_x, u_y = X[e, i, U], X[e, i, U + 1]
-            out[REWARD, e, i] = out[REWARD, e, i] - w_coord * abs(dis) - w_effort * (u_x * u_x + u_y * u_y)
-        finished = False  # the last UAV of the world arrived this step
-        if any_new:
-            all_arrived = True
+            dis = consensus.neighbour_disagreement(fields[e, i, COORD_S], neighbour_sum, degree)
+            fields[e, i, DISAGREEMENT] = dis
+            u = (fields[e, i, ACCEL], fields[e, i, ACCEL + 1])
+            out[REWARD, e, i] = task.reward(out[REWARD, e, i], dis, u, w_coord, w_effort)
+        # episode flags, and the arrival bonus at the step the last UAV arrived
+        all_arrived = True
+        if any_arrival:
             for i in range(N):
-                all_arrived = all_arrived and B[e, i, ARRIVED]
-            finished = all_arrived and not terminated[e]
-            terminated[e] = all_arrived
-        if finished and Q[W_ARRIVAL] > 0:
+                all_arrived = all_arrived and flags[e, i, ARRIVED]
+        finished, terminated[e], truncated[e] = task.episode_end(any_arrival, all_arrived, terminated[e], kk, max_steps[e])
+        if finished and w_arrival > 0:
             for i in range(N):
-                out[REWARD, e, i] += Q[W_ARRIVAL]
-        truncated[e] = kk >= max_steps[e] and not terminated[e]
+                out[REWARD, e, i] += w_arrival
     if draw:
         st[0], st[1] = hi, lo
 
 
 @_compiled
-def write_observations(e0, e1, X, B, I, k, C, W, Q, neighbours, obs):
+def write_observations(e0, e1, fields, flags, counters, k, paths, mission, params, neighbours, obs):
     """Observations of worlds ``[e0, e1)`` into ``obs (E, N, obs_dim)`` float32, in the layout of
-    :data:`uavspoof_env.observation.FIELDS` with ``M = neighbours.shape[1]`` neighbour slots."""
-    N, M = X.shape[1], neighbours.shape[1]
-    dt = Q[DT]
+    :data:`uavspoof_env.observation.FIELDS` with ``M = neighbours.shape[1]`` neighbour slots (the
+    ``OBS_*`` offsets, plus ``2 M`` after the slots)."""
+    N, M = fields.shape[1], neighbours.shape[1]
+    tail = 2 * M  # shift of the fields after the neighbour slots
+    dt = params[DT]
     for e in range(e0, e1):
         t = k[e] * dt
         for i in range(N):
-            obs[e, i, 0], obs[e, i, 1], obs[e, i, 2], obs[e, i, 3] = X[e, i, RH], X[e, i, RH + 1], X[e, i, VH], X[e, i, VH + 1]
-            obs[e, i, 4], obs[e, i, 5], obs[e, i, 6], obs[e, i, 7] = X[e, i, RG], X[e, i, RG + 1], X[e, i, VG], X[e, i, VG + 1]
-            obs[e, i, 8], obs[e, i, 9] = X[e, i, G], X[e, i, G + 1]
-            # target velocity g_i'(s_i) z_{i,k-1} / dt (SPEC decision 2); 0 once s_i = 1, where the
-            # target stops at the goal (s is clipped), or a PD that follows it overshoots the goal
-            vel = X[e, i, Z] / dt if X[e, i, S] < 1.0 else 0.0
-            obs[e, i, 10] = bezier.horner_derivative((C[e, i, COEF_X], C[e, i, COEF_X + 1], C[e, i, COEF_X + 2], C[e, i, COEF_X + 3]), X[e, i, S]) * vel
-            obs[e, i, 11] = bezier.horner_derivative((C[e, i, COEF_Y], C[e, i, COEF_Y + 1], C[e, i, COEF_Y + 2], C[e, i, COEF_Y + 3]), X[e, i, S]) * vel
-            obs[e, i, 12], obs[e, i, 13] = C[e, i, GOAL], C[e, i, GOAL + 1]
-            obs[e, i, 14], obs[e, i, 15], obs[e, i, 16] = X[e, i, S], X[e, i, Z], X[e, i, DIS]
+            s = fields[e, i, COORD_S]
+            obs[e, i, OBS_X_HAT], obs[e, i, OBS_X_HAT + 1] = fields[e, i, POS_HAT], fields[e, i, POS_HAT + 1]
+            obs[e, i, OBS_X_HAT + 2], obs[e, i, OBS_X_HAT + 3] = fields[e, i, VEL_HAT], fields[e, i, VEL_HAT + 1]
+            obs[e, i, OBS_X_HAT_GPS], obs[e, i, OBS_X_HAT_GPS + 1] = fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1]
+            obs[e, i, OBS_X_HAT_GPS + 2], obs[e, i, OBS_X_HAT_GPS + 3] = fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1]
+            obs[e, i, OBS_TARGET], obs[e, i, OBS_TARGET + 1] = fields[e, i, TARGET], fields[e, i, TARGET + 1]
+            coef_x = (paths[e, i, COEF_X], paths[e, i, COEF_X + 1], paths[e, i, COEF_X + 2], paths[e, i, COEF_X + 3])
+            coef_y = (paths[e, i, COEF_Y], paths[e, i, COEF_Y + 1], paths[e, i, COEF_Y + 2], paths[e, i, COEF_Y + 3])
+            g_dot = observation.target_velocity(coef_x, coef_y, s, fields[e, i, COORD_Z], dt)
+            obs[e, i, OBS_TARGET_VELOCITY], obs[e, i, OBS_TARGET_VELOCITY + 1] = g_dot
+            obs[e, i, OBS_GOAL], obs[e, i, OBS_GOAL + 1] = paths[e, i, GOAL], paths[e, i, GOAL + 1]
+            obs[e, i, OBS_S], obs[e, i, OBS_Z_PREV] = s, fields[e, i, COORD_Z]
+            obs[e, i, OBS_DISAGREEMENT] = fields[e, i, DISAGREEMENT]
             for m in range(M):  # neighbour slot m: the m-th neighbour in index order, or padding
                 j = neighbours[i, m]
-                obs[e, i, 17 + m] = X[e, j, S] if j >= 0 else 0.0
-                obs[e, i, 17 + M + m] = 1.0 if j >= 0 else 0.0
-            p = 17 + 2 * M
-            obs[e, i, p], obs[e, i, p + 1], obs[e, i, p + 2], obs[e, i, p + 3] = (
-                X[e, i, DH],
-                X[e, i, DH + 1],
-                X[e, i, CUSUM],
-                1.0 if B[e, i, ALARM] else 0.0,
-            )
+                obs[e, i, OBS_NEIGHBOUR_S + m] = fields[e, j, COORD_S] if j >= 0 else 0.0
+                obs[e, i, OBS_NEIGHBOUR_MASK + M + m] = 1.0 if j >= 0 else 0.0
+            obs[e, i, OBS_D_HAT + tail], obs[e, i, OBS_D_HAT + 1 + tail] = fields[e, i, BIAS_HAT], fields[e, i, BIAS_HAT + 1]
+            obs[e, i, OBS_CUSUM + tail], obs[e, i, OBS_ALARM + tail] = fields[e, i, CUSUM], 1.0 if flags[e, i, ALARM] else 0.0
             # upper triangle of the 4x4 P in the order [r^x, r^y, v^x, v^y]; the axes never couple
-            p += 4
-            obs[e, i, p], obs[e, i, p + 1], obs[e, i, p + 2], obs[e, i, p + 3] = X[e, i, PA], 0.0, X[e, i, PB], 0.0
-            obs[e, i, p + 4], obs[e, i, p + 5], obs[e, i, p + 6] = X[e, i, PA + 1], 0.0, X[e, i, PB + 1]
-            obs[e, i, p + 7], obs[e, i, p + 8], obs[e, i, p + 9] = X[e, i, PC], 0.0, X[e, i, PC + 1]
-            p += 10
-            detected = I[e, i, K_A] >= 0
-            obs[e, i, p] = (k[e] - I[e, i, K_A]) * dt if detected else -1.0
-            obs[e, i, p + 1] = I[e, i, K_ESC] * dt if detected else -1.0
-            known = B[e, i, KNOWN]
-            obs[e, i, p + 2] = 1.0 if known else 0.0
-            obs[e, i, p + 3] = W[e, XA] if known else 0.0
-            obs[e, i, p + 4] = W[e, XA + 1] if known else 0.0
-            obs[e, i, p + 5] = W[e, R_EFF] if known else 0.0
-            obs[e, i, p + 6] = t
+            p = OBS_P + tail
+            obs[e, i, p], obs[e, i, p + 1], obs[e, i, p + 2], obs[e, i, p + 3] = fields[e, i, P_RR], 0.0, fields[e, i, P_RV], 0.0
+            obs[e, i, p + 4], obs[e, i, p + 5], obs[e, i, p + 6] = fields[e, i, P_RR + 1], 0.0, fields[e, i, P_RV + 1]
+            obs[e, i, p + 7], obs[e, i, p + 8], obs[e, i, p + 9] = fields[e, i, P_VV], 0.0, fields[e, i, P_VV + 1]
+            k_a, k_esc = counters[e, i, DETECTION_STEP], counters[e, i, ESCAPE_STEPS]
+            since, escape_time = observation.detection_times(k[e], k_a, k_esc, dt)
+            obs[e, i, OBS_SINCE_DETECTION + tail], obs[e, i, OBS_ESCAPE_TIME + tail] = since, escape_time
+            x_a, y_a, r_effect = mission[e, ATTACKER], mission[e, ATTACKER + 1], mission[e, R_EFFECT]
+            known, x_a, y_a, r_effect = observation.attacker_seen(flags[e, i, ATTACKER_KNOWN], x_a, y_a, r_effect)
+            obs[e, i, OBS_KNOWN + tail], obs[e, i, OBS_ATTACKER + tail], obs[e, i, OBS_ATTACKER + 1 + tail] = known, x_a, y_a
+            obs[e, i, OBS_R_EFFECT + tail], obs[e, i, OBS_TIME + tail] = r_effect, t
 
 
 @_compiled
-def step_worlds(e0, e1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated, obs):
+def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, max_steps, params, K_gps,
+                neighbours, out, truncated, obs):  # fmt: skip
     """The world step for worlds ``[e0, e1)``, then their observations, a chunk of worlds at a time
     (so the observations are written while the chunk's state is still in cache). The noise: drawn
     inline from the PCG64 state ``st`` (advanced in place), or read from ``noise`` (``st`` empty)."""
-    chunk = max(1, CHUNK_UAVS // X.shape[1])
+    chunk = max(1, CHUNK_UAVS // fields.shape[1])
     for c0 in range(e0, e1, chunk):
         c1 = min(c0 + chunk, e1)
-        _step_worlds(c0, c1, st, a, noise, X, B, I, k, terminated, C, W, max_steps, Q, K_gps, neighbours, out, truncated)
-        write_observations(c0, c1, X, B, I, k, C, W, Q, neighbours, obs)
+        _step_worlds(c0, c1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, max_steps, params, K_gps,
+                     neighbours, out, truncated)  # fmt: skip
+        write_observations(c0, c1, fields, flags, counters, k, paths, mission, params, neighbours, obs)
 
 
 @_compiled

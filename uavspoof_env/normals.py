@@ -8,8 +8,9 @@ written back continues the generator exactly (tests/test_kernel.py checks millio
 covering the ziggurat's rare tail and wedge paths). The ziggurat tables are numba's copy of numpy's
 (``numba.np.random._constants``, what numba's own ``Generator.standard_normal`` uses).
 
-Why: the draw was 25-30 % of a vector step, and numba's ``Generator`` goes through a C function
-pointer per number plus 7 us of unboxing per call. Inline, the kernel's step is 7-10 % faster.
+Why: the noise is a large part of a vector step, and numba's ``Generator`` goes through a C
+function pointer per number and unboxes the generator at every call. Drawn inline, the numbers
+need no pass over memory of their own and the state stays in registers.
 
 The state travels as a ``uint64`` array ``[hi, lo, inc_hi, inc_lo]`` (:func:`get_state`,
 :func:`set_state`); the compiled functions take and return its halves as scalars, so the state
@@ -28,7 +29,7 @@ try:  # numba's private copy of numpy's tables: without it the world draws with 
 
     AVAILABLE = True
 except ImportError:  # pragma: no cover - a numba that moved them
-    fi_double = ki_double = wi_double = np.zeros(256)
+    fi_double = ki_double = wi_double = np.zeros(256)  # type: ignore[assignment]
     ziggurat_nor_inv_r = ziggurat_nor_r = 0.0
     AVAILABLE = False
 
@@ -60,7 +61,7 @@ def _lcg128(typingctx, hi, lo, inc_hi, inc_lo):
 @register_jitable
 def next_uint64(hi, lo, inc_hi, inc_lo):
     """PCG64's next output and new state ``(r, hi, lo)``: step the LCG, then XSL-RR the new state."""
-    hi, lo = _lcg128(hi, lo, inc_hi, inc_lo)
+    hi, lo = _lcg128(hi, lo, inc_hi, inc_lo)  # type: ignore[call-arg]  # a numba intrinsic: typingctx is implicit
     x = hi ^ lo
     rot = hi >> _U64(58)
     return (x >> rot) | (x << ((_U64(64) - rot) & _U64(63))), hi, lo

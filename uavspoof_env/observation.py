@@ -1,16 +1,22 @@
 """Observation layout: what each UAV has on board, raw SI units.
 
-The table in the README's env card is generated from :data:`FIELDS` (``python -m
-uavspoof_env.observation``). ``M`` neighbour slots: the maximum degree of the communication graph
+The observation table of the environment card (docs/environment.md) is generated from
+:data:`FIELDS` when the documentation is built (``python -m uavspoof_env.observation`` prints it). ``M`` neighbour slots: the maximum degree of the communication graph
 (``num_agents - 1`` on the complete graph, the paper's, where slot ``m`` is the ``m``-th other
 agent in index order). Slot ``m`` of agent ``i`` holds its ``m``-th neighbour in index order, and
 the mask marks the slots in use, so observations are ``O(N * degree)``. The compiled step writes
-them (:func:`uavspoof_env.kernel.write_observations`).
+them (:func:`uavspoof_env.kernel.write_observations`), at the offsets :func:`field_offset` gives,
+with the values derived here (:func:`target_velocity`, :func:`detection_times`,
+:func:`attacker_seen`: ``register_jitable`` functions of scalars, compiled into the writer).
 """
 
 from __future__ import annotations
 
 import functools
+
+from numba.extending import register_jitable
+
+from uavspoof_env.core import bezier
 
 # (name, size, description); size "M" = number of neighbour slots (the graph's maximum degree)
 FIELDS: tuple[tuple[str, int | str, str], ...] = (
@@ -30,7 +36,7 @@ FIELDS: tuple[tuple[str, int | str, str], ...] = (
     ("P", 10, "upper triangle of P_k, row-major (P00, P01, P02, P03, P11, ..., P33)"),
     ("time_since_detection", 1, "(k - k^a) dt of the latest detection (s); -1 before any"),
     ("escape_time", 1, "k^esc dt of the latest detection (s); -1 before any"),
-    ("attacker_known", 1, "1 once an attack was detected inside the zone (SPEC decision 8)"),
+    ("attacker_known", 1, "1 once an attack was detected inside the zone (docs/decisions.md#attacker-knowledge)"),
     ("attacker", 2, "attacker location x^a (m); 0 until known"),
     ("r_effect", 1, "effective radius (m); 0 until known"),
     ("time", 1, "mission time k dt (s)"),
@@ -45,10 +51,25 @@ def layout(num_agents: int, num_neighbours: int | None = None) -> dict[str, slic
     M = num_agents - 1 if num_neighbours is None else num_neighbours
     out, start = {}, 0
     for name, size, _ in FIELDS:
-        n = M if size == "M" else size
+        n = M if isinstance(size, str) else size  # "M": the neighbour slots
         out[name] = slice(start, start + n)
         start += n
     return out
+
+
+def field_offset(name: str) -> tuple[int, int]:
+    """Where the field ``name`` starts, as ``(fixed, blocks)``: at index ``fixed + blocks * M``
+    with ``M`` neighbour slots, ``blocks`` the number of ``M``-sized fields before it (so the fields
+    after the neighbour slots shift by ``2 M``). :func:`layout` for a given ``M``."""
+    fixed = blocks = 0
+    for field, size, _ in FIELDS:
+        if field == name:
+            return fixed, blocks
+        if isinstance(size, str):  # "M"
+            blocks += 1
+        else:
+            fixed += size
+    raise KeyError(f"{name!r}: not an observation field; the fields are {[f[0] for f in FIELDS]}")
 
 
 def obs_dim(num_agents: int, num_neighbours: int | None = None) -> int:
@@ -68,6 +89,33 @@ def markdown_table(num_agents: int = 3) -> str:
         idx = f"{sl.start}" if sl.stop - sl.start == 1 else f"{sl.start}-{sl.stop - 1}"
         rows.append(f"| {idx} | `{name}` | {desc} |")
     return "\n".join(rows)
+
+
+@register_jitable
+def target_velocity(coef_x, coef_y, s, z_prev, dt):
+    """``g_i'(s_i) z_{i,k-1} / dt`` per axis (the power-basis coefficients ``(c_0, .., c_3)`` of the
+    path per axis), the velocity of the virtual target that a PD follows (docs/decisions.md#pd-gains);
+    0 once ``s_i = 1``: the target stops at the goal there (``s`` is clipped), and a PD that follows
+    ``g_i'(1) z / dt`` overshoots the goal (docs/decisions.md#target-velocity-at-the-goal)."""
+    vel = z_prev / dt if s < 1.0 else 0.0
+    return bezier.horner_derivative(coef_x, s) * vel, bezier.horner_derivative(coef_y, s) * vel
+
+
+@register_jitable
+def detection_times(k, k_a, k_esc, dt):
+    """``((k - k^a) dt, k^esc dt)`` of the latest detection (s), ``(-1, -1)`` before any (``k_a < 0``)."""
+    if k_a >= 0:
+        return (k - k_a) * dt, k_esc * dt
+    return -1.0, -1.0
+
+
+@register_jitable
+def attacker_seen(known, x_a, y_a, r_effect):
+    """``(attacker_known, x^a_x, x^a_y, r_effect)`` as observed: the zone once known
+    (docs/decisions.md#attacker-knowledge), zeros until then."""
+    if known:
+        return 1.0, x_a, y_a, r_effect
+    return 0.0, 0.0, 0.0, 0.0
 
 
 if __name__ == "__main__":

@@ -68,6 +68,8 @@ class UAVSpoofVecEnv(VecEnv):
         self._actions = a.copy() if a is actions or a.base is not None else a
 
     def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_wait(): no actions to step with; call step_async(actions) first")
         obs, out, done_w, final = self.batch.step_array(self._actions)  # checked in step_async
         rewards = out["reward"].reshape(-1).astype(np.float32)
         dones = np.repeat(done_w, self.n_agents)
@@ -80,7 +82,8 @@ class UAVSpoofVecEnv(VecEnv):
         return obs, rewards, dones, infos
 
     def close(self) -> None:
-        pass
+        """Stop the world's worker threads (``num_threads > 1``); the env still steps, serially."""
+        self.world.close()
 
     def get_attr(self, attr_name: str, indices=None) -> list[Any]:
         return [getattr(self, attr_name)] * len(list(self._get_indices(indices)))

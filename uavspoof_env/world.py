@@ -2,17 +2,20 @@
 
 The PettingZoo env is this world with one env in it, the vector envs are the same world with
 many: the physics, sensors, spoofer and on-board monitor exist only in the compiled step
-:func:`uavspoof_env.kernel.step_worlds`, a pipeline of :mod:`uavspoof_env.core` calls. This class
+:func:`uavspoof_env.kernel.step_worlds`, a pipeline of stages (:mod:`uavspoof_env.stages`,
+:mod:`uavspoof_env.task`) on the paper's closed forms in :mod:`uavspoof_env.core`. This class
 holds the state, loads missions, resets, draws the noise and runs the kernel (serially, or over
 chunks of worlds on several threads).
 
 The on-board monitor (estimator, detector, escape time) is part of the environment: a policy sees
 its outputs in the observation, never the true state (which is in the infos, for evaluation).
 
-Layout: agent-major. Each UAV's fields are contiguous (:mod:`uavspoof_env.kernel` lists the
-offsets); the named attributes below (``r``, ``v``, ``x_hat``, ``P``, ``alarm``, ...) are
-``(E, N, ...)`` views or assemblies of that state. The estimate covariance is kept as its per-axis
-entries ``(a, b, c)`` (see :mod:`uavspoof_env.core.estimator`), each ``(E, N, 2)`` (x, y).
+Layout: agent-major. Each UAV's values are contiguous in the state arrays ``fields``, ``flags``,
+``counters`` and ``paths``, each world's in ``mission``, the shared ones in ``params``
+(:mod:`uavspoof_env.kernel` lists the offsets); the named attributes below (``r``, ``v``,
+``x_hat``, ``P``, ``alarm``, ...) are ``(E, N, ...)`` views or assemblies of that state. The
+estimate covariance is kept as its per-axis entries ``(a, b, c)`` (see
+:mod:`uavspoof_env.core.estimator`), each ``(E, N, 2)`` (x, y).
 """
 
 from __future__ import annotations
@@ -24,8 +27,7 @@ from concurrent.futures import ThreadPoolExecutor, wait
 
 import numpy as np
 
-from uavspoof_env import kernel as K
-from uavspoof_env import normals
+from uavspoof_env import kernel, normals
 from uavspoof_env.actions import kernel_ready
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.core import bezier, consensus, detector, estimator
@@ -35,10 +37,10 @@ from uavspoof_env.observation import obs_dim
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
 _NO_STATE = np.empty(0, dtype=np.uint64)  # the kernel reads the noise buffer
-# at most one thread per this many UAVs: for fewer, handing a chunk over costs more than the core gains
-# (2-core VM: 2 threads 0.69-0.94x at 1024 worlds of 3 UAVs, 1.09x at 2048, 1.25x at 4096, 1.3-1.4x at 8192)
+# at most one thread per this many UAVs: for fewer, handing a chunk over to a thread costs more than
+# the extra core gains (benchmarks/threads.py measures where threads start to pay)
 MIN_UAVS_PER_THREAD = 3072
-# time to draw one world's noise / time to step it (benchmarks/kernel_profile.py: 0.3-0.4); sizes the thread chunks
+# time to draw one world's noise / time to step it (benchmarks/kernel_profile.py measures it); sizes the thread chunks
 NOISE_COST = 0.35
 
 
@@ -55,7 +57,7 @@ def _recycled(pool: list[np.ndarray], shape: tuple, dtype) -> np.ndarray:
     return buf
 
 
-def _field(offset: int, width: int = 2, array: str = "X"):
+def _field(offset: int, width: int = 2, array: str = "fields"):
     """A named ``(E, N, width)`` (or ``(E, N)``) view of the agent-major state."""
     sl = offset if width == 1 else slice(offset, offset + width)
 
@@ -74,11 +76,12 @@ def _compiled_stream_is_numpys() -> bool:
     ziggurat or PCG64 would make it differ); if not, warn and let numpy draw."""
     rng, ref = np.random.default_rng(20261215), np.random.default_rng(20261215)
     st, out = normals.get_state(rng), np.empty(100_000)
-    K.standard_normals(st, out)
+    kernel.standard_normals(st, out)
     normals.set_state(rng, st)
     same = np.array_equal(out, ref.standard_normal(out.size)) and rng.standard_normal() == ref.standard_normal()
     if not same:
-        warnings.warn("uavspoof_env: the compiled noise draw differs from this numpy's stream; drawing with numpy", RuntimeWarning)
+        msg = "uavspoof_env: the compiled noise draw differs from this numpy's stream; drawing with numpy"
+        warnings.warn(msg, RuntimeWarning, stacklevel=2)
     return same
 
 
@@ -88,7 +91,7 @@ def thread_chunks(E: int, threads: int, noise_cost: float = NOISE_COST) -> np.nd
     order (handing each worker its chunk once drawn) and then steps the last chunk: worker ``j``
     finishes at ``noise_cost * (m_1 + ... + m_j) + m_j``, the calling thread at ``noise_cost * E +
     m_last`` (in units of one world's step)."""
-    c = []  # worker chunk sizes per unit of the common finish time T
+    c: list[float] = []  # worker chunk sizes per unit of the common finish time T
     for _ in range(threads - 1):
         c.append((1.0 - noise_cost * sum(c)) / (1.0 + noise_cost))
     T = E * (1.0 + noise_cost) / (sum(c) + 1.0)
@@ -128,18 +131,18 @@ class World:
         self.neighbours = consensus.neighbour_lists(c.adjacency)  # (N, max degree), padded with -1
         self.obs_dim = obs_dim(N, self.neighbours.shape[1])
         self.K_gps = self._gps_gain_table()
-        self.Q = self._parameters()
+        self.params = self._parameters()
         self.rng = np.random.default_rng()
         self.rngs: list[np.random.Generator] | None = None  # one generator per env (seed a sequence)
         self._all = np.arange(E)
         # state (kernel layout), mission data
-        self.X = np.zeros((E, N, K.NX))
-        self.B = np.zeros((E, N, K.NB), dtype=bool)
-        self.I = np.full((E, N, K.NI), -1, dtype=np.int64)
+        self.fields = np.zeros((E, N, kernel.N_FIELDS))
+        self.flags = np.zeros((E, N, kernel.N_FLAGS), dtype=bool)
+        self.counters = np.full((E, N, kernel.N_COUNTERS), -1, dtype=np.int64)
         self.k = np.zeros(E, dtype=np.int64)
         self.terminated = np.zeros(E, dtype=bool)  # all UAVs of the env arrived
-        self.C = np.zeros((E, N, K.NC))
-        self.W = np.zeros((E, K.NW))
+        self.paths = np.zeros((E, N, kernel.N_PATH))
+        self.mission = np.zeros((E, kernel.N_MISSION))
         self.max_steps = np.zeros(E, dtype=np.int64)
         self.ctrl = np.zeros((E, N, 4, 2))
         self._noise = np.empty((E, N, 8))
@@ -150,7 +153,7 @@ class World:
         self.num_threads = max(1, min(int(num_threads), E, E * N // MIN_UAVS_PER_THREAD))
         self._chunks = thread_chunks(E, self.num_threads)
         self._pool = ThreadPoolExecutor(self.num_threads - 1, thread_name_prefix="uavspoof") if self.num_threads > 1 else None
-        self.B[..., K.TRUSTED] = True
+        self.flags[..., kernel.GPS_TRUSTED] = True
         self.set_mission(c)
 
     def _gps_gain_table(self, max_len: int = 5000) -> np.ndarray:
@@ -170,22 +173,44 @@ class World:
         return np.array(gains)
 
     def _parameters(self) -> np.ndarray:
+        """The parameters every world shares, at the kernel's offsets (``kernel.DT``, ...)."""
         c, w = self.config, self.config.reward
-        Q = np.zeros(K.NQ)
-        Q[[K.DT, K.V_MAX, K.U_MAX, K.THRESHOLD, K.DELTA]] = c.dt, c.v_max, c.u_max, self.threshold, c.delta
-        Q[K.ESC_THRESHOLD] = detector.chi2_value(c.alpha, 2 if c.escape_test == "position" else 4)
-        Q[K.ESC_FULL] = c.escape_test == "full"
-        Q[K.ESC_MAX] = 100_000
-        Q[K.DENY_KNOWN] = c.deny_gps_in_known_zone
-        Q[K.ARRIVAL_R2] = c.arrival_radius**2
-        Q[[K.W_TRACK, K.W_COORD, K.W_EFFORT, K.W_ARRIVAL]] = w.track, w.coord, w.effort / c.u_max**2, w.arrival
-        Q[[K.Z_TOP, K.K_E, K.K_S, K.ENV_COORD]] = c.z_top, c.k_e, c.k_s, c.coordination == "env"
-        for offset, pair in ((K.Q_R, self.q_r), (K.Q_V, self.q_v), (K.SIGMA_G, self.sigma_G), (K.SIGMA_I, self.sigma_I)):
-            Q[offset : offset + 2] = pair
-        Q[K.KAPPA : K.KAPPA + 2], Q[K.Q_C : K.Q_C + 2] = self.kappa, self.q_c
-        Q[K.ZETA : K.ZETA + len(c.zeta)] = c.zeta
-        Q[K.NOISE_SCALE : K.NOISE_SCALE + 8] = np.sqrt(np.concatenate([np.diag(c.array("Sigma_w")), np.diag(c.Sigma_y)]))
-        return Q
+        scalars = {
+            kernel.DT: c.dt,
+            kernel.V_MAX: c.v_max,
+            kernel.U_MAX: c.u_max,
+            kernel.THRESHOLD: self.threshold,
+            kernel.DELTA: c.delta,
+            kernel.ESC_THRESHOLD: detector.chi2_value(c.alpha, 2 if c.escape_test == "position" else 4),
+            kernel.ESC_FULL: c.escape_test == "full",
+            kernel.ESC_MAX: 100_000,
+            kernel.DENY_KNOWN: c.deny_gps_in_known_zone,
+            kernel.ARRIVAL_R2: c.arrival_radius**2,
+            kernel.W_TRACK: w.track,
+            kernel.W_COORD: w.coord,
+            kernel.W_EFFORT: w.effort / c.u_max**2,
+            kernel.W_ARRIVAL: w.arrival,
+            kernel.Z_TOP: c.z_top,
+            kernel.K_E: c.k_e,
+            kernel.K_S: c.k_s,
+            kernel.ENV_COORD: c.coordination == "env",
+        }
+        vectors = {  # per axis (x, y); the noise's standard deviations w (4), v^G (2), v^I (2)
+            kernel.Q_R: self.q_r,
+            kernel.Q_V: self.q_v,
+            kernel.SIGMA_G: self.sigma_G,
+            kernel.SIGMA_I: self.sigma_I,
+            kernel.KAPPA: self.kappa,
+            kernel.Q_C: self.q_c,
+            kernel.ZETA: c.zeta,
+            kernel.NOISE_SCALE: np.sqrt(np.concatenate([np.diag(c.array("Sigma_w")), np.diag(c.Sigma_y)])),
+        }
+        params = np.zeros(kernel.N_PARAMS)
+        for offset, value in scalars.items():
+            params[offset] = value
+        for offset, value in vectors.items():
+            params[offset : offset + len(value)] = value
+        return params
 
     # mission data --------------------------------------------------------------------------------
     def set_mission(self, config: ScenarioConfig, env_ids=slice(None)) -> None:
@@ -211,57 +236,62 @@ class World:
         ctrl = np.asarray(config.control_points)
         coef = bezier.power_basis(ctrl)  # (N, 4, 2)
         self.ctrl[ids] = ctrl
-        self.C[ids, :, K.COEF_X : K.COEF_X + 4] = coef[:, :, 0]
-        self.C[ids, :, K.COEF_Y : K.COEF_Y + 4] = coef[:, :, 1]
-        self.C[ids, :, K.GOAL : K.GOAL + 2] = ctrl[:, 3]
-        W = self.W
-        W[ids, K.XA : K.XA + 2] = config.attacker
-        W[ids, K.R_EFF] = config.r_effect
-        W[ids, K.R_DENY] = config.r_effect + config.known_zone_margin
-        W[ids, K.BIAS : K.BIAS + 2] = config.bias
-        W[ids, K.RAMP] = config.bias_ramp_time / config.dt
-        W[ids, K.RHO] = config.rho
-        W[ids, K.W_PROGRESS] = self.config.reward.progress / np.full(len(ids), config.rho)
+        self.paths[ids, :, kernel.COEF_X : kernel.COEF_X + 4] = coef[:, :, 0]
+        self.paths[ids, :, kernel.COEF_Y : kernel.COEF_Y + 4] = coef[:, :, 1]
+        self.paths[ids, :, kernel.GOAL : kernel.GOAL + 2] = ctrl[:, 3]
+        m = self.mission
+        m[ids, kernel.ATTACKER : kernel.ATTACKER + 2] = config.attacker
+        m[ids, kernel.R_EFFECT] = config.r_effect
+        m[ids, kernel.R_DENY] = config.r_effect + config.known_zone_margin
+        m[ids, kernel.FULL_BIAS : kernel.FULL_BIAS + 2] = config.bias
+        m[ids, kernel.RAMP_STEPS] = config.bias_ramp_time / config.dt
+        m[ids, kernel.RHO] = config.rho
+        m[ids, kernel.W_PROGRESS] = self.config.reward.progress / np.full(len(ids), config.rho)
         self.max_steps[ids] = config.max_steps
         # keep the virtual target on the new paths
-        s = self.X[ids, :, K.S]
-        for axis, offset in ((0, K.COEF_X), (1, K.COEF_Y)):
-            coefs = [self.C[ids, :, offset + j] for j in range(4)]
-            self.X[ids, :, K.G + axis] = bezier.horner(coefs, s)
+        s = self.fields[ids, :, kernel.COORD_S]
+        for axis, offset in ((0, kernel.COEF_X), (1, kernel.COEF_Y)):
+            coefs = [self.paths[ids, :, offset + j] for j in range(4)]
+            self.fields[ids, :, kernel.TARGET + axis] = bezier.horner(coefs, s)
         self._obs = None
 
     # (E, N, ...) views for policies, evaluation, rendering and tests ---------------------------------
-    r, v, r_hat, v_hat = _field(K.R), _field(K.V), _field(K.RH), _field(K.VH)
-    r_gps, v_gps, u, g, d, d_hat = _field(K.RG), _field(K.VG), _field(K.U), _field(K.G), _field(K.D), _field(K.DH)
-    Pa, Pb, Pc = _field(K.PA), _field(K.PB), _field(K.PC)  # per-axis entries of P, (E, N, 2)
-    s, z, S = _field(K.S, 1), _field(K.Z, 1), _field(K.CUSUM, 1)
-    steps_inside, disagreement = _field(K.INSIDE, 1), _field(K.DIS, 1)
-    alarm, gps_trusted, in_zone = _field(K.ALARM, 1, "B"), _field(K.TRUSTED, 1, "B"), _field(K.IN_ZONE, 1, "B")
-    attacker_known, arrived = _field(K.KNOWN, 1, "B"), _field(K.ARRIVED, 1, "B")
-    k_a, k_esc, arrival_step = _field(K.K_A, 1, "I"), _field(K.K_ESC, 1, "I"), _field(K.ARRIVAL, 1, "I")
-    attacker, r_effect, bias = _field(K.XA, 2, "W"), _field(K.R_EFF, 1, "W"), _field(K.BIAS, 2, "W")
-    ramp_steps, rho = _field(K.RAMP, 1, "W"), _field(K.RHO, 1, "W")
-    goal = _field(K.GOAL, 2, "C")
+    r, v, r_hat, v_hat = _field(kernel.POS), _field(kernel.VEL), _field(kernel.POS_HAT), _field(kernel.VEL_HAT)
+    r_gps, v_gps, u, g = _field(kernel.POS_GPS), _field(kernel.VEL_GPS), _field(kernel.ACCEL), _field(kernel.TARGET)
+    d, d_hat = _field(kernel.BIAS), _field(kernel.BIAS_HAT)
+    Pa, Pb, Pc = _field(kernel.P_RR), _field(kernel.P_RV), _field(kernel.P_VV)  # per-axis entries of P, (E, N, 2)
+    s, z, S = _field(kernel.COORD_S, 1), _field(kernel.COORD_Z, 1), _field(kernel.CUSUM, 1)
+    steps_inside, disagreement = _field(kernel.STEPS_INSIDE, 1), _field(kernel.DISAGREEMENT, 1)
+    alarm, gps_trusted = _field(kernel.ALARM, 1, "flags"), _field(kernel.GPS_TRUSTED, 1, "flags")
+    in_zone, attacker_known = _field(kernel.IN_ZONE, 1, "flags"), _field(kernel.ATTACKER_KNOWN, 1, "flags")
+    arrived = _field(kernel.ARRIVED, 1, "flags")
+    k_a, k_esc = _field(kernel.DETECTION_STEP, 1, "counters"), _field(kernel.ESCAPE_STEPS, 1, "counters")
+    arrival_step = _field(kernel.ARRIVAL_STEP, 1, "counters")
+    attacker, r_effect = _field(kernel.ATTACKER, 2, "mission"), _field(kernel.R_EFFECT, 1, "mission")
+    bias, ramp_steps = _field(kernel.FULL_BIAS, 2, "mission"), _field(kernel.RAMP_STEPS, 1, "mission")
+    rho = _field(kernel.RHO, 1, "mission")
+    goal = _field(kernel.GOAL, 2, "paths")
 
     @property
     def x(self) -> np.ndarray:
         """True state ``[r^x, r^y, v^x, v^y]``, ``(E, N, 4)``."""
-        return self.X[..., K.R : K.R + 4].copy()
+        return self.fields[..., kernel.POS : kernel.POS + 4].copy()
 
     @property
     def x_hat(self) -> np.ndarray:
         """On-board estimate, ``(E, N, 4)``."""
-        return self.X[..., K.RH : K.RH + 4].copy()
+        return self.fields[..., kernel.POS_HAT : kernel.POS_HAT + 4].copy()
 
     @property
     def x_hat_gps(self) -> np.ndarray:
         """Estimate of the always-GPS filter (Est. 1), ``(E, N, 4)``."""
-        return self.X[..., K.RG : K.RG + 4].copy()
+        return self.fields[..., kernel.POS_GPS : kernel.POS_GPS + 4].copy()
 
     @property
     def P(self) -> np.ndarray:
         """``P_k`` as ``(E, N, 4, 4)`` in the state order ``[r^x, r^y, v^x, v^y]``."""
-        return K.covariance_matrices(self.X[..., K.PA : K.PC + 2].reshape(-1, 6)).reshape(self.E, self.N, 4, 4)
+        abc = self.fields[..., kernel.P_RR : kernel.P_VV + 2].reshape(-1, 6)
+        return kernel.covariance_matrices(abc).reshape(self.E, self.N, 4, 4)
 
     # reset / step --------------------------------------------------------------------------------
     def seed(self, seed) -> None:
@@ -297,7 +327,7 @@ class World:
         out = self._noise[lo:hi]
         if self._compiled_draw(out.size):
             st = normals.get_state(self.rng)
-            K.standard_normals(st, out)
+            kernel.standard_normals(st, out)
             normals.set_state(self.rng, st)
         else:
             self._normals(out, self._all[lo:hi])
@@ -313,15 +343,15 @@ class World:
         e = np.empty((len(ids), self.N, 4))
         self._normals(e, ids)
         e *= self.P0_scale
-        X = np.zeros((len(ids), self.N, K.NX))
-        X[..., K.R : K.R + 2] = X[..., K.G : K.G + 2] = start  # g_i(0)
-        X[..., K.RH : K.RH + 2] = X[..., K.RG : K.RG + 2] = start + e[..., :2]
-        X[..., K.VH : K.VH + 2] = X[..., K.VG : K.VG + 2] = e[..., 2:]
-        X[..., K.PA : K.PA + 2], X[..., K.PC : K.PC + 2] = self.a0, self.c0
-        self.X[ids] = X
-        self.B[ids] = False
-        self.B[ids, :, K.TRUSTED] = True
-        self.I[ids] = -1
+        f = np.zeros((len(ids), self.N, kernel.N_FIELDS))
+        f[..., kernel.POS : kernel.POS + 2] = f[..., kernel.TARGET : kernel.TARGET + 2] = start  # g_i(0)
+        f[..., kernel.POS_HAT : kernel.POS_HAT + 2] = f[..., kernel.POS_GPS : kernel.POS_GPS + 2] = start + e[..., :2]
+        f[..., kernel.VEL_HAT : kernel.VEL_HAT + 2] = f[..., kernel.VEL_GPS : kernel.VEL_GPS + 2] = e[..., 2:]
+        f[..., kernel.P_RR : kernel.P_RR + 2], f[..., kernel.P_VV : kernel.P_VV + 2] = self.a0, self.c0
+        self.fields[ids] = f
+        self.flags[ids] = False
+        self.flags[ids, :, kernel.GPS_TRUSTED] = True
+        self.counters[ids] = -1
         self.k[ids] = 0
         self.terminated[ids] = False
         if len(ids) == self.E or self._obs is None:
@@ -329,15 +359,19 @@ class World:
             self.observations()
             return
         for e0 in ids:  # usually one world
-            K.write_observations(e0, e0 + 1, self.X, self.B, self.I, self.k, self.C, self.W, self.Q, self.neighbours, self._obs)
+            self._write_observations(e0, e0 + 1, self._obs)
 
     def observations(self) -> np.ndarray:
         """Observation of every agent, ``(E, N, obs_dim)`` float32, layout :data:`observation.FIELDS`.
         A fresh buffer after every step and full reset, never written again by a later step."""
         if self._obs is None:
             self._obs = _recycled(self._obs_pool, (self.E, self.N, self.obs_dim), np.float32)
-            K.write_observations(0, self.E, self.X, self.B, self.I, self.k, self.C, self.W, self.Q, self.neighbours, self._obs)
+            self._write_observations(0, self.E, self._obs)
         return self._obs
+
+    def _write_observations(self, e0: int, e1: int, obs: np.ndarray) -> None:
+        state = (self.fields, self.flags, self.counters, self.k, self.paths, self.mission, self.params)
+        kernel.write_observations(e0, e1, *state, self.neighbours, obs)
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """Advance every env one step with the normalised actions ``(E, N, action_dim)`` (mapped by
@@ -351,20 +385,20 @@ class World:
         E, N = self.E, self.N
         if a.shape != self._action_shape:
             raise ValueError(f"actions: expected shape {self._action_shape}, got {a.shape}")
-        out = _recycled(self._out_pool, (len(K.OUTCOME_KEYS), E, N), np.float64)
+        out = _recycled(self._out_pool, (len(kernel.OUTCOME_KEYS), E, N), np.float64)
         truncated = np.empty(E, dtype=bool)
         self._obs = None  # so the last buffer is reused (still in cache) unless a caller holds it
         obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
-        args = (a, self._noise, self.X, self.B, self.I, self.k, self.terminated, self.C, self.W, self.max_steps, self.Q)
-        args += (self.K_gps, self.neighbours, out, truncated, obs)
+        args: tuple[np.ndarray, ...] = (a, self._noise, self.fields, self.flags, self.counters, self.k, self.terminated)
+        args += (self.paths, self.mission, self.max_steps, self.params, self.K_gps, self.neighbours, out, truncated, obs)
         if self._pool is None:
             if self._compiled_draw(self._noise.size):  # the kernel draws as it goes
                 st = normals.get_state(self.rng)
-                K.step_worlds(0, E, st, *args)
+                kernel.step_worlds(0, E, st, *args)
                 normals.set_state(self.rng, st)
             else:  # a few normals: numpy's call into the buffer is cheaper
                 self._normals(self._noise, self._all)
-                K.step_worlds(0, E, _NO_STATE, *args)
+                kernel.step_worlds(0, E, _NO_STATE, *args)
         else:  # threads: noise drawn into the buffer chunk by chunk, each handed over once drawn
             bounds, jobs = self._chunks, []
             try:
@@ -372,15 +406,15 @@ class World:
                     lo, hi = bounds[t], bounds[t + 1]
                     self._draw_noise(lo, hi)
                     if t < self.num_threads - 1:
-                        jobs.append(self._pool.submit(K.step_worlds, lo, hi, _NO_STATE, *args))
+                        jobs.append(self._pool.submit(kernel.step_worlds, lo, hi, _NO_STATE, *args))
                     else:
-                        K.step_worlds(lo, hi, _NO_STATE, *args)
+                        kernel.step_worlds(lo, hi, _NO_STATE, *args)
             finally:  # an interrupt (Ctrl-C) still waits for the workers: none writes after step returns
                 wait(jobs)
             for job in jobs:
                 job.result()
         self._obs = obs
-        result = dict(zip(K.OUTCOME_KEYS, out))
+        result = dict(zip(kernel.OUTCOME_KEYS, out))
         result["terminated"] = self.terminated.copy()
         result["truncated"] = truncated
         return result

@@ -36,27 +36,27 @@ def horner_derivative(c, s):
     return c[1] + s * (2.0 * c[2] + s * (3.0 * c[3]))
 
 
-def point_from_basis(coef: np.ndarray, s: np.ndarray) -> np.ndarray:
+def point_from_basis(coef: np.ndarray, s: float | np.ndarray) -> np.ndarray:
     """``g(s)`` from :func:`power_basis` coefficients ``(..., 4, 2)``."""
     return horner(np.moveaxis(coef, -2, 0), np.asarray(s, dtype=float)[..., None])
 
 
-def derivative_from_basis(coef: np.ndarray, s: np.ndarray) -> np.ndarray:
+def derivative_from_basis(coef: np.ndarray, s: float | np.ndarray) -> np.ndarray:
     """``dg/ds`` from :func:`power_basis` coefficients ``(..., 4, 2)``."""
     return horner_derivative(np.moveaxis(coef, -2, 0), np.asarray(s, dtype=float)[..., None])
 
 
-def point(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:
+def point(ctrl: np.ndarray, s: float | np.ndarray) -> np.ndarray:
     """``g(s)`` (Eq. (15))."""
     return point_from_basis(power_basis(np.asarray(ctrl, dtype=float)), s)
 
 
-def derivative(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:
+def derivative(ctrl: np.ndarray, s: float | np.ndarray) -> np.ndarray:
     """``dg/ds`` of Eq. (15)."""
     return derivative_from_basis(power_basis(np.asarray(ctrl, dtype=float)), s)
 
 
-def second_derivative(ctrl: np.ndarray, s: np.ndarray) -> np.ndarray:
+def second_derivative(ctrl: np.ndarray, s: float | np.ndarray) -> np.ndarray:
     """``d^2g/ds^2 = 6[(1-s)(P2 - 2P1 + P0) + s(P3 - 2P2 + P1)]``."""
     s = np.asarray(s, dtype=float)[..., None]
     dd = np.diff(ctrl, n=2, axis=-2)

@@ -114,5 +114,6 @@ def coordination_step(s, z):
 @register_jitable
 def attacked_indicator(alarm, attacker_known, target_x, target_y, x_a, y_a, r_effect):
     """``1_attacked`` of Eq. (5): the alarm is up, or the UAV knows the zone and its
-    virtual target is inside it, so the UAV must detour and the target moves on (SPEC decision 7)."""
+    virtual target is inside it, so the UAV must detour and the target moves on
+    (docs/decisions.md#after-the-escape)."""
     return alarm | (attacker_known & in_zone(target_x, target_y, x_a, y_a, r_effect))

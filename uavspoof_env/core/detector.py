@@ -7,19 +7,19 @@ r"""Chi-square CUSUM attack detector: Eq. (9), Eq. (10), Eq. (11), Eq. (12).
     S_k &= \delta S_{k-1} + \hat d_k^\top (P_k^d)^{-1}\hat d_k, \quad S_0 = 0 \\
     \text{alarm}_k &= S_k > \chi^2_{df}(\alpha) / (1-\delta)
 
-``x_hat_{k-1}`` is the estimate that has **not** fused spoofed GPS (SPEC decision 3): while the
-alarm is up the estimator runs with ``K^G = 0``, so the innovation keeps measuring the bias instead
-of being absorbed by a GPS-fusing filter.
+``x_hat_{k-1}`` is the estimate that has **not** fused spoofed GPS
+(docs/decisions.md#detector-innovation): while the alarm is up the estimator runs with ``K^G = 0``,
+so the innovation keeps measuring the bias instead of being absorbed by a GPS-fusing filter.
 
-=========  =============  ==========  =====
-symbol     code           shape       unit
-=========  =============  ==========  =====
-\hat d_k   ``d_hat``      (..., 2)    m
-P^d_k      ``P_d``        (..., 2, 2) m^2
-S_k        ``S``          (...)       -
-\delta     ``delta``      scalar      -
-\alpha     ``alpha``      scalar      -
-=========  =============  ==========  =====
+=========  =============  ===========  =====
+symbol     code           shape        unit
+=========  =============  ===========  =====
+\hat d_k   ``d_hat``      (..., 2)     m
+P^d_k      ``P_d``        (..., 2, 2)  m^2
+S_k        ``S``          (...)        -
+\delta     ``delta``      scalar       -
+\alpha     ``alpha``      scalar       -
+=========  =============  ===========  =====
 
 Per axis (see :mod:`uavspoof_env.core.estimator`), ``P^d_k`` is diagonal with entries
 ``alpha + q_r + sigma_G`` and the statistic is ``sum_axes d_hat^2 / P^d``.
@@ -42,8 +42,8 @@ def chi2_value(alpha: float, df: int) -> float:
 
     With ``df = 2`` (the position test, the detector's) the law is exponential with mean 2, so the
     quantile is ``-2 ln(alpha)`` and no scipy is imported; otherwise ``scipy.special.chdtri``, the
-    function ``scipy.stats.chi2.isf`` calls (importing ``scipy.stats`` would cost about 0.5 s of
-    every new process's first env)."""
+    function ``scipy.stats.chi2.isf`` calls (importing ``scipy.stats`` would slow down every new
+    process's first env)."""
     if df == 2:
         return -2.0 * math.log(alpha)
     from scipy import special

@@ -8,7 +8,7 @@ r"""Escape time ``k^esc`` (Definition 1; Algorithm 1 of Yoon et al. 2019, recons
 From ``P_{k^a}`` (the covariance at detection) the covariance is propagated with ``K^G = 0``
 (Eq. (7), the K_k law (below Eq. (7))) and the first step count that fails the tolerance test is returned.
 ``zeta`` is not given in the paper: the default tests a position tolerance ``zeta = [10, 10]`` m on
-the position block of ``P`` with ``df = 2`` (SPEC decision 4); ``test="full"`` uses all of ``P``
+the position block of ``P`` with ``df = 2`` (docs/decisions.md#escape-time); ``test="full"`` uses all of ``P``
 with a 4-vector ``zeta`` and ``df = 4``.
 
 :func:`escape_time` is the definition, for any system, by propagating ``P``. The simulation uses

@@ -80,7 +80,7 @@ def axis_gain(alpha, beta, gamma, q_r, sigma_G):
 
 @register_jitable
 def axis_imu_gain(q_v, sigma_I):
-    """``kappa``, the IMU entry of ``K_k``: constant, since the IMU rows of ``M`` vanish (SPEC decision 1)."""
+    """``kappa``, the IMU entry of ``K_k``: constant, since the IMU rows of ``M`` vanish (docs/decisions.md#gain-and-d)."""
     return q_v / (q_v + sigma_I)
 
 

@@ -1,8 +1,8 @@
 """Small batched linear algebra: stacks of 2x2/4x4 matrices, shape ``(..., n, n)``.
 
 numpy's batched ``matmul`` against a constant matrix and its batched ``inv``/``solve`` loop over
-the stack one tiny matrix at a time; one large GEMM and closed-form 2x2 blocks are 5-10x faster
-at a thousand environments (``benchmarks/throughput.py``).
+the stack one tiny matrix at a time; one large GEMM and closed-form 2x2 blocks are much faster
+on stacks of a thousand environments (``benchmarks/throughput.py`` measures it).
 """
 
 from __future__ import annotations
