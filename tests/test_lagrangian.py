@@ -1,0 +1,61 @@
+"""The Lagrange multiplier of PPO-Lagrangian, its reward shaping and its SB3 plumbing."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from agents.lagrangian import LagrangeMultiplier, LagrangianCallback, LagrangianVecEnv  # noqa: E402
+
+
+def test_dual_ascent_by_hand():
+    m = LagrangeMultiplier(budget=10.0, ki=0.1)
+    # lambda <- max(0, lambda + ki (J_c - d))
+    assert [m.update(c) for c in (20, 20, 5, 0, 0)] == pytest.approx([1.0, 2.0, 1.5, 0.5, 0.0])
+    assert m.update(0) == 0.0 and m.integral == 0.0  # anti-windup: never below zero
+
+
+def test_pid_terms_by_hand():
+    m = LagrangeMultiplier(budget=10.0, ki=0.1, kp=0.05, kd=0.2)
+    assert m.update(20) == pytest.approx(0.05 * 10 + 1.0)  # P + I, no derivative on the first
+    assert m.update(30) == pytest.approx(0.05 * 20 + 3.0 + 0.2 * 10)  # rising cost: D acts
+    assert m.update(5) == pytest.approx(0.05 * -5 + 2.5)  # falling cost: D is zero
+    assert [c for c, _ in m.history] == [20, 30, 5]
+
+
+def test_cap_and_bad_settings():
+    m = LagrangeMultiplier(budget=0.0, ki=10.0, max_value=3.0)
+    assert m.update(1.0) == 3.0
+    with pytest.raises(ValueError, match="budget"):
+        LagrangeMultiplier(budget=-1.0)
+    with pytest.raises(ValueError, match="ki"):
+        LagrangeMultiplier(budget=1.0, ki=float("nan"))
+    with pytest.raises(ValueError, match="episode_cost"):
+        m.update(float("inf"))
+
+
+def test_shaping():
+    m = LagrangeMultiplier(budget=1.0, value=1.0)
+    assert m.shape(np.array([2.0, 2.0]), np.array([0.0, 1.0])) == pytest.approx([1.0, 0.5])
+
+
+def test_wrapper_counts_episode_costs_and_the_callback_updates_lambda():
+    from stable_baselines3 import PPO
+
+    from uavspoof_env.vector import UAVSpoofVecEnv
+
+    venv = UAVSpoofVecEnv(n_worlds=2, scenario="paper", max_steps=20, seed=3)
+    m = LagrangeMultiplier(budget=0.0, ki=0.5)
+    env = LagrangianVecEnv(venv, m)
+    env.reset()
+    total = np.zeros(env.num_envs)
+    for _ in range(20):
+        _, r, dones, infos = env.step(np.zeros((env.num_envs, 3), np.float32))
+        total += [i["cost"] for i in infos]
+        assert np.allclose(r, [i["reward_unshaped"] for i in infos])  # lambda = 0: unchanged
+    assert dones.all()  # truncated at 20 steps
+    assert sorted(env.pop_episode_costs()) == sorted(total.tolist())
+    model = PPO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=1, seed=0)
+    model.learn(2 * 32 * env.num_envs, callback=LagrangianCallback(env))  # two rollouts, each ending episodes
+    assert len(m.history) == 2 and m.value == pytest.approx(max(0.0, 0.5 * sum(c for c, _ in m.history)))
+    venv.close()
