@@ -10,8 +10,9 @@ Suites:
 
 Each episode is appended to ``DIR/episodes.jsonl`` as it finishes (:mod:`baselines.store`: a rerun
 reuses the stored episodes whose policy, model file, suite episode and code are unchanged);
-``DIR/results.json`` and ``DIR/results.md`` hold, per policy, each metric's mean with a 95 %
-confidence interval (Student t; Wilson for the success rate). Policies run in parallel processes.
+``DIR/results.json`` and ``DIR/results.md`` hold the tables of :mod:`agents.report`: per policy,
+each metric with a 95 % interval, and the paired differences against ``bilevel``. Policies run in
+parallel processes.
 """
 
 from __future__ import annotations
@@ -20,8 +21,7 @@ import json
 from concurrent.futures import as_completed
 from pathlib import Path
 
-import numpy as np
-from scipy import stats
+from agents.report import markdown, summarise
 
 HELDOUT_BASE = 10**9
 RADII = (15.0, 30.0, 50.0, 60.0, 70.0)
@@ -66,56 +66,6 @@ def _run(spec: str, suite: str, indices: list[int]) -> list[dict]:
         res.update({"policy": spec, "suite": suite, "index": i, "scenario": env.config.name, "num_agents": env.config.num_agents})
         out.append(res)
     return out
-
-
-def _mean_ci(x) -> dict:
-    x = np.asarray([v for v in x if v is not None], dtype=float)
-    if x.size == 0:
-        return {"mean": None, "ci95": [None, None], "n": 0}
-    if x.size == 1 or np.all(x == x[0]):
-        return {"mean": float(x.mean()), "ci95": [float(x.mean())] * 2, "n": int(x.size)}
-    lo, hi = stats.t.interval(0.95, x.size - 1, loc=x.mean(), scale=stats.sem(x))
-    return {"mean": float(x.mean()), "ci95": [float(lo), float(hi)], "n": int(x.size)}
-
-
-def summarise(episodes: list[dict]) -> dict:
-    out = {}
-    for spec in dict.fromkeys(e["policy"] for e in episodes):
-        eps = [e for e in episodes if e["policy"] == spec]
-        k = sum(e["terminated"] for e in eps)
-        ci = stats.binomtest(k, len(eps)).proportion_ci(0.95, method="wilson")
-        out[spec] = {
-            "episodes": len(eps),
-            "success_rate": {"mean": k / len(eps), "ci95": [ci.low, ci.high], "n": len(eps)},
-            "arrival_spread_s": _mean_ci(e["arrival_spread_s"] for e in eps),
-            "mission_time_s": _mean_ci(e["mission_time_s"] for e in eps),
-            "zone_cost_steps": _mean_ci(sum(e["cost_zone_steps"]) for e in eps),
-            "estimation_cost_steps": _mean_ci(sum(e["cost_estimation_steps"]) for e in eps),
-            "control_effort": _mean_ci(float(np.mean(e["control_effort"])) for e in eps),
-        }
-    return out
-
-
-def markdown(summary: dict) -> str:
-    def cell(m, p=2):
-        if m["mean"] is None:
-            return "-"
-        return f"{m['mean']:.{p}f} [{m['ci95'][0]:.{p}f}, {m['ci95'][1]:.{p}f}]"
-
-    lines = [
-        "| policy | episodes | success rate | arrival spread (s) | mission time (s) | steps in zone after k_a+k_esc | steps with error > zeta | control effort (m^2/s^3 per UAV) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for spec, m in summary.items():
-        lines.append(
-            f"| {Path(spec).name if '/' in spec else spec} | {m['episodes']} | {cell(m['success_rate'])} | {cell(m['arrival_spread_s'])} | "
-            f"{cell(m['mission_time_s'], 1)} | {cell(m['zone_cost_steps'], 1)} | {cell(m['estimation_cost_steps'], 1)} | "
-            f"{cell(m['control_effort'], 1)} |"
-        )
-    return (
-        "\n".join(lines)
-        + "\nMean [95 % CI]; success: Wilson interval; others: Student t over episodes (spread and time over successful episodes).\n"
-    )
 
 
 def policy_spec(spec: str) -> dict:

@@ -37,6 +37,8 @@ NOT_EPISODE_CODE = (
     "baselines/backends.py",
     "baselines/figures.py",
     "agents/cli.py",
+    "agents/report.py",  # the tables made from the episodes
+    "agents/stats.py",
     "agents/train.py",  # a learned policy is keyed by its model file
 )
 LIBRARIES = ("numpy", "scipy", "numba", "casadi")  # their versions can change the floating point too
