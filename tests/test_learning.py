@@ -1,0 +1,136 @@
+"""The learning interface: spaces and scale, the decision interval against the 10 Hz plant, the
+bounded reward against its formula, the summed cost, and the paper interface left unchanged."""
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+
+from uavspoof_env import learning, uav_spoof_v0
+from uavspoof_env.features import DIM
+from uavspoof_env.learning import LearningReward
+from uavspoof_env.observation import config_layout
+
+
+def _actions(env, rng):
+    return {a: rng.uniform(-1, 1, 3).astype(np.float32) for a in env.agents}
+
+
+def test_pettingzoo_api():
+    parallel_api_test(learning.parallel_env("paper", max_steps=60), num_cycles=20)
+
+
+def test_spaces_scale_and_centred_coordination_action():
+    env = learning.parallel_env("random", scenario_seed=3, num_agents=5)
+    obs, _ = env.reset(seed=1)
+    assert env.observation_space("uav_4").shape == (DIM,) and set(obs) == set(env.possible_agents)
+    assert env.config.z_max == pytest.approx(2 * env.config.rho)  # a_z = 0 runs the target at rho
+    rng = np.random.default_rng(0)
+    for _ in range(40):
+        obs, *_ = env.step(_actions(env, rng))
+        for o in obs.values():
+            assert env.observation_space("uav_0").contains(o)
+    assert learning.parallel_env("paper", z_max=0.002).config.z_max == 0.002  # a given z_max is kept
+
+
+def test_decision_interval_holds_the_action_for_that_many_control_periods():
+    env = learning.parallel_env("paper", decision_interval=5, max_steps=12)
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    periods, ks = [], []
+    while env.agents:
+        _, _, _, trunc, infos = env.step(_actions(env, rng))
+        periods.append(infos["uav_0"]["control_periods"])
+        ks.append(int(env.par.world.k[0]))
+    assert periods == [5, 5, 2] and ks == [5, 10, 12] and all(trunc.values())
+
+
+def test_the_paper_interface_flies_the_same_plant():
+    """The wrapped env is the paper's: holding each action for the interval there gives the same
+    true states bit for bit."""
+    lrn = learning.parallel_env("paper", decision_interval=3, z_max=0.002)
+    ref = uav_spoof_v0.parallel_env(scenario="paper", z_max=0.002)
+    lrn.reset(seed=7)
+    ref.reset(seed=7)
+    rng = np.random.default_rng(2)
+    for _ in range(20):
+        acts = _actions(lrn, rng)
+        _, _, _, _, li = lrn.step(acts)
+        for _ in range(3):
+            _, _, _, _, ri = ref.step(acts)
+        for a in lrn.possible_agents:
+            assert np.array_equal(li[a]["x"], ri[a]["x"]) and np.array_equal(li[a]["x_hat"], ri[a]["x_hat"])
+
+
+def test_reward_and_cost_against_the_formula():
+    rt = LearningReward()
+    env = learning.parallel_env("paper", decision_interval=1, reward=rt)
+    ref = uav_spoof_v0.parallel_env(scenario=env.config)
+    env.reset(seed=3)
+    raw, _ = ref.reset(seed=3)
+    lay, rho = config_layout(env.config), env.config.rho
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        acts = _actions(env, rng)
+        _, r, _, _, infos = env.step(acts)
+        new, _, _, _, ri = ref.step(acts)
+        for a in env.possible_agents:
+            ds = new[a][lay["s"]][0] - raw[a][lay["s"]][0]
+            track = np.linalg.norm(new[a][lay["target"]] - ri[a]["x"][:2])
+            dis = new[a][lay["disagreement"]][0]
+            want = min(max(ds, 0), rho) / rho - 0.5 * min(track / 20.0, 1) - 0.5 * min(abs(dis) / 0.01, 1) - ri[a]["cost_zone"]
+            assert r[a] == pytest.approx(want, abs=1e-6)
+            assert infos[a]["cost"] == ri[a]["cost"]
+        raw = new
+
+
+def test_rewards_are_bounded_and_the_cost_is_summed_over_the_interval():
+    rt = LearningReward()
+    env = learning.parallel_env("paper", decision_interval=4, reward=rt, r_effect=50.0)
+    env.reset(seed=0)
+    rng = np.random.default_rng(4)
+    lo, hi = -(rt.w_track + rt.w_coord + rt.w_zone), rt.w_progress
+    while env.agents:
+        _, r, term, _, infos = env.step(_actions(env, rng))
+        for a, v in r.items():
+            bonus = rt.arrival_bonus if any(term.values()) else 0.0
+            assert lo - 1e-9 <= v <= hi + bonus + 1e-9
+            assert 0 <= infos[a]["cost"] <= 2 * infos[a]["control_periods"]
+
+
+def test_arrival_bonus_and_determinism():
+    rt = LearningReward()
+    assert rt.arrival(0.0) == rt.arrival_bonus and rt.arrival(1.0) == rt.arrival_bonus / 2 and rt.arrival(5.0) == 0.0
+
+    def run(seed):
+        env = learning.parallel_env("paper", max_steps=200)
+        env.reset(seed=seed)
+        rng = np.random.default_rng(seed)
+        out = []
+        while env.agents:
+            obs, r, *_ = env.step(_actions(env, rng))
+            out.append((obs["uav_1"].copy(), r["uav_1"]))
+        return out
+
+    a, b = run(5), run(5)
+    assert len(a) == 40 and all(np.array_equal(x[0], y[0]) and x[1] == y[1] for x, y in zip(a, b))
+
+
+def test_bad_settings_are_refused_by_name():
+    with pytest.raises(ValueError, match="decision_interval"):
+        learning.parallel_env("paper", decision_interval=0)
+    with pytest.raises(ValueError, match="decision_interval"):
+        learning.parallel_env("paper", decision_interval=2.5)
+    with pytest.raises(ValueError, match="coordination"):
+        learning.parallel_env("paper", coordination="env")
+    with pytest.raises(TypeError, match="reward"):
+        learning.parallel_env("paper", reward={"w_track": 1})
+    with pytest.raises(ValueError, match="LearningReward.track_scale"):
+        LearningReward(track_scale=0.0)
+    with pytest.raises(ValueError, match="LearningReward.w_zone"):
+        LearningReward(w_zone=float("nan"))
+    env = learning.parallel_env("paper")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="uav_1"):
+        env.step({"uav_0": [0, 0, 0], "uav_1": [np.nan, 0, 0], "uav_2": [0, 0, 0]})
+    with pytest.raises(KeyError, match="uav_9"):
+        env.observation_space("uav_9")
