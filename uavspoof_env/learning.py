@@ -35,6 +35,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from uavspoof_env.batch import scenario_config
 from uavspoof_env.env import UAVSpoofParallelEnv
 from uavspoof_env.features import DIM, features
 from uavspoof_env.observation import config_layout
@@ -107,9 +108,10 @@ class LearningParallelEnv(ParallelEnv):
             raise ValueError(
                 f"coordination: the learning interface needs 'policy' (the learner sets z), got {overrides['coordination']!r}"
             )
-        self.par = UAVSpoofParallelEnv(scenario, render_mode=render_mode, **overrides)
+        config = scenario_config(scenario, overrides)
         if "z_max" not in overrides:  # centre the coordination action on rho
-            self.par = UAVSpoofParallelEnv(self.par.config, render_mode=render_mode, z_max=2.0 * self.par.config.rho)
+            config = scenario_config(config, {"z_max": 2.0 * config.rho})
+        self.par = UAVSpoofParallelEnv(config, render_mode=render_mode)
         self.config = self.par.config
         self.decision_interval = int(decision_interval)
         self.reward_terms = reward or LearningReward()
