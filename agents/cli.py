@@ -20,6 +20,10 @@ def _train(args: argparse.Namespace) -> int:
         from agents import rllib
 
         return rllib.main(args)
+    if args.algo in ("mappo", "ippo", "masac"):
+        from agents import benchmarl
+
+        return benchmarl.main(args)
     from agents import train
 
     return train.main(args)
@@ -33,12 +37,26 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def add_train(sub: Any) -> None:
     """Add ``uavspoof train`` to argparse's sub-parsers ``sub``."""
-    p = sub.add_parser("train", help="train a learned policy (stable-baselines3)")
-    p.add_argument(
-        "--algo", choices=("ppo", "sac", "rllib-ppo"), default="ppo", help="stable-baselines3 PPO/SAC, or RLlib multi-agent PPO"
+    p = sub.add_parser(
+        "train",
+        help="train a learned policy on the learning interface (SB3, BenchMARL or RLlib)",
+        description="Train on the learning interface (uav_spoof_v1: a decision every --decision-interval control "
+        "periods, order-one features, a bounded reward) and write a run folder that agents.load_policy and "
+        "`uavspoof evaluate --policy DIR` read.",
     )
-    p.add_argument("--setup", choices=("end_to_end", "residual"), default="end_to_end", help="what the policy outputs")
-    p.add_argument("--timesteps", type=int, default=200_000, help="agent-steps of training")
+    p.add_argument(
+        "--algo",
+        choices=("ppo", "ppo-lagrangian", "sac", "mappo", "ippo", "masac", "rllib-ppo"),
+        default="ppo",
+        help="ppo, ppo-lagrangian, sac: stable-baselines3 (train extra); mappo, ippo, masac: BenchMARL (clients extra); "
+        "rllib-ppo: RLlib multi-agent PPO (ray extra)",
+    )
+    p.add_argument("--setup", choices=("end_to_end", "residual"), default="end_to_end", help="what the policy outputs (SB3 only)")
+    p.add_argument("--timesteps", type=int, default=200_000, help="agent-steps of training (decisions of every UAV)")
+    p.add_argument("--decision-interval", type=int, default=5, help="control periods per decision (default 5)")
+    p.add_argument(
+        "--cost-budget", type=float, default=10.0, help="episodic cost per UAV that ppo-lagrangian aims under (default 10)"
+    )
     p.add_argument("--seed", type=int, default=0, help="training seed")
     p.add_argument("--out", required=True, help="run folder (model.zip, settings.json, logs, checkpoints)")
     p.add_argument("--n-worlds", type=int, default=16, help="worlds in the training vector env")
@@ -57,8 +75,43 @@ def add_evaluate(sub: Any) -> None:
     """Add ``uavspoof evaluate`` to argparse's sub-parsers ``sub``."""
     p = sub.add_parser("evaluate", help="evaluate policies on a fixed suite")
     p.add_argument("--policy", action="append", required=True, help="bilevel | pd_only | pd_detect | PATH (repeatable)")
-    p.add_argument("--suite", choices=("heldout", "paper"), default="heldout", help="episode suite")
+    p.add_argument(
+        "--suite",
+        choices=("heldout", "hard", "paper"),
+        default="heldout",
+        help="episode suite: heldout (paper and random missions of 3 and 5 UAVs), hard (5-6 UAVs, ramping biases), paper",
+    )
     p.add_argument("--episodes", type=int, default=20, help="episodes per policy")
     p.add_argument("--out", required=True, help="folder for episodes.jsonl and results")
     backend_options(p)
     p.set_defaults(func=_evaluate, resume_hint=EPISODES_KEPT)
+
+
+def _reference_runs(args: argparse.Namespace) -> int:
+    from agents import reference
+
+    return reference.main(args)
+
+
+def add_reference_runs(sub: Any) -> None:
+    """Add ``uavspoof reference-runs`` to argparse's sub-parsers ``sub``."""
+    from agents.reference import CONFIG
+
+    p = sub.add_parser(
+        "reference-runs",
+        help="retrain and re-evaluate the reference learning results (every row and seed of a config)",
+        description="Train every row and seed of the reference config that has no finished model in --out (SB3 runs "
+        "resume), then write the learning curves with bands over seeds, the evaluation on the held-out suite and its "
+        "hard tier, and the table over seeds (IQM, probability of improvement over bilevel).",
+    )
+    p.add_argument("--out", required=True, help="folder of the runs and results (e.g. reference/learning)")
+    p.add_argument(
+        "--config", default=str(CONFIG), help="the rows, budgets and seeds (default: the shipped agents/configs/reference.toml)"
+    )
+    p.add_argument("--row", action="append", help="only this row (repeatable; default: every row)")
+    p.add_argument("--episodes", type=int, default=100, help="held-out suite episodes (default 100)")
+    p.add_argument("--hard-episodes", type=int, default=50, help="hard-tier episodes (default 50)")
+    p.add_argument("--workers", type=int, default=2, help="evaluation processes (default 2)")
+    p.add_argument("--skip-training", action="store_true", help="use the finished models only")
+    p.add_argument("--skip-evaluation", action="store_true", help="train and plot the curves only")
+    p.set_defaults(func=_reference_runs)

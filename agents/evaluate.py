@@ -6,6 +6,9 @@ Suites:
   through 15-70 m), otherwise ``random_scenario(HELDOUT_BASE + i)`` with 3 UAVs (odd ``i``) or 5
   (even ``i``), a ramping bias with probability 0.3. Training draws scenario seeds below
   ``agents.envs.TRAIN_SEEDS[1] = 1e8``; ``HELDOUT_BASE = 1e9``.
+- ``hard``: the tier where the bi-level baseline is measurably imperfect: episode ``i`` flies
+  ``random_scenario(HARD_BASE + i)`` with 5 UAVs (even ``i``) or 6 (odd ``i``) and a bias that
+  always ramps up (over 5-20 s), so that detections come late and escapes are tight.
 - ``paper``: the ``paper`` scenario, ``r_effect`` cycling through {15, 30, 50, 60, 70}.
 
 Each episode is appended to ``DIR/episodes.jsonl`` as it finishes (:mod:`baselines.store`: a rerun
@@ -24,12 +27,22 @@ from pathlib import Path
 from agents.report import markdown, summarise
 
 HELDOUT_BASE = 10**9
+HARD_BASE = 2 * 10**9
+SUITES = ("heldout", "hard", "paper")
 RADII = (15.0, 30.0, 50.0, 60.0, 70.0)
 SCRIPTED = ("bilevel", "pd_only", "pd_detect")
 
 
 def suite_episode(suite: str, i: int) -> dict:
     """``(scenario, overrides)`` of episode ``i`` of a suite, and the reset seed."""
+    if suite not in SUITES:
+        raise ValueError(f"suite: must be one of {SUITES}, got {suite!r}")
+    if suite == "hard":
+        return {
+            "scenario": "random",
+            "overrides": {"scenario_seed": HARD_BASE + i, "num_agents": 6 if i % 2 else 5, "ramp_probability": 1.0},
+            "seed": i,
+        }
     if suite == "paper" or i % 4 == 0:
         return {
             "scenario": "paper",
@@ -129,7 +142,12 @@ def evaluate(
                     bar.update(1)
     eps = [done[s, i] for s in policies for i in range(episodes)]
     summary = summarise(eps)
-    (out / "results.json").write_text(json.dumps({"suite": suite, "episodes": episodes, "summary": summary}, indent=1))
+    from agents.report import headline_success
+
+    by_episode = {p: [float(headline_success(done[p, i])) for i in range(episodes)] for p in policies}
+    (out / "results.json").write_text(
+        json.dumps({"suite": suite, "episodes": episodes, "summary": summary, "headline_by_episode": by_episode}, indent=1)
+    )
     (out / "results.md").write_text(markdown(summary))
     return summary
 

@@ -1,32 +1,52 @@
-"""Learned policies under the project's policy interface."""
+"""Learned policies under the project's policy interface, whatever library trained them.
+
+A learned policy flies any environment of the paper interface (any scenario, team size and
+seed): it computes the learning interface's inputs (:func:`uavspoof_env.features.features`, and
+for residual models the bi-level baseline's action) from the paper interface's observations,
+decides every ``decision_interval`` control periods and holds its action in between, and maps
+its action back to the paper interface's as :class:`uavspoof_env.learning_batch.LearningBatch`
+does. :func:`load_policy` reads a run folder of ``uavspoof train``: SB3 (``model.zip``), RLlib
+(``model/``) or BenchMARL (``policy.pt``).
+"""
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
-from agents.envs import residual_action
-from agents.features import features
+from uavspoof_env.features import features
+from uavspoof_env.learning_batch import base_features, coordination_action, residual_action
 from uavspoof_env.policy import Policy
+
+Predict = Callable[[np.ndarray], np.ndarray]  # features (N, F) float32 -> actions (N, A)
 
 
 class LearnedPolicy(Policy):
-    """A trained SB3 model flying every UAV (parameter sharing). ``residual`` models correct the
-    bi-level baseline's acceleration (:func:`agents.envs.residual_action`)."""
+    """A trained model flying every UAV (parameter sharing); ``predict`` maps the features of
+    every UAV to their (deterministic) actions. ``settings`` is the run's ``settings.json``
+    (``setup``: ``end_to_end`` or ``residual``; ``decision_interval``)."""
 
-    def __init__(self, model, settings: dict, env=None, path: str = ""):
-        self.model, self.settings, self.path = model, settings, path
+    def __init__(self, predict: Predict, settings: dict, env=None, path: str = ""):
+        self.predict, self.settings, self.path = predict, settings, path
         self.name = Path(path).name or f"{settings['algo']}_{settings['setup']}"
         self.residual = settings["setup"] == "residual"
+        self.decision_interval = int(settings.get("decision_interval", 1))
         self.base: Policy | None = None  # the residual models' bi-level baseline
+        self._held: np.ndarray | None = None
+        self._k = 0
         if env is not None:
             self.bind(env)
 
     def bind(self, env) -> "LearnedPolicy":
         """Attach to an environment (its team size and, for residual models, its mission)."""
         super().__init__(env)
+        if self.config.coordination != "policy":
+            raise ValueError(
+                f"{self.name}: a learned policy sets the coordination input; needs coordination='policy', got {self.config.coordination!r}"
+            )
         if self.residual:
             from baselines.bilevel import BiLevel
 
@@ -34,6 +54,7 @@ class LearnedPolicy(Policy):
         return self
 
     def reset(self, seed: int | None = None) -> None:
+        self._held, self._k = None, 0
         if self.base is not None:
             self.base.reset(seed)
 
@@ -41,44 +62,64 @@ class LearnedPolicy(Policy):
         return self.base.stats() if self.base is not None else {}
 
     def act_array(self, obs: np.ndarray) -> np.ndarray:
-        x = features(obs, len(self.agents), self.config.max_degree)
+        base = None
         if self.residual:
             assert self.base is not None, "a residual policy flies after bind(env)"
-            base = self.base.act_array(obs)
-            x = np.concatenate([x, base], axis=1)
-        a, _ = self.model.predict(x.astype(np.float32), deterministic=True)
-        a = np.clip(a, -1.0, 1.0)
-        return residual_action(base, a) if self.residual else a
+            # every control period, as in training, and in float32 as the training batch gets it
+            base = self.base.act_array(obs).astype(np.float32).astype(float)
+        if self._k % self.decision_interval == 0 or self._held is None:
+            x = features(obs.astype(np.float32), len(self.agents), self.config.max_degree)  # the env's own dtype
+            if base is not None:
+                x = np.concatenate([x, base_features(base, self.config.rho, self.config.z_top)], axis=1)
+            self._held = np.clip(np.asarray(self.predict(x.astype(np.float32)), dtype=float), -1.0, 1.0)
+        self._k += 1
+        if base is not None:
+            return residual_action(base, self._held)
+        out = self._held.copy()
+        out[:, 2] = coordination_action(out[:, 2], self.config.rho, self.config.z_top)
+        return out
 
 
 def model_files(path: str | Path) -> tuple[Path, Path]:
-    """``(model, settings.json)`` of ``DIR`` (its ``model.zip``, or ``model/``, the final RLlib
-    checkpoint of ``--algo rllib-ppo``) or of a ``.zip`` next to its settings."""
+    """``(model, settings.json)`` of a run folder ``DIR`` (its ``model.zip``, its ``policy.pt``,
+    or ``model/``, the final RLlib checkpoint) or of a ``.zip`` next to its settings."""
     p = Path(path)
     if p.is_dir() and (p / "model" / "rllib_checkpoint.json").exists():
         model_path = p / "model"
     elif p.name == "model" and (p / "rllib_checkpoint.json").exists():
         model_path = p
+    elif p.is_dir() and (p / "policy.pt").exists():
+        model_path = p / "policy.pt"
     else:
         model_path = p / "model.zip" if p.is_dir() else p
     settings_path = model_path.parent / "settings.json"
     if not model_path.exists() or not settings_path.exists():
-        raise ValueError(f"policy: no model.zip (or RLlib model/) with settings.json at {str(path)!r}")
+        raise ValueError(f"policy: no model.zip, policy.pt or RLlib model/ with settings.json at {str(path)!r}")
     return model_path, settings_path
 
 
-def load_policy(path: str | Path, env=None):
-    """Load a trained policy from its run folder: SB3's ``DIR/model.zip`` (or a ``.zip`` next to
-    its ``settings.json``), or RLlib's ``DIR/model/`` (:class:`agents.rllib.RLlibPolicy`, needs the
-    ``ray`` extra)."""
+def load_policy(path: str | Path, env=None) -> LearnedPolicy:
+    """Load a trained policy from its run folder (:func:`model_files`): SB3 PPO/SAC (the
+    ``train`` extra), RLlib (the ``ray`` extra) or BenchMARL (the ``clients`` extra)."""
     model_path, settings_path = model_files(path)
-    settings = json.loads(settings_path.read_text())
-    if settings["algo"] == "rllib-ppo":
-        from agents.rllib import RLlibPolicy
+    try:
+        settings = json.loads(settings_path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{settings_path}: not valid JSON ({err})") from None
+    algo = settings.get("algo")
+    if algo == "rllib-ppo":
+        from agents.rllib import rllib_predict
 
-        return RLlibPolicy(model_path, settings, env)
-    from stable_baselines3 import PPO, SAC
+        predict = rllib_predict(model_path)
+    elif algo in ("mappo", "ippo", "masac"):
+        from agents.benchmarl import benchmarl_predict
 
-    algos: dict[str, type[PPO] | type[SAC]] = {"ppo": PPO, "sac": SAC}
-    model = algos[settings["algo"]].load(model_path, device="cpu")
-    return LearnedPolicy(model, settings, env, str(model_path.parent))
+        predict = benchmarl_predict(model_path, settings)
+    elif algo in ("ppo", "sac", "ppo-lagrangian"):
+        from stable_baselines3 import PPO, SAC
+
+        model = (SAC if algo == "sac" else PPO).load(model_path, device="cpu")
+        predict = lambda x: model.predict(x, deterministic=True)[0]  # noqa: E731
+    else:
+        raise ValueError(f"{settings_path}: unknown algo {algo!r} (ppo, ppo-lagrangian, sac, rllib-ppo, mappo, ippo, masac)")
+    return LearnedPolicy(predict, settings, env, str(model_path.parent))

@@ -2,9 +2,10 @@
 
 RLlib (new API stack) samples :class:`TrainingMissions` through its ``ParallelPettingZooEnv``
 wrapper on ``--env-runners`` remote env runners, on a local Ray instance or the cluster at
-``--address``. The observations are the same learning features as the SB3 path
-(:mod:`agents.features`), the missions are drawn from the same training distribution
-(:data:`agents.envs.TRAIN_SEEDS`), and the network is the same size (two hidden layers of 64).
+``--address``. The env is the learning interface (``uav_spoof_v1``: the same features, reward and
+decision interval as the SB3 and BenchMARL paths), the missions are drawn from the same training
+distribution (:data:`agents.envs.TRAIN_SEEDS`), and the network is the same size (two hidden
+layers of 64).
 
 Writes to ``--out``: ``settings.json``, ``checkpoints/iter_<n>/`` (RLlib checkpoints, written to a
 temporary folder and renamed, the two newest kept; ``--resume`` continues from the newest
@@ -17,6 +18,7 @@ runs in its own virtual environment (Ray pins gymnasium 1.2.2).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 import shutil
@@ -24,14 +26,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-from gymnasium import spaces
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from agents.envs import training_sampler
-from agents.features import DIM, features
 from baselines.backends import ray_session
-from uavspoof_env import uav_spoof_v0
-from uavspoof_env.policy import Policy
+from uavspoof_env import uav_spoof_v1
 
 ENV_NAME = "uavspoof_training_missions"
 POLICY_ID = "shared"
@@ -39,43 +38,27 @@ LOG_KEYS = ("iteration", "env_steps", "agent_steps", "episode_return_mean", "epi
 
 
 class TrainingMissions(BaseParallelWrapper):
-    """The PettingZoo parallel env seen through the learning features, with a new mission from the
-    training distribution at every reset (drawn from a generator seeded by ``reset(seed=...)``)."""
+    """The learning interface (``uav_spoof_v1``) with a new mission from the training distribution
+    at every reset (drawn from a generator seeded by ``reset(seed=...)``)."""
 
-    def __init__(self, num_agents: int = 3, **overrides):
-        self._n = num_agents
+    def __init__(self, num_agents: int = 3, decision_interval: int = 5, **overrides):
         self._rng = np.random.default_rng(0)
         self._sample = training_sampler(num_agents)
-        super().__init__(uav_spoof_v0.parallel_env(scenario=self._draw(), **overrides))
-        self._space = spaces.Box(-10.0, 10.0, (DIM,), np.float32)
-
-    def _draw(self):
-        return self._sample(self._rng)
-
-    def observation_space(self, agent):
-        return self._space
-
-    def _features(self, obs: dict) -> dict:
-        u = self.env.unwrapped
-        if not obs:
-            return {}
-        keys = list(obs)
-        f = features(np.stack([obs[a] for a in keys]), self._n, u.config.max_degree)
-        return dict(zip(keys, f))
+        super().__init__(
+            uav_spoof_v1.parallel_env(scenario=self._sample(self._rng), decision_interval=decision_interval, **overrides)
+        )
 
     def reset(self, seed=None, options=None):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
-        u = self.env.unwrapped
-        mission = self._draw()
-        u.world.set_mission(mission)
-        u.config = mission
-        obs, infos = self.env.reset(seed=None if seed is None else int(self._rng.integers(2**31)), options=options)
-        return self._features(obs), infos
+        env = self.env
+        mission = dataclasses.replace(self._sample(self._rng), z_max=env.config.z_max, coordination="policy")
+        env.par.world.set_mission(mission)
+        env.par.config = env.config = mission
+        return env.reset(seed=None if seed is None else int(self._rng.integers(2**31)), options=options)
 
     def step(self, actions):
-        obs, rew, term, trunc, infos = self.env.step(actions)
-        return self._features(obs), rew, term, trunc, infos
+        return self.env.step(actions)
 
 
 def _make_env(env_config: dict):
@@ -196,6 +179,8 @@ def train(
     settings = {
         "algo": "rllib-ppo",
         "setup": "end_to_end",
+        "interface": "uav_spoof_v1",
+        "decision_interval": 5,
         "num_agents": num_agents,
         "seed": seed,
         "timesteps": timesteps,
@@ -279,26 +264,18 @@ def main(args) -> int:
 
 
 # the trained policy under the project's interface ----------------------------------------------------
-class RLlibPolicy(Policy):
-    """The shared RLlib module flying every UAV (deterministic: the mean of its Gaussian)."""
+def rllib_predict(path: str | Path):
+    """The deterministic action (the mean of its Gaussian) of the shared RLlib module saved in
+    ``path`` (a run's ``model/``), for features ``(N, F)``; :class:`agents.policy.LearnedPolicy`
+    flies it."""
+    import torch
+    from ray.rllib.core.rl_module.rl_module import RLModule
 
-    def __init__(self, path: str | Path, settings: dict, env=None):
-        from ray.rllib.core.rl_module.rl_module import RLModule
+    module = RLModule.from_checkpoint(str(Path(path, "learner_group", "learner", "rl_module", POLICY_ID).resolve()))
 
-        self.path, self.settings = str(path), settings
-        self.name = Path(path).parent.name if Path(path).name == "model" else Path(path).name
-        self.module = RLModule.from_checkpoint(str(Path(path, "learner_group", "learner", "rl_module", POLICY_ID).resolve()))
-        if env is not None:
-            self.bind(env)
-
-    def bind(self, env) -> "RLlibPolicy":
-        super().__init__(env)
-        return self
-
-    def act_array(self, obs: np.ndarray) -> np.ndarray:
-        import torch
-
-        x = torch.from_numpy(features(obs, len(self.agents), self.config.max_degree))
+    def predict(x: np.ndarray) -> np.ndarray:
         with torch.no_grad():
-            dist = self.module.forward_inference({"obs": x})["action_dist_inputs"].numpy()
-        return np.clip(dist[:, : dist.shape[1] // 2], -1.0, 1.0)
+            dist = module.forward_inference({"obs": torch.from_numpy(x)})["action_dist_inputs"].numpy()
+        return dist[:, : dist.shape[1] // 2]
+
+    return predict

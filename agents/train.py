@@ -1,4 +1,9 @@
-"""``uavspoof train``: stable-baselines3 on the project's vector env (parameter sharing).
+"""``uavspoof train``: stable-baselines3 on the learning interface's vector env (parameter sharing).
+
+``--algo ppo`` and ``sac`` train on :class:`~uavspoof_env.learning_vector.LearningVecEnv`;
+``ppo-lagrangian`` is PPO on the reward shaped by a PID Lagrange multiplier on the episodic cost
+against ``--cost-budget`` (:mod:`agents.lagrangian`). Every run logs the episodic cost next to
+the return (``rollout/ep_cost_mean``; ``lagrangian/lambda`` for the multiplier).
 
 Writes to ``--out``: ``settings.json`` (everything needed to rebuild and load), ``checkpoints/``
 at the first rollout boundary after every ``--checkpoint-every`` steps and at the end, each
@@ -20,17 +25,25 @@ import time
 from pathlib import Path
 from typing import Any
 
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "ppo-lagrangian", "sac")
+SETUPS = ("end_to_end", "residual")
+DECISION_INTERVAL = 5  # control periods per decision in training (the learning interface's default)
+COST_BUDGET = 10.0  # episodic cost per UAV that ppo-lagrangian aims under (bilevel's mean on the held-out suite: 12.9, median 0)
 
 
 def _algo(name: str):
     from stable_baselines3 import PPO, SAC
 
-    return {"ppo": PPO, "sac": SAC}[name]
+    return SAC if name == "sac" else PPO
 
 
-def _hyper(algo: str, seed: int) -> dict:
-    if algo == "ppo":
+def _reward(setup: str) -> dict:
+    """The learning reward's weights, where they differ from the default task's (none today)."""
+    return {}
+
+
+def _hyper(algo: str, seed: int, setup: str = "end_to_end") -> dict:
+    if algo in ("ppo", "ppo-lagrangian"):
         return dict(
             n_steps=256,
             batch_size=2048,
@@ -40,7 +53,9 @@ def _hyper(algo: str, seed: int) -> dict:
             gae_lambda=0.95,
             clip_range=0.2,
             ent_coef=0.0,
-            policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.0),
+            max_grad_norm=0.5,
+            # the residual starts at the baseline (SB3's action head starts near 0) with little noise
+            policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.5 if setup == "residual" else -1.0),
             seed=seed,
             verbose=0,
         )
@@ -272,19 +287,24 @@ def train(
     checkpoint_every: int = 50_000,
     resume: bool = False,
     progress_bar: bool = True,
+    cost_budget: float = COST_BUDGET,
+    decision_interval: int = DECISION_INTERVAL,
 ) -> Path:
     """Train (or, with ``resume``, continue from the newest readable checkpoint: the result is the
-    uninterrupted run's, bit for bit) and save ``out/model.zip``."""
+    uninterrupted run's, bit for bit) and save ``out/model.zip``. ``timesteps`` counts decisions
+    of every UAV (agent-steps of the learning interface)."""
     import torch
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from agents.envs import make_training_env
+    from agents.lagrangian import LagrangeMultiplier, LagrangianCallback, LagrangianVecEnv
+    from uavspoof_env.learning import LearningReward
 
     if algo not in ALGOS:
         raise ValueError(f"algo: must be one of {ALGOS}, got {algo!r}")
-    if setup not in ("end_to_end", "residual"):
-        raise ValueError(f"setup: must be 'end_to_end' or 'residual', got {setup!r}")
+    if setup not in SETUPS:
+        raise ValueError(f"setup: must be one of {SETUPS}, got {setup!r}")
     torch.set_num_threads(1)
     out = Path(out)
     if not resume and checkpoints(out):
@@ -300,7 +320,11 @@ def train(
         "n_worlds": n_worlds,
         "checkpoint_every": checkpoint_every,
         "num_agents": 3,
-        "hyperparameters": _hyper(algo, seed),
+        "interface": "uav_spoof_v1",
+        "decision_interval": decision_interval,
+        "reward": _reward(setup),
+        "cost_budget": cost_budget if algo == "ppo-lagrangian" else None,
+        "hyperparameters": _hyper(algo, seed, setup),
         "machine": platform.platform(),
         "python": platform.python_version(),
         "torch": torch.__version__,
@@ -314,13 +338,22 @@ def train(
             if saved.get(key, settings[key]) != settings[key]:
                 raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
         settings["wall_s"] = saved.get("wall_s", 0.0)
-    # returns are O(1e3) over 2000-step episodes: normalise rewards for the value function (the
-    # features are already scaled, and VecMonitor below it still logs the raw returns)
-    env = VecNormalize(VecMonitor(make_training_env(setup, n_worlds, seed)), norm_obs=False, norm_reward=True, gamma=0.99)
+    # the learning reward is bounded but its returns reach a few hundred over 400 decisions:
+    # normalise them for the value function (VecMonitor, inside, logs the raw returns); plain PPO
+    # has a multiplier fixed at 0 (the shaped reward is then the reward, exactly), so every run
+    # logs its episodic cost the same way
+    base = make_training_env(setup, n_worlds, seed, decision_interval=decision_interval, reward=LearningReward(**_reward(setup)))
+    multiplier = (
+        LagrangeMultiplier(budget=cost_budget, ki=0.01)
+        if algo == "ppo-lagrangian"
+        else LagrangeMultiplier(budget=cost_budget, ki=0.0)
+    )
+    lagrangian = LagrangianVecEnv(VecMonitor(base), multiplier)
+    env = VecNormalize(lagrangian, norm_obs=False, norm_reward=True, gamma=0.99)
     cls = _algo(algo)
     model, done = _resume(cls, out, env) if resume else (None, 0)
     if model is None:
-        model = cls("MlpPolicy", env, **_hyper(algo, seed))
+        model = cls("MlpPolicy", env, **_hyper(algo, seed, setup))
     trim_logs(out, done)
     model.set_logger(configure(str(out / "logs" / f"run_{done}"), ["csv", "tensorboard"]))
     settings_path.write_text(json.dumps(settings, indent=2))
@@ -329,7 +362,7 @@ def train(
     if remaining:
         if remaining != timesteps - done:
             print(f"training {remaining:,} agent-steps: {timesteps - done:,} rounded up to whole rollouts")
-        callbacks = _callbacks(checkpoint_every, out, remaining, progress_bar)
+        callbacks = [LagrangianCallback(lagrangian), *_callbacks(checkpoint_every, out, remaining, progress_bar)]
         model.learn(remaining, callback=callbacks, reset_num_timesteps=done == 0)
     settings["trained_steps"] = model.num_timesteps
     settings["wall_s"] = settings.get("wall_s", 0.0) + time.perf_counter() - t0
@@ -340,33 +373,58 @@ def train(
     return out / "model.zip"
 
 
-def plot_training_curve(out: Path) -> None:
+def curve_points(out: Path) -> dict[str, list[tuple[float, float]]]:
+    """``{"return": [(agent-steps, mean episode return per UAV)], "cost": [...], "lambda": [...]}``
+    from the run's CSV logs, segment by segment."""
     import csv
 
+    keys = {"return": "rollout/ep_rew_mean", "cost": "lagrangian/episode_cost", "lambda": "lagrangian/lambda"}
+    points: dict[str, list[tuple[float, float]]] = {k: [] for k in keys}
+    for f in sorted((out / "logs").glob("run_*/progress.csv"), key=lambda p: int(p.parent.name.split("_")[1])):
+        with f.open() as fh:
+            for row in csv.DictReader(fh):
+                x = row.get("time/total_timesteps")
+                for name, key in keys.items():
+                    if row.get(key) and x:
+                        points[name].append((float(x), float(row[key])))
+    return points
+
+
+def plot_training_curve(out: Path) -> None:
+    """``training_curve.png``: the return and the episodic cost against agent-steps."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    xs, ys = [], []
-    for f in sorted((out / "logs").glob("run_*/progress.csv"), key=lambda p: int(p.parent.name.split("_")[1])):
-        with f.open() as fh:
-            for row in csv.DictReader(fh):
-                if row.get("rollout/ep_rew_mean") and row.get("time/total_timesteps"):
-                    xs.append(float(row["time/total_timesteps"]))
-                    ys.append(float(row["rollout/ep_rew_mean"]))
-    if not xs:
+    points = curve_points(out)
+    if not points["return"]:
+        print(f"{out}: no episode finished in this run, so there is no learning curve yet (an episode is about 400 decisions)")
         return
-    fig, ax = plt.subplots(figsize=(6, 3))
-    ax.plot(xs, ys)
-    ax.set_xlabel("environment steps (agent-steps, shared policy)")
-    ax.set_ylabel("mean episode return per UAV")
-    ax.set_title(out.name)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3))
+    for ax, name, label in ((axes[0], "return", "mean episode return per UAV"), (axes[1], "cost", "mean episodic cost per UAV")):
+        if points[name]:
+            xs, ys = zip(*points[name])
+            ax.plot(xs, ys)
+        ax.set_xlabel("agent-steps (decisions of every UAV)")
+        ax.set_ylabel(label)
+    fig.suptitle(out.name)
     fig.savefig(out / "training_curve.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 
 
 def main(args) -> int:
-    train(args.algo, args.setup, args.timesteps, args.seed, args.out, args.n_worlds, args.checkpoint_every, args.resume)
+    train(
+        args.algo,
+        args.setup,
+        args.timesteps,
+        args.seed,
+        args.out,
+        args.n_worlds,
+        args.checkpoint_every,
+        args.resume,
+        cost_budget=args.cost_budget,
+        decision_interval=args.decision_interval,
+    )
     print(f"saved {args.out}/model.zip")
     return 0

@@ -1,7 +1,5 @@
 """Learned policies: training smoke tests, resume, load_policy round trip, evaluation."""
 
-import json
-
 import numpy as np
 import pytest
 
@@ -9,8 +7,7 @@ pytest.importorskip("stable_baselines3")
 
 from agents import load_policy  # noqa: E402
 from agents.envs import make_training_env  # noqa: E402
-from agents.evaluate import HELDOUT_BASE, evaluate, suite_episode  # noqa: E402
-from agents.features import DIM, features  # noqa: E402
+from agents.features import DIM  # noqa: E402
 from agents.train import latest_checkpoint, train  # noqa: E402
 from uavspoof_env import uav_spoof_v0  # noqa: E402
 
@@ -58,65 +55,30 @@ def test_residual_env_appends_the_baseline_action():
     assert obs.shape == (3, DIM + 3)
     obs, rew, dones, infos = env.step(np.zeros((3, 2)))  # zero correction = the baseline's action
     assert np.all(np.isfinite(obs)) and np.all(np.abs(obs[:, DIM:]) <= 1.0)
+    assert infos[0]["control_periods"] == 5
 
 
-def test_features_fixed_size_and_finite():
-    for n in (3, 5):
-        env = uav_spoof_v0.parallel_env(scenario="random", num_agents=n, scenario_seed=2)
-        obs, _ = env.reset(seed=0)
-        f = features(np.stack(list(obs.values())), n)
-        assert f.shape == (n, DIM) and np.all(np.isfinite(f))
+@pytest.mark.parametrize("setup", ["end_to_end", "residual"])
+def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tmp_path, setup):
+    """On the paper interface a learned policy decides every decision_interval control periods and
+    maps its action as the learning interface does: the flight equals the learning interface's
+    with the same network, bit for bit."""
+    from uavspoof_env.learning_batch import LearningBatch
 
+    train("ppo", setup, 300, 0, tmp_path / setup, n_worlds=1, checkpoint_every=10_000, progress_bar=False)
+    from agents.residual import BaselinePool
+    from uavspoof_env.learning_batch import learning_config
 
-def test_heldout_suite_never_uses_training_seeds():
-    from agents.envs import TRAIN_SEEDS
-
-    for i in range(40):
-        ep = suite_episode("heldout", i)
-        if ep["scenario"] == "random":
-            assert ep["overrides"]["scenario_seed"] >= HELDOUT_BASE > TRAIN_SEEDS[1]
-
-
-def test_evaluation_of_scripted_policies_is_deterministic(tmp_path):
-    a = evaluate(["pd_detect"], "heldout", 2, tmp_path / "a", workers=1)
-    b = evaluate(["pd_detect"], "heldout", 2, tmp_path / "b", workers=1)
-    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
-    assert (tmp_path / "a" / "results.md").exists()
-
-
-_BASE_INSTALL = """
-import sys
-
-class NoTrainExtra:  # as on the base install: the train extra's packages cannot be imported
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in ("torch", "stable_baselines3", "supersuit"):
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-
-sys.meta_path.insert(0, NoTrainExtra())
-from uavspoof_env.cli import main
-sys.exit(main(sys.argv[1:]))
-"""
-
-
-def test_scripted_policies_evaluate_without_the_train_extra(tmp_path):
-    import subprocess
-    import sys
-
-    run = lambda *a: subprocess.run([sys.executable, "-c", _BASE_INSTALL, *a], capture_output=True, text=True)  # noqa: E731
-    ok = run("evaluate", "--policy", "pd_only", "--episodes", "1", "--workers", "1", "--out", str(tmp_path / "e"))
-    assert ok.returncode == 0, ok.stderr
-    assert (tmp_path / "e" / "results.md").exists()
-    learned = run(
-        "evaluate",
-        "--policy",
-        "reference/models/ppo_end_to_end",
-        "--episodes",
-        "1",
-        "--workers",
-        "1",
-        "--out",
-        str(tmp_path / "l"),
-    )
-    assert learned.returncode == 2 and 'pip install -e ".[train]"' in learned.stderr
-    train = run("train", "--out", str(tmp_path / "t"))
-    assert train.returncode == 2 and 'pip install -e ".[train]"' in train.stderr
+    env = uav_spoof_v0.parallel_env(scenario=learning_config("paper", {"r_effect": 50.0}))
+    pol = load_policy(tmp_path / setup, env)
+    assert pol.decision_interval == 5
+    batch = LearningBatch(1, env.config, decision_interval=5, base=BaselinePool if setup == "residual" else None)
+    feats = batch.reset(seed=4)
+    obs, _ = env.reset(seed=4)
+    pol.reset(4)
+    for _ in range(6):  # decisions
+        a = pol.predict(feats)
+        feats = batch.step(a)["features"]
+        for _ in range(5):
+            obs, *_ = env.step(pol.act(obs))
+        assert np.array_equal(env.world.x, batch.world.x)

@@ -132,9 +132,9 @@ STEPS, EVERY = 3072, 768
 
 def _kill_after(monkeypatch, env_steps: int) -> None:
     """Raise KeyboardInterrupt (what SIGTERM and Ctrl-C become) at the ``env_steps``-th step."""
-    from agents.envs import FeatureVecEnv
+    from uavspoof_env.learning_vector import LearningVecEnv
 
-    step_wait, calls = FeatureVecEnv.step_wait, [0]
+    step_wait, calls = LearningVecEnv.step_wait, [0]
 
     def killed(self):
         calls[0] += 1
@@ -142,7 +142,7 @@ def _kill_after(monkeypatch, env_steps: int) -> None:
             raise KeyboardInterrupt
         return step_wait(self)
 
-    monkeypatch.setattr(FeatureVecEnv, "step_wait", killed)
+    monkeypatch.setattr(LearningVecEnv, "step_wait", killed)
 
 
 def _params(path: Path) -> dict:

@@ -23,7 +23,11 @@ def test_spaces_scale_and_centred_coordination_action():
     env = learning.parallel_env("random", scenario_seed=3, num_agents=5)
     obs, _ = env.reset(seed=1)
     assert env.observation_space("uav_4").shape == (DIM,) and set(obs) == set(env.possible_agents)
-    assert env.config.z_max == pytest.approx(2 * env.config.rho)  # a_z = 0 runs the target at rho
+    assert env.config.z_max == pytest.approx(4 * env.config.rho)  # headroom for missions of a larger rho
+    env.step({a: np.zeros(3, np.float32) for a in env.agents})
+    assert env.par.world.z[0] == pytest.approx(env.config.rho)  # a_z = 0 runs the target at rho
+    env.step({a: np.array([0, 0, 1], np.float32) for a in env.agents})
+    assert env.par.world.z[0] == pytest.approx(2 * env.config.rho)  # a_z = 1: twice the rate
     rng = np.random.default_rng(0)
     for _ in range(40):
         obs, *_ = env.step(_actions(env, rng))
@@ -52,35 +56,53 @@ def test_the_paper_interface_flies_the_same_plant():
     lrn.reset(seed=7)
     ref.reset(seed=7)
     rng = np.random.default_rng(2)
+    rho = lrn.config.rho
     for _ in range(20):
         acts = _actions(lrn, rng)
         _, _, _, _, li = lrn.step(acts)
+        paper = {a: np.array([*v[:2], 2 * rho * (1 + v[2]) / 0.002 - 1], np.float32) for a, v in acts.items()}
         for _ in range(3):
-            _, _, _, _, ri = ref.step(acts)
+            _, _, _, _, ri = ref.step(paper)
         for a in lrn.possible_agents:
             assert np.array_equal(li[a]["x"], ri[a]["x"]) and np.array_equal(li[a]["x_hat"], ri[a]["x_hat"])
 
 
 def test_reward_and_cost_against_the_formula():
-    rt = LearningReward()
+    """Each term recomputed from the paper interface's observations and infos (float32
+    observations: a tolerance of 1e-4)."""
+    rt = LearningReward(w_effort=0.3)
     env = learning.parallel_env("paper", decision_interval=1, reward=rt)
     ref = uav_spoof_v0.parallel_env(scenario=env.config)
     env.reset(seed=3)
-    raw, _ = ref.reset(seed=3)
-    lay, rho = config_layout(env.config), env.config.rho
+    raw, infos0 = ref.reset(seed=3)
+    lay, rho, u_max = config_layout(env.config), env.config.rho, env.config.u_max
+    track = lambda o, i: np.linalg.norm(o[lay["target"]] - i["x"][:2])  # noqa: E731
     rng = np.random.default_rng(3)
+    prev_info = infos0
     for _ in range(30):
         acts = _actions(env, rng)
         _, r, _, _, infos = env.step(acts)
-        new, _, _, _, ri = ref.step(acts)
+        paper = {
+            a: np.array([*v[:2], (1 + v[2]) / 2 - 1], np.float32) for a, v in acts.items()
+        }  # z = rho (1 + a_z), z_top = 4 rho
+        new, _, _, _, ri = ref.step(paper)
         for a in env.possible_agents:
             ds = new[a][lay["s"]][0] - raw[a][lay["s"]][0]
-            track = np.linalg.norm(new[a][lay["target"]] - ri[a]["x"][:2])
-            dis = new[a][lay["disagreement"]][0]
-            want = min(max(ds, 0), rho) / rho - 0.5 * min(track / 20.0, 1) - 0.5 * min(abs(dis) / 0.01, 1) - ri[a]["cost_zone"]
-            assert r[a] == pytest.approx(want, abs=1e-6)
+            e, e0 = track(new[a], ri[a]), track(raw[a], prev_info[a])
+            c, c0 = new[a][lay["disagreement"]][0], raw[a][lay["disagreement"]][0]
+            u = ri[a]["u"]
+            want = (
+                min(max(ds, 0), rho) / rho
+                - 0.5 * min(e / 20.0, 1)
+                - 0.5 * min(abs(c) / 0.01, 1)
+                - ri[a]["cost_zone"]
+                - 0.3 * min((u[0] ** 2 + u[1] ** 2) / u_max**2, 1)
+                + (e0 - e) / 20.0
+                + (abs(c0) - abs(c)) / 0.01
+            )
+            assert r[a] == pytest.approx(want, abs=1e-4)
             assert infos[a]["cost"] == ri[a]["cost"]
-        raw = new
+        raw, prev_info = new, ri
 
 
 def test_rewards_are_bounded_and_the_cost_is_summed_over_the_interval():
@@ -88,7 +110,11 @@ def test_rewards_are_bounded_and_the_cost_is_summed_over_the_interval():
     env = learning.parallel_env("paper", decision_interval=4, reward=rt, r_effect=50.0)
     env.reset(seed=0)
     rng = np.random.default_rng(4)
-    lo, hi = -(rt.w_track + rt.w_coord + rt.w_zone), rt.w_progress
+    lo, hi = rt.bounds
+    # the approach term: the errors move at most about 2 v_max dt (m) and 4 (N - 1) rho a period
+    cfg = env.config
+    slack = 2 * cfg.v_max * cfg.dt / rt.track_scale + 4 * (cfg.num_agents - 1) * 2 * cfg.rho / rt.coord_scale
+    lo, hi = lo - slack, hi + slack
     while env.agents:
         _, r, term, _, infos = env.step(_actions(env, rng))
         for a, v in r.items():

@@ -2,8 +2,11 @@
 
 ``import uavspoof_env`` registers the environments and loads neither casadi nor torch:
 
-- PettingZoo: ``uav_spoof_v0.parallel_env(...)``, ``uav_spoof_v0.env(...)``; registry id
-  ``uavspoof/UAVSpoof-v0`` (``pettingzoo.make("parallel", "uavspoof/UAVSpoof-v0")``).
+- PettingZoo: ``uav_spoof_v0.parallel_env(...)``, ``uav_spoof_v0.env(...)``, the paper's
+  interface; registry id ``uavspoof/UAVSpoof-v0`` (``pettingzoo.make("parallel",
+  "uavspoof/UAVSpoof-v0")``). ``uav_spoof_v1``: the learning interface (decisions every few
+  control periods, order-one observations, a bounded reward; :mod:`uavspoof_env.learning`), id
+  ``uavspoof/UAVSpoof-v1``.
 - Gymnasium: ``UAVSpoof-Centralized-v0`` (all UAVs as one agent) and ``UAVSpoof-SingleAgent-v0``
   (one UAV learns, the others are flown by a given policy).
 - Vector envs with parameter sharing over one batched world (imported on demand):
@@ -30,6 +33,7 @@ __version__ = "0.1.0"
 
 GYM_IDS = ("UAVSpoof-Centralized-v0", "UAVSpoof-SingleAgent-v0")
 PETTINGZOO_ID = "uavspoof/UAVSpoof-v0"
+PETTINGZOO_LEARNING_ID = "uavspoof/UAVSpoof-v1"
 
 
 def _register() -> None:
@@ -49,6 +53,9 @@ def _register() -> None:
     if PETTINGZOO_ID not in pettingzoo.parallel_registry:
         pettingzoo.register("parallel", PETTINGZOO_ID, entry_point="uavspoof_env.uav_spoof_v0:parallel_env")
         pettingzoo.register("aec", PETTINGZOO_ID, entry_point="uavspoof_env.uav_spoof_v0:env")
+    if PETTINGZOO_LEARNING_ID not in pettingzoo.parallel_registry:
+        pettingzoo.register("parallel", PETTINGZOO_LEARNING_ID, entry_point="uavspoof_env.uav_spoof_v1:parallel_env")
+        pettingzoo.register("aec", PETTINGZOO_LEARNING_ID, entry_point="uavspoof_env.uav_spoof_v1:env")
 
 
 _register()
@@ -63,12 +70,15 @@ _SUBMODULES = (
     "gym_vector",
     "kernel",
     "learning",
+    "learning_batch",
+    "learning_vector",
     "observation",
     "policy",
     "registry",
     "render",
     "stages",
     "task",
+    "uav_spoof_v1",
     "vector",
     "world",
 )
@@ -84,4 +94,14 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'uavspoof_env' has no attribute {name!r}")
 
 
-__all__ = ["GYM_IDS", "PETTINGZOO_ID", "PRESETS", "ScenarioConfig", "World", "make_scenario", "random_scenario", "uav_spoof_v0"]
+__all__ = [
+    "GYM_IDS",
+    "PETTINGZOO_ID",
+    "PETTINGZOO_LEARNING_ID",
+    "PRESETS",
+    "ScenarioConfig",
+    "World",
+    "make_scenario",
+    "random_scenario",
+    "uav_spoof_v0",
+]

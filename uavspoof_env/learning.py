@@ -1,6 +1,6 @@
-"""The learning interface: the paper's environment as a MARL task of the usual shape.
+"""The learning interface (``uav_spoof_v1``): the paper's environment as a MARL task of the usual shape.
 
-:class:`LearningParallelEnv` wraps :class:`~uavspoof_env.env.UAVSpoofParallelEnv` (the paper's
+:class:`LearningParallelEnv` (PettingZoo) wraps :class:`~uavspoof_env.env.UAVSpoofParallelEnv` (the paper's
 interface, which stays as it is) and changes what a learner sees, not the plant:
 
 - **Decisions every few control periods.** Each :meth:`~LearningParallelEnv.step` holds the
@@ -9,21 +9,30 @@ interface, which stays as it is) and changes what a learner sees, not the plant:
   decisions at the default 5, within reach of a discount of 0.99.
 - **Observations of order one, independent of the team size**: :func:`uavspoof_env.features.features`
   (relative, scaled quantities computed from the on-board observation, clipped to [-10, 10]).
-- **The coordination action centred**: ``z_max = 2 rho`` (unless given), so ``a_z = 0`` runs the
-  virtual target at the reference rate ``rho`` and ``a_z`` in [-1, 1] spans [0, 2 rho].
+- **The coordination action centred**: ``z = rho (1 + a_z)``
+  (:func:`~uavspoof_env.learning_batch.coordination_action`), so ``a_z = 0`` runs the virtual
+  target at the mission's reference rate ``rho`` and ``a_z`` in [-1, 1] spans [0, 2 rho].
 - **A bounded reward** that pays for what the paper scores, per control period and averaged over
   the interval (:class:`LearningReward`): progress ``min(Δs, rho) / rho`` in [0, 1]; minus the
   tracking error ``min(||g - r|| / track_scale, 1)``; minus the coordination error
   ``min(|sum_j (s_i - s_j)| / coord_scale, 1)``; minus 1 for every control period inside a known
-  zone after the escape deadline; and, once, when the last UAV arrives, ``arrival_bonus max(0,
+  zone after the escape deadline; minus ``w_effort min(||u||^2 / u_max^2, 1)`` (0 by default);
+  plus the approach term (the decrease of the tracking and coordination errors over the period,
+  on the same scales: it telescopes over an episode and keeps a gradient where the saturated
+  terms are flat); and, once, when the last UAV arrives, ``arrival_bonus max(0,
   1 - spread / spread_scale)`` to every UAV. A decision's reward lies in
-  ``[-(w_track + w_coord + w_zone), w_progress]`` plus that bonus.
+  ``LearningReward.bounds`` plus that bonus.
 - **Safety stays the separate cost**: ``infos[agent]["cost"]`` is the sum of the paper
   interface's cost over the interval (zone steps after the deadline plus estimation-error steps).
 
 ``infos[agent]`` is the paper interface's info of the last control period, with ``cost`` summed and
 ``control_periods`` (how many the decision held). The true state is in the infos for evaluation, as
 in the paper interface; the features use only what the UAV has on board.
+
+The same task over a batch of worlds, for vectorised learners, is
+:class:`~uavspoof_env.learning_batch.LearningBatch` (its SB3 view
+:class:`~uavspoof_env.learning_vector.LearningVecEnv`); :mod:`uavspoof_env.uav_spoof_v1` is the
+versioned PettingZoo module.
 """
 
 from __future__ import annotations
@@ -35,12 +44,17 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from uavspoof_env.batch import scenario_config
+from uavspoof_env import actions as act
 from uavspoof_env.env import UAVSpoofParallelEnv
 from uavspoof_env.features import DIM, features
-from uavspoof_env.observation import config_layout
-
-FEATURE_BOUND = 10.0  # features() clips to [-FEATURE_BOUND, FEATURE_BOUND]
+from uavspoof_env.learning_batch import (
+    FEATURE_BOUND,
+    check_decision_interval,
+    coordination_action,
+    errors,
+    learning_config,
+    period_reward,
+)
 
 
 @dataclass(frozen=True)
@@ -51,6 +65,8 @@ class LearningReward:
     w_track: float = 0.5
     w_coord: float = 0.5
     w_zone: float = 1.0
+    w_effort: float = 0.0  # weight of (||u|| / u_max)^2, in [0, 1]; 0 in the default task
+    w_approach: float = 1.0  # weight of the decrease of the tracking and coordination errors (a telescoping term)
     track_scale: float = 20.0  # m of tracking error at which the tracking term saturates
     coord_scale: float = 0.01  # |disagreement| at which the coordination term saturates (1 % of the path)
     arrival_bonus: float = 10.0
@@ -58,19 +74,41 @@ class LearningReward:
 
     def __post_init__(self) -> None:
         for name, v in vars(self).items():
-            if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
                 raise ValueError(f"LearningReward.{name}: must be a finite number >= 0, got {v!r}")
         for name in ("track_scale", "coord_scale", "spread_scale"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"LearningReward.{name}: must be > 0, got {getattr(self, name)!r}")
 
-    def step_terms(self, ds: float, rho: float, track_error: float, disagreement: float, late_in_zone: float) -> float:
-        """The reward of one control period, before averaging over the decision."""
-        return (
-            self.w_progress * min(max(ds, 0.0), rho) / rho
-            - self.w_track * min(track_error / self.track_scale, 1.0)
-            - self.w_coord * min(abs(disagreement) / self.coord_scale, 1.0)
-            - self.w_zone * late_in_zone
+    @property
+    def bounds(self) -> tuple[float, float]:
+        """``(lowest, highest)`` reward of one control period without the approach term (which
+        is bounded by how far the errors move in one period) and the arrival bonus."""
+        return -(self.w_track + self.w_coord + self.w_zone + self.w_effort), self.w_progress
+
+    def step_terms(
+        self, ds, rho, track_error, disagreement, late_in_zone, effort=0.0, u_max=1.0, track_prev=None, disagreement_prev=None
+    ):
+        """The reward of one control period, before averaging over the decision (scalars or
+        arrays that broadcast): progress ``min(max(ds, 0), rho) / rho``, minus the saturated
+        tracking, coordination and effort (``effort = ||u||^2``) terms, minus ``w_zone`` for a
+        late step inside a known zone, plus the approach term ``w_approach ((e_prev - e) /
+        track_scale + (|c_prev| - |c|) / coord_scale)`` (tracking error ``e``, disagreement ``c``,
+        before and after the period; given when ``track_prev`` is). The approach term telescopes
+        over an episode (its sum is the errors' total decrease), and keeps a gradient where the
+        saturated terms have none: a UAV far from its target is paid for flying back."""
+        approach = 0.0
+        if track_prev is not None:
+            approach = self.w_approach * (
+                (np.asarray(track_prev) - track_error) / self.track_scale
+                + (np.abs(disagreement_prev) - np.abs(disagreement)) / self.coord_scale
+            )
+        return approach + (
+            self.w_progress * np.minimum(np.maximum(ds, 0.0), rho) / rho
+            - self.w_track * np.minimum(np.asarray(track_error) / self.track_scale, 1.0)
+            - self.w_coord * np.minimum(np.abs(disagreement) / self.coord_scale, 1.0)
+            - self.w_zone * np.asarray(late_in_zone)
+            - self.w_effort * np.minimum(np.asarray(effort) / (u_max * u_max), 1.0)
         )
 
     def arrival(self, spread_s: float) -> float:
@@ -87,7 +125,7 @@ class LearningParallelEnv(ParallelEnv):
     """
 
     metadata: dict[str, Any] = {
-        "name": "uav_spoof_learning_v0",
+        "name": "uav_spoof_v1",
         "render_modes": ["human", "rgb_array"],
         "is_parallelizable": True,
     }
@@ -100,25 +138,15 @@ class LearningParallelEnv(ParallelEnv):
         reward: LearningReward | None = None,
         **overrides: Any,
     ):
-        if isinstance(decision_interval, bool) or not isinstance(decision_interval, (int, np.integer)) or decision_interval < 1:
-            raise ValueError(f"decision_interval: must be an int >= 1, got {decision_interval!r}")
+        self.decision_interval = check_decision_interval(decision_interval)
         if reward is not None and not isinstance(reward, LearningReward):
             raise TypeError(f"reward: expected a LearningReward, got {reward!r}")
-        if overrides.get("coordination", "policy") != "policy":
-            raise ValueError(
-                f"coordination: the learning interface needs 'policy' (the learner sets z), got {overrides['coordination']!r}"
-            )
-        config = scenario_config(scenario, overrides)
-        if "z_max" not in overrides:  # centre the coordination action on rho
-            config = scenario_config(config, {"z_max": 2.0 * config.rho})
-        self.par = UAVSpoofParallelEnv(config, render_mode=render_mode)
+        self.par = UAVSpoofParallelEnv(learning_config(scenario, overrides), render_mode=render_mode)
         self.config = self.par.config
-        self.decision_interval = int(decision_interval)
         self.reward_terms = reward or LearningReward()
         self.render_mode = render_mode
         self.possible_agents = list(self.par.possible_agents)
         self.agents: list[str] = []
-        self._layout = config_layout(self.config)
         self._obs_space = spaces.Box(-FEATURE_BOUND, FEATURE_BOUND, (DIM,), np.float32)
         self._act_space = self.par.action_space(self.possible_agents[0])
 
@@ -143,37 +171,38 @@ class LearningParallelEnv(ParallelEnv):
     def step(self, actions: dict[str, Any]):
         if not self.agents:
             raise RuntimeError("step(): no episode running (not reset yet, or finished); call reset() first")
-        lay, rt, rho, dt = self._layout, self.reward_terms, self.config.rho, self.config.dt
-        total = dict.fromkeys(self.possible_agents, 0.0)
+        a = act.from_dict(actions, self.possible_agents, 3)  # refused by agent name before any state changes
+        a[:, :2] = np.clip(a[:, :2], -1.0, 1.0)
+        a[:, 2] = coordination_action(a[:, 2], self.config.rho, self.config.z_top)
+        paper = dict(zip(self.possible_agents, a.astype(np.float32)))  # float32, as the paper interface's policies give them
+        rt, dt, w = self.reward_terms, self.config.dt, self.par.world
+        total = np.zeros(len(self.possible_agents))
         cost = dict.fromkeys(self.possible_agents, 0.0)
         periods = 0
-        obs, prev = self._raw, self._raw
+        obs = self._raw
         for _ in range(self.decision_interval):
-            obs, _, term, trunc, infos = self.par.step(actions)  # refuses bad actions before any state changes
+            before = (w.s.copy(), *errors(w))
+            obs, _, term, trunc, infos = self.par.step(paper)
             periods += 1
-            for a in self.possible_agents:
-                info, o, p = infos[a], obs[a], prev[a]
-                ds = float(o[lay["s"]][0] - p[lay["s"]][0])
-                track = float(np.hypot(*(o[lay["target"]] - np.asarray(info["x"][:2]))))
-                total[a] += rt.step_terms(ds, rho, track, float(o[lay["disagreement"]][0]), float(info["cost_zone"]))
-                cost[a] += float(info["cost"])
-            prev = obs
+            late = np.array([[infos[ag]["cost_zone"] for ag in self.possible_agents]])
+            total += period_reward(rt, w, before, late, self.config.u_max)[0]
+            for ag in self.possible_agents:
+                cost[ag] += float(infos[ag]["cost"])
             if not self.par.agents:
                 break
         done = not self.par.agents
-        rewards = {a: total[a] / periods for a in self.possible_agents}
-        ended = any(term.values())
-        if ended:
-            steps = [infos[a]["arrival_step"] for a in self.possible_agents]
+        rewards = {ag: float(total[i] / periods) for i, ag in enumerate(self.possible_agents)}
+        if any(term.values()):
+            steps = [infos[ag]["arrival_step"] for ag in self.possible_agents]
             bonus = rt.arrival((max(steps) - min(steps)) * dt)
-            rewards = {a: r + bonus for a, r in rewards.items()}
-        for a in self.possible_agents:
-            infos[a] = dict(infos[a], cost=cost[a], control_periods=periods)
+            rewards = {ag: r + bonus for ag, r in rewards.items()}
+        for ag in self.possible_agents:
+            infos[ag] = dict(infos[ag], cost=cost[ag], control_periods=periods)
         self._raw = obs
-        terminations = {a: bool(term[a]) for a in self.agents}
-        truncations = {a: bool(trunc[a]) for a in self.agents}
-        infos = {a: infos[a] for a in self.agents}
-        rewards = {a: rewards[a] for a in self.agents}
+        terminations = {ag: bool(term[ag]) for ag in self.agents}
+        truncations = {ag: bool(trunc[ag]) for ag in self.agents}
+        infos = {ag: infos[ag] for ag in self.agents}
+        rewards = {ag: rewards[ag] for ag in self.agents}
         if done:
             self.agents = []
         return self._features(obs), rewards, terminations, truncations, infos

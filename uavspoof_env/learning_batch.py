@@ -1,0 +1,293 @@
+"""The learning interface over a batch of worlds: the core the vector, TorchRL and BenchMARL
+views of :mod:`uavspoof_env.learning` share.
+
+:class:`LearningBatch` steps ``n_worlds`` missions of one :class:`~uavspoof_env.batch.BatchedWorlds`
+a decision at a time: each decision holds the learner's action for ``decision_interval`` control
+periods (fewer for a world whose episode ends inside it; the other worlds fly on), and returns
+:func:`~uavspoof_env.features.features`, the :class:`~uavspoof_env.learning.LearningReward`
+averaged over the periods the world flew (plus the arrival bonus), the summed cost, and which
+worlds ended. A world that ends is reset at the end of the decision (same-step autoreset, SB3's
+convention; its last features are returned apart).
+
+Two action forms:
+
+- **end to end** (``base=None``): ``[a_x, a_y, a_z]``, acceleration as in the paper interface and
+  the coordination input ``z = rho (1 + a_z)`` in ``[0, 2 rho]`` of the world's own mission
+  (:func:`coordination_action`), so that ``a_z = 0`` runs the virtual target at the reference rate;
+- **residual** (``base`` given: an object with ``reset(worlds)`` and ``act(raw_obs) -> actions``,
+  the paper interface's actions for every UAV, or a factory ``base(batch)`` of one; the
+  project's residual set-up flies the bi-level baseline there): ``[a_x,
+  a_y]``, a correction added to the base policy's acceleration at every control period
+  (:func:`residual_action`); the base policy's coordination input is kept. The base action at the
+  decision is appended to the features.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from uavspoof_env import actions as act
+from uavspoof_env.batch import BatchedWorlds, scenario_config
+from uavspoof_env.config import ScenarioConfig
+from uavspoof_env.features import DIM, features
+
+FEATURE_BOUND = 10.0  # features() clips to [-FEATURE_BOUND, FEATURE_BOUND]
+Z_TOP_RHOS = 4.0  # the world's z_top, in units of its config's rho: headroom for missions of a larger rho
+RESIDUAL_SCALE = 0.3  # the residual correction is at most 30 % of the action range
+
+
+class BasePolicy(Protocol):
+    def reset(self, worlds: np.ndarray) -> None: ...
+    def act(self, raw_obs: np.ndarray) -> np.ndarray: ...
+
+
+def check_decision_interval(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"decision_interval: must be an int >= 1, got {value!r}")
+    return int(value)
+
+
+def learning_config(scenario: Any, overrides: dict[str, Any]) -> ScenarioConfig:
+    """The scenario as the learning interface flies it: ``coordination="policy"`` (the learner
+    sets ``z``) and ``z_max = Z_TOP_RHOS rho`` unless given."""
+    if overrides.get("coordination", "policy") != "policy":
+        raise ValueError(
+            f"coordination: the learning interface needs 'policy' (the learner sets z), got {overrides['coordination']!r}"
+        )
+    config = scenario_config(scenario, dict(overrides))
+    if overrides.get("z_max") is None:
+        config = scenario_config(config, {"z_max": Z_TOP_RHOS * config.rho})
+    return config
+
+
+def coordination_action(a_z: np.ndarray, rho: np.ndarray | float, z_top: float) -> np.ndarray:
+    """The paper interface's ``a_z`` for the learner's: ``z = rho (1 + clip(a_z))`` in ``[0, 2 rho]``,
+    expressed on the world's ``z = z_top (a + 1) / 2`` (:func:`uavspoof_env.actions.z_to_action`)."""
+    z = np.asarray(rho) * (1.0 + np.clip(a_z, -1.0, 1.0))
+    return act.z_to_action(z, z_top)
+
+
+def base_features(base: np.ndarray, rho: np.ndarray, z_top: float) -> np.ndarray:
+    """A base action ``(..., 3)`` as the residual form's features see it: its acceleration, and
+    its coordination input on the learner's scale, ``z / rho - 1`` (clipped to [-1, 1]), which
+    does not depend on the world's ``z_top``. float32."""
+    out = np.array(base, dtype=float, copy=True)
+    z = act.z_from_action(out[..., 2], z_top)
+    out[..., 2] = np.clip(z / np.asarray(rho) - 1.0, -1.0, 1.0)
+    return out.astype(np.float32)
+
+
+def residual_action(base: np.ndarray, correction: np.ndarray) -> np.ndarray:
+    """The base action with a bounded acceleration correction, ``clip(a_base[:2] + RESIDUAL_SCALE
+    clip(a))``; the base's coordination input kept. ``(..., 3)`` and ``(..., 2)`` in, ``(..., 3)`` out."""
+    out = np.array(base, dtype=float, copy=True)
+    out[..., :2] = np.clip(out[..., :2] + RESIDUAL_SCALE * np.clip(correction[..., :2], -1.0, 1.0), -1.0, 1.0)
+    return out
+
+
+def errors(world) -> tuple[np.ndarray, np.ndarray]:
+    """``(tracking error ||g - r||, disagreement)`` of every UAV ``(E, N)``, float64 (true state)."""
+    g, r = world.g, world.r
+    return np.hypot(g[..., 0] - r[..., 0], g[..., 1] - r[..., 1]), world.disagreement.copy()
+
+
+def period_reward(rt, world, before: tuple[np.ndarray, np.ndarray, np.ndarray], late_in_zone: np.ndarray, u_max: float):
+    """:meth:`LearningReward.step_terms` of every UAV ``(E, N)`` for the control period that just
+    ran on ``world``, from its float64 state; ``before = (s, tracking error, disagreement)`` before it."""
+    s_prev, track_prev, dis_prev = before
+    track, dis = errors(world)
+    u = world.u
+    return rt.step_terms(
+        ds=world.s - s_prev,
+        rho=world.rho[:, None],
+        track_error=track,
+        disagreement=dis,
+        late_in_zone=late_in_zone,
+        effort=u[..., 0] ** 2 + u[..., 1] ** 2,
+        u_max=u_max,
+        track_prev=track_prev,
+        disagreement_prev=dis_prev,
+    )
+
+
+class LearningBatch:
+    """``n_worlds`` missions under the learning interface (module docstring). ``scenario``,
+    ``scenario_sampler``, ``seed``, ``num_threads`` and ``**overrides`` as for
+    :class:`~uavspoof_env.batch.BatchedWorlds`; ``reward`` a :class:`~uavspoof_env.learning.LearningReward`."""
+
+    def __init__(
+        self,
+        n_worlds: int = 1,
+        scenario: str | ScenarioConfig = "paper",
+        scenario_sampler: Callable[[np.random.Generator], ScenarioConfig] | None = None,
+        seed: int | None = None,
+        decision_interval: int = 5,
+        reward: Any = None,
+        base: BasePolicy | Callable[["LearningBatch"], BasePolicy] | None = None,
+        num_threads: int = 1,
+        *,
+        autoreset: bool = True,
+        **overrides: Any,
+    ):
+        from uavspoof_env.learning import LearningReward
+
+        self.autoreset = bool(autoreset)
+        self.decision_interval = check_decision_interval(decision_interval)
+        if reward is not None and not isinstance(reward, LearningReward):
+            raise TypeError(f"reward: expected a LearningReward, got {reward!r}")
+        self.reward_terms = reward or LearningReward()
+        config = learning_config(scenario, overrides)
+        sampler = None
+        if scenario_sampler is not None:
+
+            def sampler(rng: np.random.Generator) -> ScenarioConfig:  # the world's z_top in every mission
+                mission = scenario_sampler(rng)
+                if not isinstance(mission, ScenarioConfig):
+                    raise TypeError(f"scenario_sampler: must return a ScenarioConfig, returned {type(mission).__name__}")
+                return dataclasses.replace(mission, z_max=config.z_max, coordination="policy")
+
+        self.batch = BatchedWorlds(n_worlds, config, sampler, seed, num_threads)
+        b = self.batch
+        self.config, self.world = b.config, b.world
+        self.n_worlds, self.n_agents, self.num_envs = b.n_worlds, b.n_agents, b.num_envs
+        self.agent_names = b.agent_names
+        self.residual = base is not None
+        # a factory base(batch) -> policy, for a base policy that reads the batch's missions
+        if base is not None and (isinstance(base, type) or not hasattr(base, "act")):
+            base = base(self)
+        self.base: Any = base
+        self.action_dim = 2 if self.residual else 3
+        self.obs_dim = DIM + (3 if self.residual else 0)
+        self._raw: np.ndarray | None = None
+        self._base_action: np.ndarray | None = None
+
+    @property
+    def missions(self) -> list[ScenarioConfig]:
+        return self.batch.missions
+
+    # observations ----------------------------------------------------------------------------------
+    def _features(self, raw: np.ndarray) -> np.ndarray:
+        """``(E, N, obs_dim)`` features of raw observations ``(E, N, D)``."""
+        f = features(raw, self.n_agents, self.config.max_degree)
+        if not self.residual:
+            return f
+        assert self.base is not None
+        self._base_action = self.base.act(raw.reshape(self.num_envs, -1).astype(float)).reshape(self.n_worlds, self.n_agents, 3)
+        return np.concatenate([f, base_features(self._base_action, self.world.rho[:, None], self.config.z_top)], axis=-1)
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Every world at the start of a mission; their features ``(n_worlds * N, obs_dim)``."""
+        self.batch.reset(seed)
+        if self.base is not None:
+            self.base.reset(np.arange(self.n_worlds))
+        self._raw = self.world.observations().copy()
+        return self._features(self._raw).reshape(self.num_envs, -1)
+
+    def reset_worlds(self, ids: Any) -> np.ndarray:
+        """Start a new mission in the worlds ``ids`` only (``autoreset=False``: the caller resets
+        the worlds that ended); the features of every world ``(n_worlds * N, obs_dim)``."""
+        ids = np.asarray(ids, dtype=np.int64).reshape(-1)
+        self.batch.reset_worlds(ids)
+        if self.base is not None:
+            self.base.reset(ids)
+        self._raw = self.world.observations().copy()
+        return self._features(self._raw).reshape(self.num_envs, -1)
+
+    # stepping --------------------------------------------------------------------------------------
+    def _paper_actions(self, a: np.ndarray, raw: np.ndarray, first: bool) -> np.ndarray:
+        if self.residual:
+            assert self.base is not None and self._base_action is not None
+            if first:  # the base policy acted on this state for the features: once per control period
+                base = self._base_action
+            else:
+                base = self.base.act(raw.reshape(self.num_envs, -1).astype(float)).reshape(a.shape[0], a.shape[1], 3)
+            return residual_action(base, a)
+        out = np.empty((*a.shape[:2], 3))
+        out[..., :2] = np.clip(a[..., :2], -1.0, 1.0)
+        out[..., 2] = coordination_action(a[..., 2], self.world.rho[:, None], self.config.z_top)
+        return out
+
+    def step(self, actions: Any) -> dict[str, Any]:
+        """One decision for every world. ``actions`` ``(n_worlds * N, action_dim)`` (world-major),
+        checked before any state changes. Returns a dict: ``features`` ``(n_worlds * N, obs_dim)``
+        (of the new episode for worlds that ended), ``reward``, ``cost``, ``cost_zone``,
+        ``cost_estimation`` ``(n_worlds, N)``, ``control_periods``, ``terminated``, ``truncated``
+        ``(n_worlds,)``, ``final_features`` ``(n_ended, N, obs_dim)`` of the worlds that ended (in
+        order) or ``None``, and ``arrival_step`` ``(n_ended, N)``. With ``autoreset=False`` the
+        worlds that ended are not reset: ``features`` holds their last features, ``final_features``
+        is ``None``, and :meth:`reset_worlds` starts them again."""
+        self.batch.check_started()
+        E, N = self.n_worlds, self.n_agents
+        a = act.as_array(actions, self.agent_names, self.action_dim, (self.num_envs, self.action_dim))
+        a = np.asarray(a, dtype=float).reshape(E, N, self.action_dim)
+        assert self._raw is not None
+        rt, dt = self.reward_terms, self.config.dt
+        total, cost = np.zeros((E, N)), np.zeros((E, N))
+        cost_zone, cost_est = np.zeros((E, N)), np.zeros((E, N))
+        periods = np.zeros(E, dtype=np.int64)
+        alive = np.ones(E, dtype=bool)
+        term, trunc = np.zeros(E, dtype=bool), np.zeros(E, dtype=bool)
+        bonus = np.zeros(E)
+        final_raw: dict[int, np.ndarray] = {}
+        arrival: dict[int, np.ndarray] = {}
+        prev, w = self._raw, self.world
+        for j in range(self.decision_interval):
+            before = (w.s.copy(), *errors(w))
+            # float32, as the paper interface's policies hand them over (Policy.act)
+            out = w.step(self._paper_actions(a, prev, first=j == 0).astype(np.float32))
+            raw = w.observations()
+            terms = period_reward(rt, w, before, out["cost_zone"], self.config.u_max)
+            live = alive[:, None]
+            total += np.where(live, terms, 0.0)
+            cost += np.where(live, out["cost"], 0.0)
+            cost_zone += np.where(live, out["cost_zone"], 0.0)
+            cost_est += np.where(live, out["cost_estimation"], 0.0)
+            periods += alive
+            ended = alive & (out["terminated"] | out["truncated"])
+            for e in np.flatnonzero(ended).tolist():
+                final_raw[e] = raw[e].copy()
+                steps = w.arrival_step[e].copy()
+                arrival[e] = steps
+                term[e], trunc[e] = bool(out["terminated"][e]), bool(out["truncated"][e])
+                if term[e]:
+                    bonus[e] = rt.arrival(float(steps.max() - steps.min()) * dt)
+            alive &= ~ended
+            prev = raw
+            if not alive.any():
+                break
+        reward = total / periods[:, None] + bonus[:, None]
+        done = term | trunc
+        ended_ids = np.flatnonzero(done)
+        final = None
+        if len(ended_ids) and self.autoreset:
+            final_raw_arr = np.stack([final_raw[e] for e in ended_ids.tolist()])
+            final = features(final_raw_arr, N, self.config.max_degree)
+            if self.residual:  # with the base action of the decision that ended it
+                assert self._base_action is not None
+                rho = self.world.rho[ended_ids, None]
+                final = np.concatenate([final, base_features(self._base_action[ended_ids], rho, self.config.z_top)], axis=-1)
+            self.batch.reset_worlds(ended_ids)
+            if self.base is not None:
+                self.base.reset(ended_ids)
+        self._raw = self.world.observations().copy()
+        if len(ended_ids) and not self.autoreset:  # their last state, where each world ended
+            self._raw[ended_ids] = np.stack([final_raw[e] for e in ended_ids.tolist()])
+        return {
+            "features": self._features(self._raw).reshape(self.num_envs, -1),
+            "reward": reward,
+            "cost": cost,
+            "cost_zone": cost_zone,
+            "cost_estimation": cost_est,
+            "control_periods": periods,
+            "terminated": term,
+            "truncated": trunc,
+            "final_features": final,
+            "arrival_step": np.stack([arrival[e] for e in ended_ids.tolist()]) if len(ended_ids) else None,
+        }
+
+    def close(self) -> None:
+        self.world.close()
