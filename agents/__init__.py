@@ -1,9 +1,10 @@
-"""Learned policies (stable-baselines3): training, loading and evaluation.
+"""Learned policies (stable-baselines3, BenchMARL, RLlib): training, loading and evaluation.
 
->>> policy = agents.load_policy("reference/models/ppo_end_to_end", env)
+>>> policy = agents.load_policy("reference/learning/ppo/seed_0", env)
 
 Nothing is imported until used, so ``agents.evaluate`` runs the scripted policies on the base
-install; learned policies need the ``train`` extra (``pip install -e ".[train]"``).
+install; learned policies need the ``train`` extra (``pip install -e ".[train]"``), BenchMARL
+ones the ``clients`` extra.
 """
 
 __all__ = ["LearnedPolicy", "load_policy"]

@@ -46,7 +46,7 @@ from uavspoof_env.learning_batch import FEATURE_BOUND, LearningBatch
 
 GROUP = "uav"
 ALGORITHMS = ("mappo", "ippo", "masac")
-DEFAULT_TASK: dict[str, Any] = {"decision_interval": 5, "num_agents": 3}
+DEFAULT_TASK: dict[str, Any] = {"decision_interval": 5, "num_agents": 3, "coordination": "policy"}
 
 
 class LearningTorchEnv(EnvBase):
@@ -56,7 +56,15 @@ class LearningTorchEnv(EnvBase):
     "cost")`` ``(n_worlds, N)``, ``"state"`` ``(n_worlds, N F)`` and ``done``/``terminated``/
     ``truncated`` ``(n_worlds, 1)``. Worlds that end are reset through TorchRL's ``"_reset"`` mask."""
 
-    def __init__(self, n_worlds: int = 8, seed: int | None = None, device="cpu", decision_interval: int = 5, num_agents: int = 3):
+    def __init__(
+        self,
+        n_worlds: int = 8,
+        seed: int | None = None,
+        device="cpu",
+        decision_interval: int = 5,
+        num_agents: int = 3,
+        coordination: str = "policy",
+    ):
         from agents.envs import training_sampler
 
         super().__init__(device=device, batch_size=torch.Size([n_worlds]))
@@ -69,8 +77,9 @@ class LearningTorchEnv(EnvBase):
             autoreset=False,
             scenario_seed=0 if seed is None else seed,
             num_agents=num_agents,
+            coordination=coordination,
         )
-        E, N, F = n_worlds, self.batch.n_agents, self.batch.obs_dim
+        E, N, F, A = n_worlds, self.batch.n_agents, self.batch.obs_dim, self.batch.action_dim
         self.agent_names = list(self.batch.agent_names)
         self.group_map = {GROUP: list(self.agent_names)}
         info = Composite({"cost": Unbounded((E, N), dtype=torch.float32, device=device)}, shape=(E, N))
@@ -88,7 +97,7 @@ class LearningTorchEnv(EnvBase):
             shape=(E,),
         )
         self.action_spec = Composite(
-            {GROUP: Composite({"action": Bounded(-1.0, 1.0, (E, N, 3), dtype=torch.float32, device=device)}, shape=(E, N))},
+            {GROUP: Composite({"action": Bounded(-1.0, 1.0, (E, N, A), dtype=torch.float32, device=device)}, shape=(E, N))},
             shape=(E,),
         )
         self.reward_spec = Composite(
@@ -114,7 +123,7 @@ class LearningTorchEnv(EnvBase):
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         a = tensordict.get((GROUP, "action")).detach().cpu().numpy().astype(np.float64)
-        res = self.batch.step(a.reshape(self.batch.num_envs, 3))  # refuses NaN/inf by agent and world
+        res = self.batch.step(a.reshape(self.batch.num_envs, -1))  # refuses NaN/inf by agent and world
         out = self._data(res["features"], res["cost"])
         out.set((GROUP, "reward"), torch.as_tensor(res["reward"][..., None], dtype=torch.float32, device=self.device))
         term = torch.as_tensor(res["terminated"], device=self.device).reshape(-1, 1)
@@ -296,7 +305,14 @@ def experiment_config(frames: int, out: Path, n_worlds: int, algo: str):
 
 
 def train(
-    algo: str, frames: int, seed: int, out: str | Path, n_worlds: int = 64, decision_interval: int = 5, progress_bar: bool = True
+    algo: str,
+    frames: int,
+    seed: int,
+    out: str | Path,
+    n_worlds: int = 64,
+    decision_interval: int = 5,
+    progress_bar: bool = True,
+    coordination: str = "policy",
 ) -> Path:
     """Train ``algo`` for ``frames`` world-decisions (every UAV of one world deciding once is one
     frame) and write the run folder (module docstring)."""
@@ -321,6 +337,7 @@ def train(
         "num_agents": DEFAULT_TASK["num_agents"],
         "interface": "uav_spoof_v1",
         "decision_interval": decision_interval,
+        "coordination": coordination,
         "machine": platform.platform(),
         "torch": torch.__version__,
     }
@@ -329,7 +346,7 @@ def train(
     curve = Curve(out / "curve.csv", bar)
     model = MlpConfig.get_from_yaml()
     model.num_cells = [64, 64]
-    task = LearningTask.TRAINING.get_task({"decision_interval": decision_interval})  # type: ignore[attr-defined]
+    task = LearningTask.TRAINING.get_task({"decision_interval": decision_interval, "coordination": coordination})  # type: ignore[attr-defined]
     exp = Experiment(
         task=task,
         algorithm_config=algorithm_config(algo),
@@ -403,6 +420,14 @@ def benchmarl_predict(model_path: Path, settings: dict) -> Callable[[np.ndarray]
 
 def main(args) -> int:
     frames = max(1, args.timesteps // DEFAULT_TASK["num_agents"])  # --timesteps counts agent-steps
-    train(args.algo, frames, args.seed, args.out, n_worlds=args.n_worlds, decision_interval=args.decision_interval)
+    train(
+        args.algo,
+        frames,
+        args.seed,
+        args.out,
+        n_worlds=args.n_worlds,
+        decision_interval=args.decision_interval,
+        coordination=args.coordination,
+    )
     print(f"saved {args.out}/policy.pt")
     return 0

@@ -55,6 +55,12 @@ def add_train(sub: Any) -> None:
     p.add_argument("--timesteps", type=int, default=200_000, help="agent-steps of training (decisions of every UAV)")
     p.add_argument("--decision-interval", type=int, default=5, help="control periods per decision (default 5)")
     p.add_argument(
+        "--coordination",
+        choices=("policy", "env"),
+        default="policy",
+        help="who sets the coordination input z: the learner (default), or the paper's law Eq. (5) (env; not with --setup residual)",
+    )
+    p.add_argument(
         "--cost-budget", type=float, default=10.0, help="episodic cost per UAV that ppo-lagrangian aims under (default 10)"
     )
     p.add_argument("--seed", type=int, default=0, help="training seed")
@@ -111,6 +117,7 @@ def add_reference_runs(sub: Any) -> None:
     p.add_argument("--row", action="append", help="only this row (repeatable; default: every row)")
     p.add_argument("--episodes", type=int, default=100, help="held-out suite episodes (default 100)")
     p.add_argument("--hard-episodes", type=int, default=50, help="hard-tier episodes (default 50)")
+    p.add_argument("--paper-episodes", type=int, default=10, help="paper-suite episodes (default 10)")
     p.add_argument("--workers", type=int, default=2, help="evaluation processes (default 2)")
     p.add_argument("--skip-training", action="store_true", help="use the finished models only")
     p.add_argument("--skip-evaluation", action="store_true", help="train and plot the curves only")

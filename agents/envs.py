@@ -80,9 +80,11 @@ def make_training_env(
     num_agents: int = 3,
     decision_interval: int = 5,
     reward: LearningReward | None = None,
+    coordination: str = "policy",
 ) -> LearningVecEnv:
     """The learning interface on random training missions; ``setup="residual"`` flies a
-    correction over the bi-level baseline (:class:`agents.residual.BaselinePool`)."""
+    correction over the bi-level baseline (:class:`agents.residual.BaselinePool`);
+    ``coordination="env"`` leaves ``z`` to the paper's law Eq. (5) (end to end only)."""
     base = None
     if setup == "residual":
         from agents.residual import BaselinePool
@@ -98,4 +100,5 @@ def make_training_env(
         base=base,
         scenario_seed=seed,
         num_agents=num_agents,
+        coordination=coordination,
     )

@@ -5,7 +5,9 @@ seed): it computes the learning interface's inputs (:func:`uavspoof_env.features
 for residual models the bi-level baseline's action) from the paper interface's observations,
 decides every ``decision_interval`` control periods and holds its action in between, and maps
 its action back to the paper interface's as :class:`uavspoof_env.learning_batch.LearningBatch`
-does. :func:`load_policy` reads a run folder of ``uavspoof train``: SB3 (``model.zip``), RLlib
+does (a model trained with ``coordination="env"`` outputs the acceleration, and the paper's law
+Eq. (5) gives ``z``, computed on board from the observation where the environment expects the
+policy to set it). :func:`load_policy` reads a run folder of ``uavspoof train``: SB3 (``model.zip``), RLlib
 (``model/``) or BenchMARL (``policy.pt``).
 """
 
@@ -17,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uavspoof_env.actions import z_to_action
 from uavspoof_env.features import features
 from uavspoof_env.learning_batch import base_features, coordination_action, residual_action
 from uavspoof_env.policy import Policy
@@ -34,6 +37,9 @@ class LearnedPolicy(Policy):
         self.name = Path(path).name or f"{settings['algo']}_{settings['setup']}"
         self.residual = settings["setup"] == "residual"
         self.decision_interval = int(settings.get("decision_interval", 1))
+        # "env": the model outputs the acceleration only; the paper's law Eq. (5) sets z
+        self.coordination = settings.get("coordination", "policy")
+        self._consensus: Policy | None = None
         self.base: Policy | None = None  # the residual models' bi-level baseline
         self._held: np.ndarray | None = None
         self._k = 0
@@ -43,10 +49,14 @@ class LearnedPolicy(Policy):
     def bind(self, env) -> "LearnedPolicy":
         """Attach to an environment (its team size and, for residual models, its mission)."""
         super().__init__(env)
-        if self.config.coordination != "policy":
+        if self.coordination == "policy" and self.config.coordination != "policy":
             raise ValueError(
-                f"{self.name}: a learned policy sets the coordination input; needs coordination='policy', got {self.config.coordination!r}"
+                f"{self.name}: this model sets the coordination input; needs coordination='policy', got {self.config.coordination!r}"
             )
+        if self.coordination == "env" and self.config.coordination == "policy":
+            from baselines.scripted import CoordinatedPD
+
+            self._consensus = CoordinatedPD(env)  # Eq. (5) on board, as the learning interface's world applies it
         if self.residual:
             from baselines.bilevel import BiLevel
 
@@ -75,6 +85,11 @@ class LearnedPolicy(Policy):
         self._k += 1
         if base is not None:
             return residual_action(base, self._held)
+        if self.coordination == "env":  # the model's acceleration; z by Eq. (5) where the env wants it from the policy
+            if self._consensus is None:
+                return self._held[:, :2].copy()
+            z = self._consensus.coordination(obs, self._consensus.field(obs, "x_hat"))
+            return np.concatenate([self._held[:, :2], z_to_action(z, self.config.z_top)[:, None]], axis=1)
         out = self._held.copy()
         out[:, 2] = coordination_action(out[:, 2], self.config.rho, self.config.z_top)
         return out

@@ -8,8 +8,9 @@ Then:
 
 - ``OUT/learning_curves.png`` and ``curves.json``: per row, the mean over seeds of the episodic
   return and cost per UAV against agent-steps, with a 95 % percentile-bootstrap band over seeds;
-- ``OUT/heldout/`` and ``OUT/hard/``: ``uavspoof evaluate`` of every seed's model and the scripted
-  baselines on the held-out suite and its hard tier (the same missions for every policy);
+- ``OUT/heldout/``, ``OUT/hard/`` and ``OUT/paper/``: ``uavspoof evaluate`` of every seed's model
+  and the scripted baselines on the held-out suite, its hard tier and the ``paper`` suite (the same
+  missions for every policy);
 - ``OUT/seeds.md`` and ``seeds.json``: per row and suite, the headline success of each seed, their
   interquartile mean with a bootstrap interval over seeds, and the probability that a seed of
   the row beats ``bilevel`` on a mission (the probability of improvement, ties counted half).
@@ -65,6 +66,8 @@ def command(name: str, row: dict, seed: int, out: Path) -> str:
     parts = ["uavspoof train", f"--algo {row['algo']}", f"--setup {row['setup']}", f"--timesteps {row['timesteps']}"]
     if "n_worlds" in row:
         parts.append(f"--n-worlds {row['n_worlds']}")
+    if row.get("coordination", "policy") != "policy":
+        parts.append(f"--coordination {row['coordination']}")
     return " ".join([*parts, f"--seed {seed}", f"--out {run_folder(out, name, seed)}"])
 
 
@@ -77,7 +80,14 @@ def train_one(name: str, row: dict, seed: int, out: Path) -> Path:
         from agents import benchmarl
 
         shutil.rmtree(folder, ignore_errors=True)  # an unfinished BenchMARL run starts again
-        benchmarl.train(row["algo"], max(1, row["timesteps"] // 3), seed, folder, n_worlds=row.get("n_worlds", 64))
+        benchmarl.train(
+            row["algo"],
+            max(1, row["timesteps"] // 3),
+            seed,
+            folder,
+            n_worlds=row.get("n_worlds", 64),
+            coordination=row.get("coordination", "policy"),
+        )
     elif row["algo"] == "rllib-ppo":
         from agents import rllib
 
@@ -86,7 +96,16 @@ def train_one(name: str, row: dict, seed: int, out: Path) -> Path:
         from agents import train
 
         resume = bool(train.checkpoints(folder))
-        train.train(row["algo"], row["setup"], row["timesteps"], seed, folder, n_worlds=row.get("n_worlds", 16), resume=resume)
+        train.train(
+            row["algo"],
+            row["setup"],
+            row["timesteps"],
+            seed,
+            folder,
+            n_worlds=row.get("n_worlds", 16),
+            resume=resume,
+            coordination=row.get("coordination", "policy"),
+        )
     return folder
 
 
@@ -173,6 +192,13 @@ def evaluate_all(out: Path, rows: dict[str, dict], suites: dict[str, int], worke
     return {suite: evaluate([*SCRIPTED, *models], suite, n, out / suite, workers=workers) for suite, n in suites.items()}
 
 
+def _iqm_axis(x: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The interquartile mean along ``axis`` (for the bootstrap's batched resamples)."""
+    from scipy import stats
+
+    return stats.trim_mean(x, 0.25, axis=axis)
+
+
 def seeds_table(out: Path, rows: dict[str, dict], suites: list[str]) -> dict:
     """Per row and suite: each seed's headline success, their IQM [bootstrap CI over seeds], and
     the probability of improvement over ``bilevel`` (per mission, ties half)."""
@@ -194,7 +220,7 @@ def seeds_table(out: Path, rows: dict[str, dict], suites: list[str]) -> dict:
                 poi.append(float(np.mean([probability_of_improvement([mine[i]], [ref[i]]) for i in common])))
             if per_seed:
                 ci = (
-                    bootstrap_interval(per_seed, statistic=iqm, seed=0)
+                    bootstrap_interval(per_seed, statistic=_iqm_axis, seed=0)
                     if len(per_seed) > 1
                     else {"low": per_seed[0], "high": per_seed[0]}
                 )
@@ -238,8 +264,8 @@ def main(args) -> int:
             train_one(name, row, s, out)
     learning_curves(out, rows)
     if not args.skip_evaluation:
-        suites = {"heldout": args.episodes, "hard": args.hard_episodes}
+        suites = {"heldout": args.episodes, "hard": args.hard_episodes, "paper": args.paper_episodes}
         evaluate_all(out, rows, suites, args.workers)
         seeds_table(out, rows, list(suites))
-    print(f"wrote {out}/ (learning_curves.png, curves.json, heldout/, hard/, seeds.md)")
+    print(f"wrote {out}/ (learning_curves.png, curves.json, heldout/, hard/, paper/, seeds.md)")
     return 0

@@ -52,7 +52,7 @@ class TrainingMissions(BaseParallelWrapper):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         env = self.env
-        mission = dataclasses.replace(self._sample(self._rng), z_max=env.config.z_max, coordination="policy")
+        mission = dataclasses.replace(self._sample(self._rng), z_max=env.config.z_max, coordination=env.config.coordination)
         env.par.world.set_mission(mission)
         env.par.config = env.config = mission
         return env.reset(seed=None if seed is None else int(self._rng.integers(2**31)), options=options)

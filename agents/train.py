@@ -289,6 +289,7 @@ def train(
     progress_bar: bool = True,
     cost_budget: float = COST_BUDGET,
     decision_interval: int = DECISION_INTERVAL,
+    coordination: str = "policy",
 ) -> Path:
     """Train (or, with ``resume``, continue from the newest readable checkpoint: the result is the
     uninterrupted run's, bit for bit) and save ``out/model.zip``. ``timesteps`` counts decisions
@@ -322,6 +323,7 @@ def train(
         "num_agents": 3,
         "interface": "uav_spoof_v1",
         "decision_interval": decision_interval,
+        "coordination": coordination,
         "reward": _reward(setup),
         "cost_budget": cost_budget if algo == "ppo-lagrangian" else None,
         "hyperparameters": _hyper(algo, seed, setup),
@@ -342,7 +344,14 @@ def train(
     # normalise them for the value function (VecMonitor, inside, logs the raw returns); plain PPO
     # has a multiplier fixed at 0 (the shaped reward is then the reward, exactly), so every run
     # logs its episodic cost the same way
-    base = make_training_env(setup, n_worlds, seed, decision_interval=decision_interval, reward=LearningReward(**_reward(setup)))
+    base = make_training_env(
+        setup,
+        n_worlds,
+        seed,
+        decision_interval=decision_interval,
+        reward=LearningReward(**_reward(setup)),
+        coordination=coordination,
+    )
     multiplier = (
         LagrangeMultiplier(budget=cost_budget, ki=0.01)
         if algo == "ppo-lagrangian"
@@ -425,6 +434,7 @@ def main(args) -> int:
         args.resume,
         cost_budget=args.cost_budget,
         decision_interval=args.decision_interval,
+        coordination=args.coordination,
     )
     print(f"saved {args.out}/model.zip")
     return 0

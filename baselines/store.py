@@ -37,6 +37,7 @@ NOT_EPISODE_CODE = (
     "baselines/backends.py",
     "baselines/figures.py",
     "agents/cli.py",
+    "agents/reference.py",  # runs the trainers and evaluate; trains nothing itself
     "agents/report.py",  # the tables made from the episodes
     "agents/stats.py",
     "agents/train.py",  # a learned policy is keyed by its model file

@@ -82,3 +82,65 @@ def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tm
         for _ in range(5):
             obs, *_ = env.step(pol.act(obs))
         assert np.array_equal(env.world.x, batch.world.x)
+
+
+def test_features_fixed_size_and_finite():
+    for n in (3, 5):
+        env = uav_spoof_v0.parallel_env(scenario="random", num_agents=n, scenario_seed=2)
+        obs, _ = env.reset(seed=0)
+        f = features(np.stack(list(obs.values())), n)
+        assert f.shape == (n, DIM) and np.all(np.isfinite(f))
+
+
+def test_heldout_suite_never_uses_training_seeds():
+    from agents.envs import TRAIN_SEEDS
+
+    for i in range(40):
+        ep = suite_episode("heldout", i)
+        if ep["scenario"] == "random":
+            assert ep["overrides"]["scenario_seed"] >= HELDOUT_BASE > TRAIN_SEEDS[1]
+
+
+def test_evaluation_of_scripted_policies_is_deterministic(tmp_path):
+    a = evaluate(["pd_detect"], "heldout", 2, tmp_path / "a", workers=1)
+    b = evaluate(["pd_detect"], "heldout", 2, tmp_path / "b", workers=1)
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    assert (tmp_path / "a" / "results.md").exists()
+
+
+_BASE_INSTALL = """
+import sys
+
+class NoTrainExtra:  # as on the base install: the train extra's packages cannot be imported
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] in ("torch", "stable_baselines3", "supersuit"):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+
+sys.meta_path.insert(0, NoTrainExtra())
+from uavspoof_env.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_scripted_policies_evaluate_without_the_train_extra(tmp_path):
+    import subprocess
+    import sys
+
+    run = lambda *a: subprocess.run([sys.executable, "-c", _BASE_INSTALL, *a], capture_output=True, text=True)  # noqa: E731
+    ok = run("evaluate", "--policy", "pd_only", "--episodes", "1", "--workers", "1", "--out", str(tmp_path / "e"))
+    assert ok.returncode == 0, ok.stderr
+    assert (tmp_path / "e" / "results.md").exists()
+    learned = run(
+        "evaluate",
+        "--policy",
+        "reference/learning/ppo/seed_0",
+        "--episodes",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(tmp_path / "l"),
+    )
+    assert learned.returncode == 2 and 'pip install -e ".[train]"' in learned.stderr
+    train = run("train", "--out", str(tmp_path / "t"))
+    assert train.returncode == 2 and 'pip install -e ".[train]"' in train.stderr

@@ -136,3 +136,22 @@ def test_torchrl_env_specs_and_a_short_benchmarl_run(tmp_path):
     pol.reset(0)
     acts = pol.act(obs)
     assert len(acts) == 5 and all(env.action_space(k).contains(v) for k, v in acts.items())
+
+
+def test_env_coordination_leaves_z_to_the_paper_law():
+    """coordination="env": the action is the acceleration only, on every route, and the batch
+    still equals the PettingZoo env bit for bit."""
+    par = learning.parallel_env("paper", coordination="env", max_steps=40)
+    assert par.action_space("uav_0").shape == (2,)
+    bat = LearningBatch(1, "paper", coordination="env", max_steps=40)
+    assert bat.action_dim == 2
+    fp, _ = par.reset(seed=1)
+    bat.reset(seed=1)
+    rng = np.random.default_rng(1)
+    while par.agents:
+        a = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+        _, rp, *_ = par.step(dict(zip(par.possible_agents, a)))
+        out = bat.step(a)
+        assert np.array_equal(np.array(list(rp.values())), out["reward"][0])
+    with pytest.raises(ValueError, match="residual"):
+        LearningBatch(1, "paper", coordination="env", base=object())

@@ -19,6 +19,7 @@ TABLES = {  # the pages whose entry-point table (the first | what | how | table)
 }
 IMPORTS = {  # the import a reader adds for the first name of a table entry
     "uav_spoof_v0": "from uavspoof_env import uav_spoof_v0",
+    "uav_spoof_v1": "from uavspoof_env import uav_spoof_v1",
     "pettingzoo": "import pettingzoo, uavspoof_env",  # the registry id exists once the package is imported
     "gymnasium": "import gymnasium",
     "uavspoof_env": "import uavspoof_env",
@@ -66,7 +67,7 @@ def test_table_entry_point_builds_and_resets(call):
     first = call.split(".")[0].split("(")[0]
     if first == "ss":
         pytest.importorskip("supersuit")
-    if call.startswith("uavspoof_env.vector."):
+    if call.startswith(("uavspoof_env.vector.", "uavspoof_env.learning_vector.")):
         pytest.importorskip("stable_baselines3")
     _run(f"{IMPORTS[first]}\nenv = {call}\nenv.reset()\n")  # SuperSuit's SB3 wrapper cannot take a seed (docs/integrations.md)
 
@@ -89,10 +90,11 @@ def _result_tables() -> list[tuple[str, list[str]]]:
     return out
 
 
-def test_the_results_section_has_the_three_tables():
+def test_the_results_section_has_its_tables():
     assert [src for src, _ in _result_tables()] == [
         "reference/reproduce/metrics.md",
-        "reference/evaluation/results.md",
+        "reference/learning/heldout/results.md",
+        "reference/learning/seeds.md",
         "benchmarks/results/throughput.md",
     ]
 

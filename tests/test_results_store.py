@@ -60,7 +60,7 @@ def test_damage_elsewhere_names_the_file_and_line(tmp_path):
         store.load(path)
 
 
-@pytest.mark.parametrize("folder", ["reference/reproduce", "reference/evaluation"])
+@pytest.mark.parametrize("folder", ["reference/reproduce", "reference/learning/heldout", "reference/learning/hard"])
 def test_committed_results_load_whole_and_keyed(folder, tmp_path):
     """The committed stores are in the keyed format, undamaged, one record per spec."""
     src = (ROOT / folder / "episodes.jsonl").read_bytes()

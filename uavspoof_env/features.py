@@ -1,5 +1,5 @@
 """Learning features: a fixed-size, team-size independent view of one UAV's raw observation
-(the observations of :mod:`uavspoof_env.learning`, and of the SB3 models in ``reference/models/``).
+(the observations of the learning interface, :mod:`uavspoof_env.learning`).
 
 The environment's observation is raw SI units with absolute positions and one slot per other
 agent; a network learns faster from relative, scaled quantities, and a fixed size lets one policy

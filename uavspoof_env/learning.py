@@ -121,7 +121,8 @@ class LearningParallelEnv(ParallelEnv):
 
     ``scenario`` and ``**overrides`` as for :class:`~uavspoof_env.env.UAVSpoofParallelEnv`;
     ``decision_interval`` control periods per decision (an int >= 1); ``reward`` a
-    :class:`LearningReward`. Needs ``coordination="policy"`` (the learner sets ``z``).
+    :class:`LearningReward`. ``coordination="policy"`` (default): the learner sets ``z``;
+    ``"env"``: the paper's law Eq. (5) does, and the action is the acceleration only.
     """
 
     metadata: dict[str, Any] = {
@@ -171,9 +172,11 @@ class LearningParallelEnv(ParallelEnv):
     def step(self, actions: dict[str, Any]):
         if not self.agents:
             raise RuntimeError("step(): no episode running (not reset yet, or finished); call reset() first")
-        a = act.from_dict(actions, self.possible_agents, 3)  # refused by agent name before any state changes
+        dim = 3 if self.config.coordination == "policy" else 2  # "env": Eq. (5) sets z
+        a = act.from_dict(actions, self.possible_agents, dim)  # refused by agent name before any state changes
         a[:, :2] = np.clip(a[:, :2], -1.0, 1.0)
-        a[:, 2] = coordination_action(a[:, 2], self.config.rho, self.config.z_top)
+        if dim == 3:
+            a[:, 2] = coordination_action(a[:, 2], self.config.rho, self.config.z_top)
         paper = dict(zip(self.possible_agents, a.astype(np.float32)))  # float32, as the paper interface's policies give them
         rt, dt, w = self.reward_terms, self.config.dt, self.par.world
         total = np.zeros(len(self.possible_agents))

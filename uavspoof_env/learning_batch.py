@@ -14,6 +14,8 @@ Two action forms:
 - **end to end** (``base=None``): ``[a_x, a_y, a_z]``, acceleration as in the paper interface and
   the coordination input ``z = rho (1 + a_z)`` in ``[0, 2 rho]`` of the world's own mission
   (:func:`coordination_action`), so that ``a_z = 0`` runs the virtual target at the reference rate;
+  with ``coordination="env"``, ``[a_x, a_y]`` only: the world applies the paper's coordination law
+  Eq. (5) on board (the upper level of the bi-level framework), and the learner is the lower level;
 - **residual** (``base`` given: an object with ``reset(worlds)`` and ``act(raw_obs) -> actions``,
   the paper interface's actions for every UAV, or a factory ``base(batch)`` of one; the
   project's residual set-up flies the bi-level baseline there): ``[a_x,
@@ -53,13 +55,9 @@ def check_decision_interval(value: Any) -> int:
 
 def learning_config(scenario: Any, overrides: dict[str, Any]) -> ScenarioConfig:
     """The scenario as the learning interface flies it: ``coordination="policy"`` (the learner
-    sets ``z``) and ``z_max = Z_TOP_RHOS rho`` unless given."""
-    if overrides.get("coordination", "policy") != "policy":
-        raise ValueError(
-            f"coordination: the learning interface needs 'policy' (the learner sets z), got {overrides['coordination']!r}"
-        )
+    sets ``z``, the default; ``z_max = Z_TOP_RHOS rho`` unless given) or ``"env"`` (Eq. (5) sets it)."""
     config = scenario_config(scenario, dict(overrides))
-    if overrides.get("z_max") is None:
+    if config.coordination == "policy" and overrides.get("z_max") is None:
         config = scenario_config(config, {"z_max": Z_TOP_RHOS * config.rho})
     return config
 
@@ -148,7 +146,7 @@ class LearningBatch:
                 mission = scenario_sampler(rng)
                 if not isinstance(mission, ScenarioConfig):
                     raise TypeError(f"scenario_sampler: must return a ScenarioConfig, returned {type(mission).__name__}")
-                return dataclasses.replace(mission, z_max=config.z_max, coordination="policy")
+                return dataclasses.replace(mission, z_max=config.z_max, coordination=config.coordination)
 
         self.batch = BatchedWorlds(n_worlds, config, sampler, seed, num_threads)
         b = self.batch
@@ -156,11 +154,15 @@ class LearningBatch:
         self.n_worlds, self.n_agents, self.num_envs = b.n_worlds, b.n_agents, b.num_envs
         self.agent_names = b.agent_names
         self.residual = base is not None
+        if base is not None and self.config.coordination != "policy":
+            raise ValueError(
+                "coordination: the residual form keeps the base policy's coordination input; needs 'policy', got 'env'"
+            )
         # a factory base(batch) -> policy, for a base policy that reads the batch's missions
         if base is not None and (isinstance(base, type) or not hasattr(base, "act")):
             base = base(self)
         self.base: Any = base
-        self.action_dim = 2 if self.residual else 3
+        self.action_dim = 2 if self.residual or self.config.coordination == "env" else 3
         self.obs_dim = DIM + (3 if self.residual else 0)
         self._raw: np.ndarray | None = None
         self._base_action: np.ndarray | None = None
@@ -206,9 +208,10 @@ class LearningBatch:
             else:
                 base = self.base.act(raw.reshape(self.num_envs, -1).astype(float)).reshape(a.shape[0], a.shape[1], 3)
             return residual_action(base, a)
-        out = np.empty((*a.shape[:2], 3))
+        out = np.empty((*a.shape[:2], 3 if self.config.coordination == "policy" else 2))
         out[..., :2] = np.clip(a[..., :2], -1.0, 1.0)
-        out[..., 2] = coordination_action(a[..., 2], self.world.rho[:, None], self.config.z_top)
+        if self.config.coordination == "policy":
+            out[..., 2] = coordination_action(a[..., 2], self.world.rho[:, None], self.config.z_top)
         return out
 
     def step(self, actions: Any) -> dict[str, Any]:

@@ -7,8 +7,9 @@ the pages pull in with MyST's ``{include}`` directive:
   :data:`uavspoof_env.observation.FIELDS` (:func:`uavspoof_env.observation.markdown_table`), and
   the ``obs_dim`` formula counted from the same fields;
 - ``settings.md``: the settings table, from :func:`uavspoof_env.config.settings_markdown`;
-- ``reproduction.md`` and ``evaluation.md``: the committed result tables of
-  ``reference/reproduce/metrics.md`` and ``reference/evaluation/results.md``;
+- ``reproduction.md``, ``evaluation.md``, ``evaluation_hard.md`` and ``seeds.md``: the committed
+  result tables of ``reference/reproduce/metrics.md`` and of ``reference/learning/`` (the held-out
+  suite, its hard tier, the table over seeds);
 - ``api.md``: an ``automodule`` directive for every public module of ``uavspoof_env``,
   ``baselines`` and ``agents``, found by walking the packages (so a new or moved module is
   documented without editing the page);
@@ -103,7 +104,12 @@ def settings_fragment() -> str:
 
 # --- committed results ---------------------------------------------------------------------------
 
-COMMITTED = {"reproduction.md": "reference/reproduce/metrics.md", "evaluation.md": "reference/evaluation/results.md"}
+COMMITTED = {
+    "reproduction.md": "reference/reproduce/metrics.md",
+    "evaluation.md": "reference/learning/heldout/results.md",
+    "evaluation_hard.md": "reference/learning/hard/results.md",
+    "seeds.md": "reference/learning/seeds.md",
+}
 
 
 def committed_fragment(relpath: str) -> str:
@@ -556,55 +562,6 @@ def _ray_scaling() -> str:
     )
 
 
-def _benchmarl() -> str:
-    d = _load("benchmarl_mappo")
-    v = d["versions"]
-
-    def cell(q: dict, fmt: str) -> str:
-        if q["mean"] is None:
-            return "-"
-        lo, hi = q["ci95"]
-        return f"{q['mean']:{fmt}} [{lo:{fmt}}, {hi:{fmt}}]"
-
-    rows = [
-        [
-            name,
-            s["episodes"],
-            cell(s["success_rate"], ".2f"),
-            cell(s["arrival_spread_s"], ".2f"),
-            cell(s["mission_time_s"], ".1f"),
-            cell(s["zone_cost_steps"], ".1f"),
-            cell(s["estimation_cost_steps"], ".1f"),
-            cell(s["control_effort"], ".1f"),
-        ]
-        for name, s in d["summary"].items()
-    ]
-    stop = f" Training stopped: `{d['failure']}`." if d.get("failure") else ""
-    return _section(
-        "Reference MAPPO result",
-        "benchmarl_mappo",
-        f"{d['algorithm']}; {d['frames']:,} frames in {d['iterations']} iterations, {d['train_wall_s']:.0f} s "
-        f"({d['frames_per_s']:,.0f} frames/s).{stop} Evaluated: the policy after iteration "
-        f"{d['evaluated_policy_iteration']}, on the `{d['suite']}` suite, {d['episodes']} episodes per policy. "
-        "Mean [95 % CI]; success: Wilson interval; others: Student t over episodes.",
-        "python benchmarks/benchmarl_mappo.py --frames 2000000",
-        f"BenchMARL {v['benchmarl']}, TorchRL {v['torchrl']}, torch {v['torch']} (the machine itself is not recorded).",
-        _table(
-            [
-                "policy",
-                "episodes",
-                "success rate",
-                "arrival spread (s)",
-                "mission time (s)",
-                "steps in zone after k_a+k_esc",
-                "steps with error > zeta",
-                "control effort (m²/s³ per UAV)",
-            ],
-            rows,
-        ),
-    )
-
-
 def _fuzz() -> str:
     d = _load("fuzz")
     m = d["meta"]
@@ -708,13 +665,41 @@ PAGES = {
         _ray_scaling,
     ),
     "reliability.md": (_fuzz, _fuzz_settings, _soak),
-    "integrations.md": (_benchmarl,),
 }
+
+
+def training_times_fragment() -> str:
+    """The budgets and wall times of the reference learning runs, from each run's ``settings.json``."""
+    import json
+
+    rows = []
+    for settings in sorted((ROOT / "reference" / "learning").glob("*/seed_*/settings.json")):
+        s = json.loads(settings.read_text())
+        steps = s.get("trained_steps") or 3 * s.get("trained_frames", 0)  # BenchMARL counts world frames of 3 UAVs
+        wall = s.get("wall_s")
+        if not steps or not wall:
+            continue
+        rows.append(
+            [settings.parent.parent.name, settings.parent.name[5:], f"{steps:,}", f"{wall / 60:.1f}", f"{steps / wall:,.0f}"]
+        )
+    if not rows:
+        raise ExtensionError(
+            "docs/_ext/uavspoof_docs.py: reference/learning/ holds no finished run (settings.json with a wall time)"
+        )
+    machine = json.loads(next((ROOT / "reference" / "learning").glob("*/seed_*/settings.json")).read_text()).get("machine", "")
+    return (
+        "Budgets and wall times of the committed runs, from each run's `settings.json` (the shared 2-core "
+        f"x86_64 VM, `{machine}`, torch on one thread; two runs at a time, so each had about one core; "
+        "times vary from run to run on this machine):\n\n"
+        + _table(["row", "seed", "agent-steps", "wall time (min)", "agent-steps/s"], rows)
+        + "\n"
+    )
 
 
 def fragments() -> dict[str, str]:
     """Every generated file's name and text."""
     out = {"observation.md": observation_fragment(), "settings.md": settings_fragment(), "api.md": api_fragment()}
+    out["training_times.md"] = training_times_fragment()
     out.update({name: committed_fragment(rel) for name, rel in COMMITTED.items()})
     for page, sections in PAGES.items():
         out[page] = "\n".join(f() for f in sections)

@@ -1,0 +1,60 @@
+"""The reference learning runs: the shipped config, the bands over seeds, the table over seeds,
+and the hard tier's missions."""
+
+import json
+
+import numpy as np
+import pytest
+
+from agents import reference
+from agents.evaluate import HARD_BASE, HELDOUT_BASE, suite_episode
+
+
+def test_the_shipped_config_has_every_row_with_enough_seeds():
+    rows = reference.load_rows()
+    assert {"ppo", "mappo", "ippo", "ppo_lagrangian_residual"} <= set(rows)
+    assert all(len(r["seeds"]) >= 3 for r in rows.values()) and len(rows["ppo_lagrangian_residual"]["seeds"]) >= 5
+    cmd = reference.command("mappo", rows["mappo"], 1, reference.Path("reference/learning"))
+    assert (
+        cmd
+        == "uavspoof train --algo mappo --setup end_to_end --timesteps 10000000 --n-worlds 64 --coordination env --seed 1 --out reference/learning/mappo/seed_1"
+    )
+
+
+def test_a_config_without_a_field_is_refused(tmp_path):
+    (tmp_path / "c.toml").write_text('[rows.x]\nalgo = "ppo"\nsetup = "end_to_end"\nseeds = [0]\n')
+    with pytest.raises(ValueError, match="rows.x: missing 'timesteps'"):
+        reference.load_rows(tmp_path / "c.toml")
+
+
+def test_band_interpolates_the_seeds_onto_one_grid():
+    a = [(0.0, 0.0), (10.0, 10.0)]
+    b = [(0.0, 2.0), (5.0, 4.0), (8.0, 6.0)]
+    out = reference.band([a, b], points=5)
+    assert out["x"] == pytest.approx([0, 2, 4, 6, 8])  # up to the shortest run
+    assert out["mean"][0] == pytest.approx(1.0) and out["mean"][-1] == pytest.approx((8 + 6) / 2)
+    assert all(lo <= m <= hi for lo, m, hi in zip(out["low"], out["mean"], out["high"]))
+
+
+def test_seeds_table_against_hand_values(tmp_path):
+    rows = {"r": {"algo": "ppo", "setup": "end_to_end", "timesteps": 1, "seeds": [0, 1, 2]}}
+    seeds = [str(reference.run_folder(tmp_path, "r", s)) for s in range(3)]
+    per = {"bilevel": [1, 0, 1, 0], seeds[0]: [1, 1, 1, 0], seeds[1]: [0, 0, 1, 0], seeds[2]: [1, 0, 1, 0]}
+    (tmp_path / "heldout").mkdir()
+    (tmp_path / "heldout" / "results.json").write_text(json.dumps({"headline_by_episode": per}))
+    t = reference.seeds_table(tmp_path, rows, ["heldout"])["r"]["heldout"]
+    assert t["per_seed"] == [0.75, 0.25, 0.5] and t["bilevel"] == 0.5
+    assert t["iqm"] == pytest.approx(0.5)  # the middle of three
+    # P(seed > bilevel) per mission, ties half: seed 0 wins one of 4 and ties 3 -> (1 + 1.5) / 4
+    assert t["probability_of_improvement"] == pytest.approx(np.mean([2.5 / 4, 1.5 / 4, 2 / 4]))
+    assert "| r | heldout | 3 |" in (tmp_path / "seeds.md").read_text()
+
+
+def test_the_hard_tier_flies_missions_no_other_suite_or_training_draws():
+    from agents.envs import TRAIN_SEEDS
+
+    seeds = [suite_episode("hard", i)["overrides"]["scenario_seed"] for i in range(200)]
+    assert min(seeds) == HARD_BASE > HELDOUT_BASE + 10**6 > TRAIN_SEEDS[1]
+    assert {suite_episode("hard", i)["overrides"]["num_agents"] for i in range(4)} == {5, 6}
+    with pytest.raises(ValueError, match="suite"):
+        suite_episode("nope", 0)
