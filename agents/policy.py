@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -39,7 +40,7 @@ class LearnedPolicy(Policy):
         self.decision_interval = int(settings.get("decision_interval", 1))
         # "env": the model outputs the acceleration only; the paper's law Eq. (5) sets z
         self.coordination = settings.get("coordination", "policy")
-        self._consensus: Policy | None = None
+        self._consensus: Any = None  # a baselines.scripted.CoordinatedPD
         self.base: Policy | None = None  # the residual models' bi-level baseline
         self._held: np.ndarray | None = None
         self._k = 0

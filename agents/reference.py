@@ -192,7 +192,7 @@ def evaluate_all(out: Path, rows: dict[str, dict], suites: dict[str, int], worke
     return {suite: evaluate([*SCRIPTED, *models], suite, n, out / suite, workers=workers) for suite, n in suites.items()}
 
 
-def _iqm_axis(x: np.ndarray, axis: int = -1) -> np.ndarray:
+def _iqm_axis(x: np.ndarray, axis: int = -1) -> Any:
     """The interquartile mean along ``axis`` (for the bootstrap's batched resamples)."""
     from scipy import stats
 

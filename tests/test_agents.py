@@ -1,5 +1,7 @@
 """Learned policies: training smoke tests, resume, load_policy round trip, evaluation."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -7,7 +9,8 @@ pytest.importorskip("stable_baselines3")
 
 from agents import load_policy  # noqa: E402
 from agents.envs import make_training_env  # noqa: E402
-from agents.features import DIM  # noqa: E402
+from agents.evaluate import HELDOUT_BASE, evaluate, suite_episode  # noqa: E402
+from agents.features import DIM, features  # noqa: E402
 from agents.train import latest_checkpoint, train  # noqa: E402
 from uavspoof_env import uav_spoof_v0  # noqa: E402
 
