@@ -11,6 +11,9 @@ Algorithm settings that differ from BenchMARL's yaml defaults, and why:
 - ``use_tanh_normal=False``: TorchRL 0.11 estimates a TanhNormal's entropy by sampling, and a
   saturated tanh gives an infinite log-probability (the losses went NaN); a plain Normal has an
   exact entropy, and the environment clips actions to [-1, 1];
+- ``scale_mapping="biased_softplus_0.35"``: the policy starts with a standard deviation of 0.35
+  (SB3's ``log_std_init = -1``) instead of 1, which flew the UAVs so far from their paths that the
+  virtual targets waited and episodes ran to the step limit;
 - the rewards are the learning interface's, bounded per decision, so no reward scaling is needed;
 - 5 passes over each batch of 100 decisions of every world (6,400 frames at 64 worlds) in
   minibatches of 320 frames (the defaults, 45 passes of 400 frames, cost about 8 times more per
@@ -275,6 +278,7 @@ def algorithm_config(algo: str):
 
     cfg = {"mappo": MappoConfig, "ippo": IppoConfig, "masac": MasacConfig}[algo].get_from_yaml()
     cfg.use_tanh_normal = False
+    cfg.scale_mapping = "biased_softplus_0.35"  # an initial standard deviation of 0.35, as SB3's log_std_init = -1
     return cfg
 
 

@@ -104,7 +104,11 @@ def _cell(m: dict, p: int) -> str:
 
 
 def _name(spec: str) -> str:
-    return Path(spec).name if "/" in spec else spec
+    """A policy's name in the tables: its folder's name (``row/seed_S`` for the seeds of a row)."""
+    if "/" not in spec:
+        return spec
+    p = Path(spec)
+    return f"{p.parent.name}/{p.name}" if p.name.startswith("seed_") else p.name
 
 
 def markdown(summary: dict) -> str:

@@ -147,7 +147,7 @@ def test_bad_settings_are_refused_by_name():
     with pytest.raises(ValueError, match="decision_interval"):
         learning.parallel_env("paper", decision_interval=2.5)
     with pytest.raises(ValueError, match="coordination"):
-        learning.parallel_env("paper", coordination="env")
+        learning.parallel_env("paper", coordination="nobody")
     with pytest.raises(TypeError, match="reward"):
         learning.parallel_env("paper", reward={"w_track": 1})
     with pytest.raises(ValueError, match="LearningReward.track_scale"):
