@@ -400,7 +400,8 @@ def curve_points(out: Path) -> dict[str, list[tuple[float, float]]]:
 
 
 def plot_training_curve(out: Path) -> None:
-    """``training_curve.png``: the return and the episodic cost against agent-steps."""
+    """``training_curve.png``: the return, the episodic cost and (PPO-Lagrangian) the multiplier
+    against agent-steps."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -410,14 +411,17 @@ def plot_training_curve(out: Path) -> None:
     if not points["return"]:
         print(f"{out}: no episode finished in this run, so there is no learning curve yet (an episode is about 400 decisions)")
         return
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3))
-    for ax, name, label in ((axes[0], "return", "mean episode return per UAV"), (axes[1], "cost", "mean episodic cost per UAV")):
+    panels = [("return", "mean episode return per UAV"), ("cost", "mean episodic cost per UAV")]
+    if any(v > 0 for _, v in points["lambda"]):  # ppo-lagrangian: the multiplier's curve too
+        panels.append(("lambda", "Lagrange multiplier lambda"))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 3))
+    for ax, (name, label) in zip(axes, panels):
         if points[name]:
             xs, ys = zip(*points[name])
             ax.plot(xs, ys)
         ax.set_xlabel("agent-steps (decisions of every UAV)")
         ax.set_ylabel(label)
-    fig.suptitle(out.name)
+    fig.suptitle(f"{out.parent.name}/{out.name}" if out.name.startswith("seed_") else out.name)
     fig.savefig(out / "training_curve.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 

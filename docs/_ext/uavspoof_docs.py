@@ -687,10 +687,12 @@ def training_times_fragment() -> str:
             "docs/_ext/uavspoof_docs.py: reference/learning/ holds no finished run (settings.json with a wall time)"
         )
     machine = json.loads(next((ROOT / "reference" / "learning").glob("*/seed_*/settings.json")).read_text()).get("machine", "")
+    total = sum(float(r[3]) * 60 for r in rows)  # minutes, as the table rounds them
     return (
         "Budgets and wall times of the committed runs, from each run's `settings.json` (the shared 2-core "
-        f"x86_64 VM, `{machine}`, torch on one thread; two runs at a time, so each had about one core; "
-        "times vary from run to run on this machine):\n\n"
+        f"x86_64 VM, `{machine}`, torch on one thread; two runs at a time, and at times an evaluation or a "
+        "test run beside them, so each had one core or less; times vary from run to run on this machine). "
+        f"In all {total / 3600:.1f} hours of training, about half that in wall time at two runs at a time:\n\n"
         + _table(["row", "seed", "agent-steps", "wall time (min)", "agent-steps/s"], rows)
         + "\n"
     )
