@@ -32,6 +32,7 @@ NOT_EPISODE_CODE = (
     "uavspoof_env/cli.py",
     "uavspoof_env/cli_commands.py",
     "uavspoof_env/registry.py",  # finds a policy by name; the policy's own code is hashed
+    "uavspoof_env/learning_gym.py",  # a Gymnasium view of the learning batch; no command flies it
     "baselines/cli.py",
     "baselines/store.py",
     "baselines/backends.py",

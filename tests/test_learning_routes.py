@@ -155,3 +155,22 @@ def test_env_coordination_leaves_z_to_the_paper_law():
         assert np.array_equal(np.array(list(rp.values())), out["reward"][0])
     with pytest.raises(ValueError, match="residual"):
         LearningBatch(1, "paper", coordination="env", base=object())
+
+
+def test_gymnasium_vector_env():
+    from gymnasium.utils.env_checker import data_equivalence
+
+    from uavspoof_env.learning_gym import LearningVectorEnv
+
+    env = LearningVectorEnv(2, "paper", decision_interval=5, max_steps=12)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (6, DIM) and env.observation_space.contains(obs)
+    twin = LearningVectorEnv(2, "paper", decision_interval=5, max_steps=12)
+    assert data_equivalence(twin.reset(seed=0)[0], obs)
+    for _ in range(2):
+        obs, rew, term, trunc, infos = env.step(np.zeros((6, 3), np.float32))
+        assert not (term | trunc).any() and infos["control_periods"][0] == 5
+    obs, rew, term, trunc, infos = env.step(np.zeros((6, 3), np.float32))
+    assert trunc.all() and infos["_final_obs"].all() and infos["final_obs"][0].shape == (DIM,)
+    assert infos["control_periods"][0] == 2 and env.metadata["autoreset_mode"].value == "SameStep"
+    env.close()
