@@ -46,10 +46,10 @@ from typing import Any, Callable
 import numpy as np
 from benchmarl.environments.common import Task, TaskClass
 from benchmarl.experiment.callback import Callback
-from torchrl.data import Composite
 from torchrl.envs import EnvBase
 from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
+from agents.benchmarl import LearningTaskClass
 from uavspoof_env.batch import scenario_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # torchrl_batched.py, next to this file
@@ -90,8 +90,11 @@ def state_scale_of(config) -> np.ndarray:
     return np.concatenate([np.tile(np.asarray(FIELD_SCALE["x_hat"], np.float32), n), np.ones(n, np.float32)])
 
 
-class UAVSpoofClass(TaskClass):
-    """How BenchMARL builds the env of a :class:`UAVSpoofTask` from its name and config."""
+class UAVSpoofClass(LearningTaskClass):
+    """How BenchMARL builds the env of a :class:`UAVSpoofTask` from its name and config. The specs,
+    the group map and the action types are those of the learning interface's task class
+    (:class:`agents.benchmarl.LearningTaskClass`); the env, its rendering, step limit and
+    normalisation are this task's."""
 
     def get_env_fun(self, num_envs: int, continuous_actions: bool, seed: int | None, device) -> Callable[[], EnvBase]:
         config = copy.deepcopy(self.config)
@@ -113,12 +116,6 @@ class UAVSpoofClass(TaskClass):
             )
 
         return make  # not vectorised: BenchMARL batches num_envs of these in a SerialEnv/ParallelEnv
-
-    def supports_continuous_actions(self) -> bool:
-        return True
-
-    def supports_discrete_actions(self) -> bool:
-        return False
 
     def has_render(self, env: EnvBase) -> bool:
         return not self.config.get("batched", False)
@@ -148,40 +145,6 @@ class UAVSpoofClass(TaskClass):
             ObservationNorm(loc=torch.zeros_like(state_scale), scale=state_scale, in_keys=["state"], standard_normal=True),
             RewardScaling(loc=0.0, scale=REWARD_SCALE, in_keys=[(GROUP, "reward")]),
         ]
-
-    def group_map(self, env: EnvBase) -> dict[str, list[str]]:
-        return env.group_map
-
-    def observation_spec(self, env: EnvBase) -> Composite:
-        return self._only(env, "observation")
-
-    def info_spec(self, env: EnvBase) -> Composite | None:
-        return self._only(env, "info")
-
-    def state_spec(self, env: EnvBase) -> Composite | None:
-        return Composite({"state": env.full_observation_spec_unbatched["state"].clone()})
-
-    def action_mask_spec(self, env: EnvBase) -> Composite | None:
-        return None
-
-    def action_spec(self, env: EnvBase) -> Composite:
-        return env.full_action_spec_unbatched
-
-    @staticmethod
-    def env_name() -> str:
-        return "uavspoof"
-
-    @staticmethod
-    def _only(env: EnvBase, key: str) -> Composite:
-        """The group entries named ``key`` of the (unbatched: one env's) observation spec."""
-        spec = env.full_observation_spec_unbatched.clone()
-        for group in env.group_map:
-            for k in list(spec[group].keys()):
-                if k != key:
-                    del spec[group][k]
-        if "state" in spec.keys():
-            del spec["state"]
-        return spec
 
 
 class UAVSpoofTask(Task):
