@@ -42,7 +42,7 @@ def add_train(sub: Any) -> None:
         help="train a learned policy on the learning interface (SB3, BenchMARL or RLlib)",
         description="Train on the learning interface (uav_spoof_v1: a decision every --decision-interval control "
         "periods, order-one features, a bounded reward) and write a run folder that agents.load_policy and "
-        "`uavspoof evaluate --policy DIR` read.",
+        "uavspoof evaluate --policy DIR read.",
     )
     p.add_argument(
         "--algo",
@@ -51,18 +51,21 @@ def add_train(sub: Any) -> None:
         help="ppo, ppo-lagrangian, sac: stable-baselines3 (train extra); mappo, ippo, masac: BenchMARL (clients extra); "
         "rllib-ppo: RLlib multi-agent PPO (ray extra)",
     )
-    p.add_argument("--setup", choices=("end_to_end", "residual"), default="end_to_end", help="what the policy outputs (SB3 only)")
+    p.add_argument(
+        "--setup",
+        choices=("end_to_end", "residual"),
+        default="end_to_end",
+        help="end_to_end: the policy flies the UAVs; residual: it corrects the bi-level baseline's acceleration (SB3 and BenchMARL)",
+    )
     p.add_argument("--timesteps", type=int, default=200_000, help="agent-steps of training (decisions of every UAV)")
-    p.add_argument("--decision-interval", type=int, default=5, help="control periods per decision (default 5)")
+    p.add_argument("--decision-interval", type=int, default=5, help="control periods per decision")
     p.add_argument(
         "--coordination",
         choices=("policy", "env"),
         default="policy",
-        help="who sets the coordination input z: the learner (default), or the paper's law Eq. (5) (env; not with --setup residual)",
+        help="who sets the coordination input z: policy, the learner; env, the paper's law Eq. (5) (not with --setup residual)",
     )
-    p.add_argument(
-        "--cost-budget", type=float, default=10.0, help="episodic cost per UAV that ppo-lagrangian aims under (default 10)"
-    )
+    p.add_argument("--cost-budget", type=float, default=10.0, help="episodic cost per UAV that ppo-lagrangian aims under")
     p.add_argument("--seed", type=int, default=0, help="training seed")
     p.add_argument("--out", required=True, help="run folder (model.zip, settings.json, logs, checkpoints)")
     p.add_argument("--n-worlds", type=int, default=16, help="worlds in the training vector env")
@@ -79,15 +82,37 @@ def add_train(sub: Any) -> None:
 
 def add_evaluate(sub: Any) -> None:
     """Add ``uavspoof evaluate`` to argparse's sub-parsers ``sub``."""
-    p = sub.add_parser("evaluate", help="evaluate policies on a fixed suite")
-    p.add_argument("--policy", action="append", required=True, help="bilevel | pd_only | pd_detect | PATH (repeatable)")
+    p = sub.add_parser(
+        "evaluate",
+        help="evaluate policies on a fixed suite",
+        description="Fly each --policy (a scripted baseline by name or a run folder of uavspoof train) on the same "
+        "suite of missions and write the episodes and a results table to --out; finished episodes are reused.",
+    )
+    p.add_argument(
+        "--policy",
+        action="append",
+        required=True,
+        help="bilevel, pd_only, pd_detect, a run folder of `uavspoof train`, or module:callable (callable(env) returns "
+        "a policy; the module is imported from the working directory) (repeatable)",
+    )
     p.add_argument(
         "--suite",
-        choices=("heldout", "hard", "paper"),
         default="heldout",
-        help="episode suite: heldout (paper and random missions of 3 and 5 UAVs), hard (5-6 UAVs, ramping biases), paper",
+        help="missions: heldout (paper and random missions of 3 and 5 UAVs), hard (5-6 UAVs, ramping biases), paper, "
+        "random:FIRST-LAST (the random generator's scenario seeds FIRST to LAST, team sizes from --team-sizes), or a "
+        "TOML file of [[missions]] tables (default: heldout)",
     )
-    p.add_argument("--episodes", type=int, default=20, help="episodes per policy")
+    p.add_argument(
+        "--team-sizes",
+        type=int,
+        nargs="+",
+        help="team sizes of a random:FIRST-LAST suite, taken in turn (default: 3)",
+    )
+    p.add_argument(
+        "--episodes",
+        type=int,
+        help="missions per policy (default: 20 of a built-in suite, every mission of a seed range or file)",
+    )
     p.add_argument("--out", required=True, help="folder for episodes.jsonl and results")
     backend_options(p)
     p.set_defaults(func=_evaluate, resume_hint=EPISODES_KEPT)
@@ -115,10 +140,10 @@ def add_reference_runs(sub: Any) -> None:
         "--config", default=str(CONFIG), help="the rows, budgets and seeds (default: the shipped agents/configs/reference.toml)"
     )
     p.add_argument("--row", action="append", help="only this row (repeatable; default: every row)")
-    p.add_argument("--episodes", type=int, default=100, help="held-out suite episodes (default 100)")
-    p.add_argument("--hard-episodes", type=int, default=50, help="hard-tier episodes (default 50)")
-    p.add_argument("--paper-episodes", type=int, default=10, help="paper-suite episodes (default 10)")
-    p.add_argument("--workers", type=int, default=2, help="evaluation processes (default 2)")
+    p.add_argument("--episodes", type=int, default=100, help="held-out suite episodes")
+    p.add_argument("--hard-episodes", type=int, default=50, help="hard-tier episodes")
+    p.add_argument("--paper-episodes", type=int, default=10, help="paper-suite episodes")
+    p.add_argument("--workers", type=int, default=2, help="evaluation processes")
     p.add_argument("--skip-training", action="store_true", help="use the finished models only")
     p.add_argument("--skip-evaluation", action="store_true", help="train and plot the curves only")
     p.set_defaults(func=_reference_runs)
