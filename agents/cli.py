@@ -85,14 +85,14 @@ def add_evaluate(sub: Any) -> None:
     p = sub.add_parser(
         "evaluate",
         help="evaluate policies on a fixed suite",
-        description="Fly each --policy (a scripted baseline by name or a run folder of uavspoof train) on the same "
-        "suite of missions and write the episodes and a results table to --out; finished episodes are reused.",
+        description="Fly each --policy (a scripted baseline by name, a run folder of uavspoof train or a module:callable) "
+        "on the same suite of missions and write the episodes and a results table to --out; finished episodes are reused.",
     )
     p.add_argument(
         "--policy",
         action="append",
         required=True,
-        help="bilevel, pd_only, pd_detect, a run folder of `uavspoof train`, or module:callable (callable(env) returns "
+        help="bilevel, pd_only, pd_detect, a run folder of uavspoof train, or module:callable (callable(env) returns "
         "a policy; the module is imported from the working directory) (repeatable)",
     )
     p.add_argument(

@@ -28,7 +28,12 @@ def _reproduce(args: argparse.Namespace) -> int:
 
 def add_reproduce(sub: Any) -> None:
     """Add ``uavspoof reproduce`` to argparse's sub-parsers ``sub``."""
-    p = sub.add_parser("reproduce", help="the paper's simulation section with the bi-level baseline")
+    p = sub.add_parser(
+        "reproduce",
+        help="the paper's simulation section with the bi-level baseline",
+        description="Fly bilevel, pd_only and pd_detect on the paper preset for every spoofer radius and write "
+        "episodes.jsonl, metrics.json, metrics.md and the figures to --out; finished episodes are reused.",
+    )
     p.add_argument("--out", default="results", help="folder for episodes.jsonl, metrics and figures")
     p.add_argument("--quick", action="store_true", help="one seed per case")
     p.add_argument("--seeds", type=int, default=20, help="seeds per policy and radius")

@@ -1,7 +1,7 @@
 """Observation layout: what each UAV has on board, raw SI units.
 
 The observation table of the environment card (docs/environment.md) is generated from
-:data:`FIELDS` when the documentation is built (``python -m uavspoof_env.observation`` prints it). ``M`` neighbour slots: the maximum degree of the communication graph
+:data:`FIELDS` when the documentation is built (``uavspoof observation-table`` prints it). ``M`` neighbour slots: the maximum degree of the communication graph
 (``num_agents - 1`` on the complete graph, the paper's, where slot ``m`` is the ``m``-th other
 agent in index order). Slot ``m`` of agent ``i`` holds its ``m``-th neighbour in index order, and
 the mask marks the slots in use, so observations are ``O(N * degree)``. The compiled step writes
@@ -82,6 +82,7 @@ def config_layout(config) -> dict[str, slice]:
 
 
 def markdown_table(num_agents: int = 3) -> str:
+    """The fields of ``num_agents`` UAVs on the complete graph as a Markdown table (index, name, meaning)."""
     lay = layout(num_agents)
     rows = ["| index | field | meaning |", "|---|---|---|"]
     for name, _, desc in FIELDS:
@@ -116,7 +117,3 @@ def attacker_seen(known, x_a, y_a, r_effect):
     if known:
         return 1.0, x_a, y_a, r_effect
     return 0.0, 0.0, 0.0, 0.0
-
-
-if __name__ == "__main__":
-    print(markdown_table())
