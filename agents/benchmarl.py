@@ -49,7 +49,8 @@ from uavspoof_env.learning_batch import FEATURE_BOUND, LearningBatch
 
 GROUP = "uav"
 ALGORITHMS = ("mappo", "ippo", "masac")
-DEFAULT_TASK: dict[str, Any] = {"decision_interval": 5, "num_agents": 3, "coordination": "policy"}
+DEFAULT_TASK: dict[str, Any] = {"decision_interval": 5, "num_agents": 3, "coordination": "policy", "setup": "end_to_end"}
+SETUPS = ("end_to_end", "residual")
 
 
 class LearningTorchEnv(EnvBase):
@@ -67,8 +68,17 @@ class LearningTorchEnv(EnvBase):
         decision_interval: int = 5,
         num_agents: int = 3,
         coordination: str = "policy",
+        setup: str = "end_to_end",
     ):
         from agents.envs import training_sampler
+
+        if setup not in SETUPS:
+            raise ValueError(f"setup: must be one of {SETUPS}, got {setup!r}")
+        base = None
+        if setup == "residual":  # a correction over the bi-level baseline, as the SB3 residual row
+            from agents.residual import BaselinePool
+
+            base = BaselinePool
 
         super().__init__(device=device, batch_size=torch.Size([n_worlds]))
         self.batch = LearningBatch(
@@ -81,6 +91,7 @@ class LearningTorchEnv(EnvBase):
             scenario_seed=0 if seed is None else seed,
             num_agents=num_agents,
             coordination=coordination,
+            base=base,
         )
         E, N, F, A = n_worlds, self.batch.n_agents, self.batch.obs_dim, self.batch.action_dim
         self.agent_names = list(self.batch.agent_names)
@@ -273,12 +284,12 @@ class Curve(Callback):
         return {}
 
 
-def algorithm_config(algo: str):
+def algorithm_config(algo: str, initial_std: float = 0.35):
     from benchmarl.algorithms import IppoConfig, MappoConfig, MasacConfig
 
     cfg = {"mappo": MappoConfig, "ippo": IppoConfig, "masac": MasacConfig}[algo].get_from_yaml()
     cfg.use_tanh_normal = False
-    cfg.scale_mapping = "biased_softplus_0.35"  # an initial standard deviation of 0.35, as SB3's log_std_init = -1
+    cfg.scale_mapping = f"biased_softplus_{initial_std}"  # 0.35 by default, as SB3's log_std_init = -1
     return cfg
 
 
@@ -317,15 +328,20 @@ def train(
     decision_interval: int = 5,
     progress_bar: bool = True,
     coordination: str = "policy",
+    setup: str = "end_to_end",
 ) -> Path:
     """Train ``algo`` for ``frames`` world-decisions (every UAV of one world deciding once is one
-    frame) and write the run folder (module docstring)."""
+    frame) and write the run folder (module docstring). ``setup="residual"`` learns a correction
+    over the bi-level baseline (:class:`agents.residual.BaselinePool`), starting with a standard
+    deviation of 0.2 instead of 0.35 so that the first rollouts fly close to the baseline."""
     from benchmarl.experiment import Experiment
     from benchmarl.models.mlp import MlpConfig
     from tqdm import tqdm
 
     if algo not in ALGORITHMS:
         raise ValueError(f"algo: must be one of {ALGORITHMS}, got {algo!r}")
+    if setup not in SETUPS:
+        raise ValueError(f"setup: must be one of {SETUPS}, got {setup!r}")
     torch.set_num_threads(1)
     out = Path(out)
     if (out / "policy.pt").exists() or (out / "curve.csv").exists():
@@ -333,7 +349,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     settings: dict[str, Any] = {
         "algo": algo,
-        "setup": "end_to_end",
+        "setup": setup,
         "library": "benchmarl",
         "frames": frames,
         "seed": seed,
@@ -350,10 +366,10 @@ def train(
     curve = Curve(out / "curve.csv", bar)
     model = MlpConfig.get_from_yaml()
     model.num_cells = [64, 64]
-    task = LearningTask.TRAINING.get_task({"decision_interval": decision_interval, "coordination": coordination})  # type: ignore[attr-defined]
+    task = LearningTask.TRAINING.get_task({"decision_interval": decision_interval, "coordination": coordination, "setup": setup})  # type: ignore[attr-defined]
     exp = Experiment(
         task=task,
-        algorithm_config=algorithm_config(algo),
+        algorithm_config=algorithm_config(algo, 0.2 if setup == "residual" else 0.35),
         model_config=model,
         critic_model_config=copy.deepcopy(model),
         seed=seed,
@@ -432,6 +448,7 @@ def main(args) -> int:
         n_worlds=args.n_worlds,
         decision_interval=args.decision_interval,
         coordination=args.coordination,
+        setup=args.setup,
     )
     print(f"saved {args.out}/policy.pt")
     return 0

@@ -11,6 +11,21 @@ Suites:
   always ramps up (over 5-20 s), so that detections come late and escapes are tight.
 - ``paper``: the ``paper`` scenario, ``r_effect`` cycling through {15, 30, 50, 60, 70}.
 
+A user's own missions (:func:`suite_missions`):
+
+- ``random:A-B``: ``random_scenario(seed)`` for the scenario seeds ``A`` to ``B`` (both included),
+  the team sizes of ``team_sizes`` in turn, reset seed = the episode's index;
+- ``FILE.toml``: an array of ``[[missions]]`` tables, each with ``scenario`` (a preset name or a
+  scenario TOML file, relative to the suite file), an optional reset ``seed`` (default: the
+  index) and any setting overrides (``r_effect = 30.0``, ``num_agents = 5``, ...).
+
+Policies (:func:`policy_spec`): a scripted name (``bilevel``, ``pd_only``, ``pd_detect``), a run
+folder of ``uavspoof train``, ``module:callable`` (``callable(env)`` returns an object with the
+project's policy interface, :class:`uavspoof_env.policy.Policy`; the module is imported with the
+working directory on ``sys.path``), or, through the Python API, such a callable itself. A
+``module:callable`` policy is keyed in the store by its module's source file: edit the module and
+its episodes fly again.
+
 Each episode is appended to ``DIR/episodes.jsonl`` as it finishes (:mod:`baselines.store`: a rerun
 reuses the stored episodes whose policy, model file, suite episode and code are unchanged);
 ``DIR/results.json`` and ``DIR/results.md`` hold the tables of :mod:`agents.report`: per policy,
@@ -20,9 +35,18 @@ parallel processes.
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import json
+import pickle
+import re
+import sys
+import tomllib
+from collections import Counter
+from collections.abc import Callable, Sequence
 from concurrent.futures import as_completed
 from pathlib import Path
+from typing import Any
 
 from agents.report import markdown, summarise
 
@@ -52,9 +76,93 @@ def suite_episode(suite: str, i: int) -> dict:
     return {"scenario": "random", "overrides": {"scenario_seed": HELDOUT_BASE + i, "num_agents": 3 if i % 2 else 5}, "seed": i}
 
 
-def _make(spec: str, env):
+RANDOM_RANGE = re.compile(r"random:(\d+)-(\d+)")
+
+
+def suite_missions(suite: str, episodes: int | None = None, team_sizes: Sequence[int] = (3,)) -> list[dict]:
+    """The missions of a suite, in order: a built-in suite's first ``episodes``
+    (:func:`suite_episode`), the scenario seeds of ``random:A-B``, or the ``[[missions]]`` of a
+    TOML file (module docstring); ``episodes`` (default: all of a range or file) takes the first
+    ones. Each mission is ``{"scenario", "overrides", "seed"}``."""
+    if suite in SUITES:
+        if episodes is None:
+            raise ValueError(f"episodes: a built-in suite ({suite}) needs a number of episodes")
+        return [suite_episode(suite, i) for i in range(episodes)]
+    if m := RANDOM_RANGE.fullmatch(suite):
+        first, last = int(m[1]), int(m[2])
+        sizes = [int(n) for n in team_sizes]
+        if last < first:
+            raise ValueError(f"suite: the seed range {suite!r} is empty (write random:FIRST-LAST with FIRST <= LAST)")
+        if not sizes or any(n < 2 for n in sizes):
+            raise ValueError(f"team_sizes: need team sizes of 2 UAVs or more, got {list(team_sizes)!r}")
+        missions = [
+            {"scenario": "random", "overrides": {"scenario_seed": seed, "num_agents": sizes[i % len(sizes)]}, "seed": i}
+            for i, seed in enumerate(range(first, last + 1))
+        ]
+    elif suite.endswith(".toml"):
+        missions = _toml_missions(Path(suite))
+    else:
+        raise ValueError(f"suite: must be one of {SUITES}, random:FIRST-LAST or a missions .toml file, got {suite!r}")
+    if episodes is not None:
+        if episodes > len(missions):
+            raise ValueError(f"episodes: {suite} holds {len(missions)} missions, asked for {episodes}")
+        missions = missions[:episodes]
+    return missions
+
+
+def _toml_missions(path: Path) -> list[dict]:
+    try:
+        table = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError, RecursionError) as err:
+        raise ValueError(f"suite: cannot read missions from {str(path)!r} ({type(err).__name__}: {err})") from None
+    rows = table.get("missions")
+    if not isinstance(rows, list) or not rows or not all(isinstance(r, dict) for r in rows):
+        raise ValueError(f"{path}: needs an array of [[missions]] tables, each with a scenario")
+    missions = []
+    for i, row in enumerate(rows):
+        row = dict(row)
+        scenario = row.pop("scenario", None)
+        seed = row.pop("seed", i)
+        if not isinstance(scenario, str):
+            raise ValueError(f"{path}: missions[{i}].scenario must be a preset name or a TOML file, got {scenario!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"{path}: missions[{i}].seed must be an integer >= 0, got {seed!r}")
+        if scenario.endswith(".toml"):
+            scenario = str((path.parent / scenario).resolve())
+        missions.append({"scenario": scenario, "overrides": row, "seed": seed})
+    return missions
+
+
+def _import_callable(spec: str) -> Callable:
+    module, _, name = spec.partition(":")
+    if "" not in sys.path and "." not in sys.path:
+        sys.path.insert(0, "")  # a user's module next to where the command runs, as `python -m` finds it
+    try:
+        obj: Any = importlib.import_module(module)
+        for part in name.split("."):
+            obj = getattr(obj, part)
+    except (ImportError, AttributeError) as err:
+        raise ValueError(f"policy: cannot import {spec!r} ({type(err).__name__}: {err})") from None
+    if not callable(obj):
+        raise TypeError(f"policy: {spec!r} is not callable (need callable(env) -> a policy)")
+    return obj
+
+
+def _is_callable_spec(spec: str) -> bool:
+    return ":" in spec and not Path(spec).exists() and bool(re.fullmatch(r"[\w.]+:[\w.]+", spec))
+
+
+def _make(spec, env):
     import baselines
 
+    if callable(spec) or _is_callable_spec(spec):
+        factory = spec if callable(spec) else _import_callable(spec)
+        policy = factory(env)
+        if not callable(getattr(policy, "act", None)) or not callable(getattr(policy, "reset", None)):
+            raise TypeError(
+                f"policy {policy_name(spec)}: callable(env) must return a policy with act() and reset(), got {policy!r}"
+            )
+        return policy
     if spec in SCRIPTED:
         return baselines.make_policy(spec, env)
     from agents.policy import load_policy
@@ -62,32 +170,52 @@ def _make(spec: str, env):
     return load_policy(spec, env)
 
 
-def _run(spec: str, suite: str, indices: list[int]) -> list[dict]:
+def policy_name(spec) -> str:
+    """A policy's name in the tables: its name, path or ``module:callable``; a callable object's
+    ``module:qualname``."""
+    return spec if isinstance(spec, str) else f"{spec.__module__}:{spec.__qualname__}"
+
+
+def _run(spec, suite: str, index: int, mission: dict) -> dict:
     from baselines.rollout import run_episode
     from uavspoof_env import uav_spoof_v0
 
-    if spec not in SCRIPTED:  # a learned policy: torch, one thread per worker process
+    if isinstance(spec, str) and spec not in SCRIPTED:  # maybe a learned policy: torch, one thread per worker
         import torch
 
         torch.set_num_threads(1)
-    out = []
-    for i in indices:
-        ep = suite_episode(suite, i)
-        env = uav_spoof_v0.parallel_env(scenario=ep["scenario"], **ep["overrides"])
-        res = run_episode(env, _make(spec, env), ep["seed"])
-        res.pop("policy_stats", None)
-        res.update({"policy": spec, "suite": suite, "index": i, "scenario": env.config.name, "num_agents": env.config.num_agents})
-        out.append(res)
-    return out
+    env = uav_spoof_v0.parallel_env(scenario=mission["scenario"], **mission["overrides"])
+    res = run_episode(env, _make(spec, env), mission["seed"])
+    res.pop("policy_stats", None)
+    name = policy_name(spec)
+    res.update({"policy": name, "suite": suite, "index": index, "scenario": env.config.name, "num_agents": env.config.num_agents})
+    return res
 
 
-def policy_spec(spec: str) -> dict:
+def policy_spec(spec) -> dict:
     """The policy part of a stored episode's spec: a scripted policy by name, a learned one by the
-    hashes of its model and settings files (so a retrained model in the same folder runs again)."""
+    hashes of its model and settings files (so a retrained model in the same folder runs again), a
+    ``module:callable`` or a callable object by its module's source file."""
     from baselines.store import file_hash, version
 
-    if spec in SCRIPTED:
+    if isinstance(spec, str) and spec in SCRIPTED:
         return {"policy": spec, "policy_options": {}}
+    if callable(spec) or _is_callable_spec(spec):
+        obj = spec if callable(spec) else _import_callable(spec)
+        try:
+            source = inspect.getsourcefile(obj)
+        except TypeError:
+            source = None
+        if source is None:
+            raise TypeError(f"policy {policy_name(spec)}: its source file cannot be found, so its episodes cannot be keyed")
+        if callable(spec):
+            try:
+                pickle.dumps(spec)
+            except Exception as err:
+                raise TypeError(
+                    f"policy {policy_name(spec)}: cannot be sent to the worker processes ({err}); define it at the top level of a module"
+                ) from None
+        return {"policy": policy_name(spec), "source_sha256": file_hash(source)}
     from agents.policy import model_files
 
     model, settings = model_files(spec)
@@ -95,56 +223,86 @@ def policy_spec(spec: str) -> dict:
     return {"policy": spec, "model_sha256": file_hash(model), "settings_sha256": file_hash(settings)} | libs
 
 
-def episode_spec(policy: dict, suite: str, i: int) -> dict:
-    """What determines stored episode ``i`` of a suite for a policy (:func:`policy_spec`)."""
-    from baselines.store import code_version
+def episode_spec(policy: dict, suite: str, i: int, mission: dict | None = None) -> dict:
+    """What determines stored episode ``i`` of a suite for a policy (:func:`policy_spec`); a
+    mission's scenario file enters by its content."""
+    from baselines.store import code_version, file_hash
 
-    return {"command": "evaluate", **policy, "suite": suite, "index": i, **suite_episode(suite, i), "code": code_version()}
+    mission = suite_episode(suite, i) if mission is None else mission
+    spec = {"command": "evaluate", **policy, "suite": suite, "index": i, **mission, "code": code_version()}
+    if mission["scenario"].endswith(".toml"):
+        spec["scenario_sha256"] = file_hash(mission["scenario"])
+    return spec
+
+
+def describe(missions: list[dict]) -> str:
+    """One line on a suite's missions: how many, their team sizes and the paper interface's
+    observation sizes (a policy trained on raw observations flies one size only)."""
+    from uavspoof_env import make_scenario
+    from uavspoof_env.observation import config_layout
+
+    sizes: Counter = Counter()
+    widths: set[int] = set()
+    for m in missions:
+        c = make_scenario(m["scenario"], **m["overrides"])
+        sizes[c.num_agents] += 1
+        widths.add(config_layout(c)["time"].stop)
+    teams = ", ".join(f"{n} UAVs: {k}" for n, k in sorted(sizes.items()))
+    return f"{len(missions)} missions ({teams}); observation sizes of the paper interface: {sorted(widths)}"
 
 
 def evaluate(
-    policies: list[str],
+    policies: Sequence[str | Callable],
     suite: str,
-    episodes: int,
+    episodes: int | None,
     out: str | Path,
     workers: int = 2,
     backend: str = "process",
     address: str | None = None,
+    team_sizes: Sequence[int] = (3,),
 ) -> dict:
-    """Fly ``episodes`` suite episodes per policy on ``backend`` (:mod:`baselines.backends`),
-    reusing the stored ones that match, and write ``results.json`` / ``results.md``."""
+    """Fly ``episodes`` missions of ``suite`` (:func:`suite_missions`; ``None``: all of a range or
+    file) per policy (:func:`policy_spec`: names, run folders, ``module:callable`` strings or
+    callables ``callable(env) -> policy``) on ``backend`` (:mod:`baselines.backends`), reusing the
+    stored episodes that match, appending each episode as it finishes, and write
+    ``results.json`` / ``results.md``."""
     from tqdm import tqdm
 
     from baselines import store
     from baselines.backends import executor
 
+    missions = suite_missions(suite, episodes, team_sizes)
+    episodes = len(missions)
+    print(f"suite {suite}: {describe(missions)}", flush=True)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log = out / "episodes.jsonl"
-    policies = list(dict.fromkeys(policies))
+    by_name = {policy_name(p): p for p in policies}  # the first of each name
+    names = list(by_name)
     specs: dict[tuple[str, int], dict] = {}  # (policy, index) -> what determines that episode
-    for p in policies:
+    for name, p in by_name.items():
         pol = policy_spec(p)
-        specs |= {(p, i): episode_spec(pol, suite, i) for i in range(episodes)}
+        specs |= {(name, i): episode_spec(pol, suite, i, m) for i, m in enumerate(missions)}
     found, _ = store.reuse(log, specs.values())
     done = {k: found[h] for k, s in specs.items() if (h := store.spec_hash(s)) in found}
-    jobs = []
-    chunk = max(1, episodes // (2 * max(workers, 1)) or 1)
-    for spec in policies:
-        idx = [i for i in range(episodes) if (spec, i) not in done]
-        jobs += [(spec, idx[j : j + chunk]) for j in range(0, len(idx), chunk)]
+    jobs = [(name, i) for name in names for i in range(episodes) if (name, i) not in done]
+    if jobs:
+        print(
+            f"flying {len(jobs)} episodes on {workers} worker{'s' if workers != 1 else ''} (a worker's first episode includes its start-up)",
+            flush=True,
+        )
     with executor(backend, workers, address) as pool, store.EpisodeLog(log) as fh:
-        futs = [pool.submit(_run, spec, suite, idx) for spec, idx in jobs]
-        with tqdm(total=sum(len(i) for _, i in jobs), desc="episodes", unit="ep") as bar:
-            for fut in as_completed(futs):
-                for e in fut.result():
-                    done[e["policy"], e["index"]] = fh.append(specs[e["policy"], e["index"]], e)
-                    bar.update(1)
-    eps = [done[s, i] for s in policies for i in range(episodes)]
+        futs = [pool.submit(_run, by_name[name], suite, i, missions[i]) for name, i in jobs]
+        with tqdm(total=len(jobs), desc="episodes", unit="ep", disable=not jobs) as bar:
+            for fut in as_completed(futs):  # each episode stored as it finishes
+                e = fut.result()
+                done[e["policy"], e["index"]] = fh.append(specs[e["policy"], e["index"]], e)
+                bar.update(1)
+    eps = [done[s, i] for s in names for i in range(episodes)]
     summary = summarise(eps)
     from agents.report import headline_success
 
-    by_episode = {p: [float(headline_success(done[p, i])) for i in range(episodes)] for p in policies}
+    by_episode = {p: [float(headline_success(done[p, i])) for i in range(episodes)] for p in names}
     (out / "results.json").write_text(
         json.dumps({"suite": suite, "episodes": episodes, "summary": summary, "headline_by_episode": by_episode}, indent=1)
     )
@@ -153,14 +311,16 @@ def evaluate(
 
 
 def main(args) -> int:
+    episodes = args.episodes if args.episodes is not None or args.suite not in SUITES else 20
     summary = evaluate(
         args.policy,
         args.suite,
-        args.episodes,
+        episodes,
         args.out,
         args.workers,
         getattr(args, "backend", "process"),
         getattr(args, "address", None),
+        getattr(args, "team_sizes", None) or (3,),
     )
     print(markdown(summary))
     return 0

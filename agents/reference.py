@@ -87,6 +87,7 @@ def train_one(name: str, row: dict, seed: int, out: Path) -> Path:
             folder,
             n_worlds=row.get("n_worlds", 64),
             coordination=row.get("coordination", "policy"),
+            setup=row["setup"],
         )
     elif row["algo"] == "rllib-ppo":
         from agents import rllib

@@ -68,6 +68,12 @@ class BiLevel(CoordinatedPD):
         self.failures = 0
         self.fallbacks = 0
         self.solves = 0
+        # build the escape program now (once per process and setting, about 0.1-0.3 s), not at the
+        # first detection, where it would hold up act() for several control periods; every
+        # horizon N = k_esc + horizon_extra >= stages shares the program of `stages` blocked stages
+        if stages <= horizon_extra:
+            for i in range(len(self.agents)):
+                self._controller(i, stages)
 
     def set_mission(self, config) -> None:
         """Fly another mission with the same team (paths, spoofer, rho); keeps the built ESCs."""

@@ -7,6 +7,10 @@
    as the first solve of an escape) and **warm** (the sequence, each solve warm-started from the
    configuration's own previous plan; the first solve of each escape is cold and left out).
 3. Fly the episode itself with the default ESC and with the reference (closed loop).
+4. Time every ``act()`` of ``bilevel`` over that episode in a fresh process, the first detection
+   included (what a user's first mission meets): with the escape program built when the policy is
+   made (the default), and built at the first escape instead (the program cache emptied after
+   construction). The control period is ``dt`` = 100 ms; the aim is every ``act()`` within 50 ms.
 
 Configurations: the earlier controller (``baselines/esc.py`` at commit 16883fa, read from
 git: Ipopt on Program III.1 at every step, a hard speed bound; it times the solver call only);
@@ -49,7 +53,7 @@ BEFORE_COMMIT = "16883fa"
 
 
 @functools.cache
-def controller_before_issue_9():
+def controller_before():
     """``EscapeController`` as it was at ``BEFORE_COMMIT``, from git; None where git has no history."""
     try:
         src = subprocess.run(
@@ -61,8 +65,8 @@ def controller_before_issue_9():
         ).stdout
     except (OSError, subprocess.CalledProcessError):
         return None
-    mod = sys.modules.setdefault("esc_before_issue_9", types.ModuleType("esc_before_issue_9"))  # dataclasses look it up
-    exec(compile(src, "esc_before_issue_9.py", "exec"), mod.__dict__)
+    mod = sys.modules.setdefault("esc_before", types.ModuleType("esc_before"))  # dataclasses look it up
+    exec(compile(src, "esc_before.py", "exec"), mod.__dict__)
     return mod.EscapeController
 
 
@@ -102,8 +106,8 @@ def summary(ms: np.ndarray) -> dict:
 
 def replay(configs: dict[str, dict], problems: list[dict], A, B, N, v_max, u_max) -> dict:
     def make(kw):
-        if kw.get("before_issue_9"):
-            return controller_before_issue_9()(A, B, N, v_max, u_max)
+        if kw.get("before"):
+            return controller_before()(A, B, N, v_max, u_max)
         return EscapeController(A, B, N, v_max, u_max, **kw)
 
     ctrl = {k: (make(kw), make(kw)) for k, kw in configs.items()}
@@ -179,6 +183,52 @@ def closed_loop(r_effect: float, seed: int, configs: dict[str, dict]) -> dict:
     return out
 
 
+def fresh_act(r_effect: float, seed: int, build: str) -> dict:
+    """``act()`` times of one closed-loop episode in a new Python process (``build``: ``"at
+    construction"`` or ``"at the first escape"``)."""
+    code = (
+        "import json, sys; sys.path.insert(0, {root!r}); import esc_speed as m; "
+        "print(json.dumps(m._fresh_act_here({r!r}, {s!r}, {b!r})))"
+    ).format(root=str(Path(__file__).parent), r=r_effect, s=seed, b=build)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _fresh_act_here(r_effect: float, seed: int, build: str) -> dict:
+    t0 = time.perf_counter()
+    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=r_effect)
+    obs, _ = env.reset(seed=seed)
+    t1 = time.perf_counter()
+    pol = baselines.make_policy("bilevel", env)
+    pol.reset(seed)
+    made_ms = (time.perf_counter() - t1) * 1e3
+    if build == "at the first escape":
+        esc_mod._PROGRAMS.clear()
+        pol._esc.clear()
+    times, first_escape = [], None
+    while env.agents:
+        solves = pol.solves
+        t = time.perf_counter()
+        a = pol.act(obs)
+        times.append((time.perf_counter() - t) * 1e3)
+        if first_escape is None and pol.solves > solves:
+            first_escape = len(times) - 1
+        obs, *_ = env.step(a)
+    ms = np.array(times)
+    return {
+        "build": build,
+        "startup_s": t1 - t0,
+        "policy_made_ms": made_ms,
+        "first_act_ms": float(ms[0]),
+        "first_escape_step": first_escape,
+        "first_escape_act_ms": None if first_escape is None else float(ms[first_escape]),
+        "act_ms": summary(ms),
+        "acts_over_50_ms": int((ms > 50).sum()),
+        "acts": int(ms.size),
+        "control_period_ms": env.config.dt * 1e3,
+    }
+
+
 def markdown(res: dict) -> str:
     f = lambda s: f"{s['median']:.2f} / {s['p95']:.2f} / {s['max']:.2f}"  # noqa: E731
     g = lambda d: "-" if d is None else f"{d['median']:.1e} / {d['max']:.1e}"  # noqa: E731
@@ -214,6 +264,21 @@ def markdown(res: dict) -> str:
             f"| {k} | {r['solves']} | {r['first_ms']:.2f} | {f(r['ms'])} | {r['failures']} / {r['ipopt_finished']} | "
             f"{r['exit_step']} / {r['deadline_step']} | {'yes' if r['escaped_in_time'] and not r['reentered'] else 'no'} |"
         )
+    lines += [
+        "",
+        f"Every `act()` of `bilevel` over the same episode, in a fresh process (control period "
+        f"{res['fresh_act'][0]['control_period_ms']:.0f} ms; aim: every `act()` within 50 ms):",
+        "",
+        "| escape program built | making the policy (ms) | first act (ms) | act at the first detection (ms) "
+        "| all acts median / p95 / max (ms) | acts over 50 ms |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in res["fresh_act"]:
+        lines.append(
+            f"| {r['build']} | {r['policy_made_ms']:.0f} | {r['first_act_ms']:.2f} | "
+            f"{r['first_escape_act_ms']:.2f} (step {r['first_escape_step']}) | {f(r['act_ms'])} | "
+            f"{r['acts_over_50_ms']} of {r['acts']} |"
+        )
     lines += ["", f"`{res['command']}` ({res['wall_s']:.0f} s), {res['machine']}."]
     return "\n".join(lines) + "\n"
 
@@ -230,7 +295,7 @@ def main() -> None:
     N = problems[0]["goal"].shape[1] - 1
     m = model.system_matrices(c.dt)
     configs = {
-        **({BEFORE: {"before_issue_9": True}} if controller_before_issue_9() else {}),
+        **({BEFORE: {"before": True}} if controller_before() else {}),
         REFERENCE: {"solver": "ipopt", "stages": N},
         "fatrop, every step": {"solver": "fatrop", "stages": N},
         "ipopt, 40 stages": {"solver": "ipopt", "stages": 40},
@@ -246,6 +311,7 @@ def main() -> None:
         "closed_loop": closed_loop(
             args.r_effect, args.seed, {"fatrop, 40 stages (default)": {}, REFERENCE: {"solver": "ipopt", "stages": N}}
         ),
+        "fresh_act": [fresh_act(args.r_effect, args.seed, b) for b in ("at construction", "at the first escape")],
         "command": "python benchmarks/esc_speed.py "
         + " ".join(
             f"--{k.replace('_', '-')} {' '.join(map(str, v)) if isinstance(v, list) else v}" for k, v in vars(args).items()

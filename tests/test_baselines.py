@@ -329,7 +329,7 @@ def test_long_escape_times_fly_a_whole_episode(overrides):
     assert res["policy_stats"]["esc_solves"] > 0  # step rate: benchmarks/esc_speed.py (tests time nothing)
 
 
-def test_fault_case_of_issue_9_has_no_solver_failure():
+def test_fault_case_of_the_solver_benchmark_has_no_solver_failure():
     """Random mission 565731050, 5 UAVs, seed 13: 47 of 302 Ipopt solves failed (estimated speeds
     above v_max + u_max dt). Now none fails (FATROP, with Ipopt finishing the few it stalls on)."""
     env = uav_spoof_v0.parallel_env(scenario="random", scenario_seed=565731050, num_agents=5)
@@ -426,3 +426,18 @@ def test_rollback_window_is_where_dead_reckoning_stays_within_its_tolerance():
     var = lambda n: n * q_r + q_v * dt**2 * (n - 1) * n * (2 * n - 1) / 6  # noqa: E731  (sum of (k dt)^2 q_v)
     n = mon.max_back
     assert var(n - 1) <= 25.0 < var(n) or n == mon.H
+
+
+def test_bilevel_builds_its_escape_program_when_it_is_made(monkeypatch):
+    """The escape program exists before the first detection, so the first escape's act() only
+    solves: no program is built inside the closed loop."""
+    from baselines import esc
+
+    monkeypatch.setattr(esc, "_PROGRAMS", {})
+    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=50)
+    pol = baselines.make_policy("bilevel", env)
+    assert len(esc._PROGRAMS) == 1 and sorted(pol._esc) == [0, 1, 2]
+    built = []
+    monkeypatch.setattr(esc, "_Program", lambda *a, **k: built.append(a))
+    res = run_episode(env, pol, seed=0)
+    assert res["policy_stats"]["esc_solves"] > 0 and not built

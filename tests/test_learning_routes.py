@@ -138,6 +138,27 @@ def test_torchrl_env_specs_and_a_short_benchmarl_run(tmp_path):
     assert len(acts) == 5 and all(env.action_space(k).contains(v) for k, v in acts.items())
 
 
+def test_benchmarl_residual_run_flies_over_the_baseline(tmp_path):
+    """setup="residual" on the BenchMARL route: 2-D corrections, the base action in the features,
+    and the saved policy flies the paper interface over the bi-level baseline."""
+    pytest.importorskip("benchmarl")
+    from agents import load_policy
+    from agents.benchmarl import LearningTorchEnv, train
+
+    env = LearningTorchEnv(n_worlds=2, seed=0, setup="residual")
+    assert env.batch.residual and env.batch.action_dim == 2 and env.batch.obs_dim == DIM + 3
+    with pytest.raises(ValueError, match="setup"):
+        LearningTorchEnv(n_worlds=2, seed=0, setup="both")
+    train("mappo", 400, 0, tmp_path / "res", n_worlds=2, progress_bar=False, setup="residual")
+    par = uav_spoof_v1.raw_env("paper", max_steps=20).par
+    pol = load_policy(tmp_path / "res", par)
+    assert pol.residual and pol.settings["setup"] == "residual"
+    obs, _ = par.reset(seed=0)
+    pol.reset(0)
+    acts = pol.act(obs)
+    assert all(par.action_space(k).contains(v) for k, v in acts.items())
+
+
 def test_env_coordination_leaves_z_to_the_paper_law():
     """coordination="env": the action is the acceleration only, on every route, and the batch
     still equals the PettingZoo env bit for bit."""
