@@ -7,12 +7,16 @@ settings, policy, seed and code are unchanged, so an interruption loses nothing)
 scripted PD policies fly all seeds of a case at once in one batched world with a generator per
 world (:func:`baselines.rollout.run_episodes_batched`: the same episodes as one at a time); the
 bi-level policy, whose escape controller keeps state per UAV, flies one episode per task. Then
-writes the figures (PNG), ``metrics.json`` and ``metrics.md``.
+writes the figures (PNG), ``metrics.json`` and ``metrics.md``. The traced episodes behind the
+figures are cached in ``DIR/traces/`` (one pickle per spec hash, not committed), so a rerun that
+reuses everything flies nothing.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import pickle
 import time
 from concurrent.futures import as_completed
 from pathlib import Path
@@ -142,9 +146,25 @@ def fly(
     specs = [episode_spec(t) for t in tasks]
     done, _ = store.reuse(log, specs)
     run = [t | {"spec": s} for t, s in zip(tasks, specs) if store.spec_hash(s) not in done]
-    traces = {}
+    cache = log.parent / "traces"
+    traces, fig_run = {}, []
+    for t in fig_tasks:  # the figures' traced episodes: from the cache where their spec is unchanged
+        t = t | {"trace_file": cache / f"{store.spec_hash(episode_spec(t) | {'trace': True})}.pkl"}
+        try:
+            traces[t["key"]] = pickle.loads(t["trace_file"].read_bytes())
+        except (OSError, pickle.UnpicklingError, EOFError):
+            fig_run.append(t)
+    fig_tasks = fig_run
     single = [t for t in run if t["policy"] not in BATCHED]
     batches = _batched_tasks([t for t in run if t["policy"] in BATCHED])
+    n = len(run) + len(fig_tasks)
+    if n:
+        print(
+            f"flying {n} episodes ({len(run)} to store, {len(fig_tasks)} traced for the figures) on {workers} "
+            f"worker{'s' if workers != 1 else ''}; the batched scripted cases come first and finish together, and "
+            "after an install or an edit the step kernel compiles in each worker first (up to a minute before the bar moves)",
+            flush=True,
+        )
     with executor(backend, workers, address) as pool, store.EpisodeLog(log) as fh:
         futures = {pool.submit(_batch, b): b["episodes"] for b in batches}  # the long bilevel tasks after these
         futures |= {pool.submit(_episode, t): [t] for t in fig_tasks + single}
@@ -154,11 +174,20 @@ def fly(
                 for rec, t in zip(res if isinstance(res, list) else [res], futures[fut]):
                     if "trace" in rec:
                         traces[rec["key"]] = rec
+                        _write_trace(t["trace_file"], rec)
                     else:
                         rec = fh.append(t["spec"], rec)
                         done[rec["spec_hash"]] = rec
                 bar.update(len(futures[fut]))
     return [done[store.spec_hash(s)] for s in specs], traces
+
+
+def _write_trace(path: Path, rec: dict) -> None:
+    """Cache a traced episode (written whole, then renamed: a kill leaves no half file)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_bytes(pickle.dumps(rec, protocol=pickle.HIGHEST_PROTOCOL))
+    os.replace(tmp, path)
 
 
 def main(args) -> int:
