@@ -1,51 +1,63 @@
-"""The README as written: its two commands, every call of the entry-point tables (README and the
-getting-started page) run in a fresh process with only the import its first name needs (so the
-``"uavspoof_env:"`` ids must work in a process that never imported the package), and its result
-tables row for row as the committed result files have them. Its Python blocks run in
-``tests/test_docs.py``, with those of the documentation pages."""
+"""The README as written: its two commands, every row of the entry-point tables (README and the
+getting-started page) run in a fresh process exactly as the row writes it (its import, then its
+call: so the ``"uavspoof_env:"`` ids must work in a process that never imported the package), with
+no package of an extra the row does not name, and its result tables row for row as the committed
+result files have them. Its Python blocks run in ``tests/test_docs.py``, with those of the
+documentation pages."""
 
+import importlib.util
 import re
+import shlex
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()
-TABLES = {  # the pages whose entry-point table (the first | what | how | table) lists calls
+TABLES = {  # the pages whose entry-point table (the first | what | import | call | extra | table) lists calls
     "README.md": README,
     "docs/getting-started.md": (ROOT / "docs" / "getting-started.md").read_text(),
 }
-IMPORTS = {  # the import a reader adds for the first name of a table entry
-    "uav_spoof_v0": "from uavspoof_env import uav_spoof_v0",
-    "uav_spoof_v1": "from uavspoof_env import uav_spoof_v1",
-    "pettingzoo": "import pettingzoo, uavspoof_env",  # the registry id exists once the package is imported
-    "gymnasium": "import gymnasium",
-    "uavspoof_env": "import uavspoof_env",
-    "ss": "import supersuit as ss\nfrom uavspoof_env import uav_spoof_v0",
-}
+HEADER = "| what | import | call | extra |"
 MAIN_JOB = "pip install -e . && uavspoof reproduce --out results"
 TEST_COMMAND = 'pip install torch==2.13.0 && pip install -e ".[dev,clients]" torch==2.13.0 && python -m pytest -q'
+EXTRAS = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+RUN_TIME_EXTRAS = ("train", "clients", "bench", "ray")  # the extras an environment route can need
 
 
-def _table_calls(text: str) -> list[str]:
-    table = text.split("| what | how |", 1)[1].split("\n\n", 1)[0]
-    calls = []
-    for row in table.splitlines()[1:]:
-        cells = row.split("|")
-        if len(cells) > 2:
-            m = re.match(r"\s*`([A-Za-z_][\w.]*\(.*?\))`", cells[2])
-            if m and "(...)" not in m.group(1):
-                calls.append(m.group(1))
-    return calls
+def _modules(extra: str) -> set[str]:
+    """The top-level modules an extra installs (its own requirements and the extras it includes)."""
+    out = set()
+    for req in EXTRAS[extra]:
+        name = re.split(r"[\[<>=!~ ;]", req, maxsplit=1)[0]
+        if name == "uavspoof-env":
+            for inner in req.split("[", 1)[1].split("]", 1)[0].split(","):
+                out |= _modules(inner.strip())
+        else:
+            out.add(name.replace("-", "_"))
+    return out
 
 
-CALLS = sorted({c for text in TABLES.values() for c in _table_calls(text)})
+def _rows(text: str) -> list[tuple[str, str, str, str]]:
+    """``(what, import, call, extra)`` of each row of the page's entry-point table, code spans unwrapped."""
+    table = text.split(HEADER, 1)[1].split("\n\n", 1)[0]
+    out = []
+    for row in table.splitlines()[2:]:
+        what, imp, call, extra = (c.strip() for c in row.strip().strip("|").split("|"))
+        out.append((what, imp.strip("`"), call.strip("`"), extra.strip("`")))
+    return out
 
 
-def _run(code: str) -> None:
-    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+ROWS = sorted({row[1:]: row for text in TABLES.values() for row in _rows(text)}.values())  # each route once
+
+
+def _run(code: str, blocked: set[str]) -> None:
+    """``code`` in a fresh interpreter in which importing any of ``blocked`` fails, as if not installed."""
+    block = "import sys\n" + "".join(f"sys.modules[{m!r}] = None\n" for m in sorted(blocked))
+    res = subprocess.run([sys.executable, "-c", block + code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert res.returncode == 0, res.stderr[-2000:]
 
 
@@ -57,19 +69,37 @@ def test_the_two_commands_are_as_ci_runs_them():
 
 @pytest.mark.parametrize("page", sorted(TABLES))
 def test_the_table_has_the_entry_points(page):
-    calls = _table_calls(TABLES[page])
-    assert len(calls) >= 8 and any(c.startswith("gymnasium.make_vec") for c in calls)
+    rows = _rows(TABLES[page])
+    calls = [call for _, _, call, _ in rows]
+    assert len(rows) >= 8 and any(c.startswith("gymnasium.make_vec") for c in calls)
     assert any(c.startswith("uavspoof_env.gym_vector.") for c in calls) and any(c.startswith("pettingzoo.make") for c in calls)
+    for what, imp, call, extra in rows:
+        assert extra == "none" or set(extra.split(", ")) <= set(EXTRAS), f"{what}: unknown extra {extra!r}"
+        first = call.split("(")[0].split(".")[0]
+        assert call.startswith("uavspoof ") or re.search(rf"\b{first}\b", imp), f"{what}: the import does not bind {first}"
+    # the routes through stable-baselines3 and SuperSuit name the extra that installs them
+    for _, _, call, extra in rows:
+        if call.startswith(("uavspoof_env.vector.", "uavspoof_env.learning_vector.", "ss.")):
+            assert extra == "train"
 
 
-@pytest.mark.parametrize("call", CALLS)
-def test_table_entry_point_builds_and_resets(call):
-    first = call.split(".")[0].split("(")[0]
-    if first == "ss":
-        pytest.importorskip("supersuit")
-    if call.startswith(("uavspoof_env.vector.", "uavspoof_env.learning_vector.")):
-        pytest.importorskip("stable_baselines3")
-    _run(f"{IMPORTS[first]}\nenv = {call}\nenv.reset()\n")  # SuperSuit's SB3 wrapper cannot take a seed (docs/integrations.md)
+@pytest.mark.parametrize("row", ROWS, ids=lambda r: r[0].split(":")[0])
+def test_table_row_runs_as_written(row):
+    """The import and the call of the row, then ``reset`` where the call built an env; the packages
+    of every extra the row does not name are blocked, so "none" means the base install suffices."""
+    _, imp, call, extra = row
+    named = set() if extra == "none" else set(extra.split(", "))
+    needed = set().union(*(_modules(e) for e in named)) if named else set()
+    for module in sorted(needed):
+        if importlib.util.find_spec(module) is None:
+            pytest.skip(f"needs the {extra} extra ({module})")
+    blocked = set().union(*(_modules(e) for e in RUN_TIME_EXTRAS)) - needed
+    if call.startswith("uavspoof "):
+        args = shlex.split(call)[1:]
+        _run(f"from uavspoof_env.cli import main\nsys.exit(main({args!r}))\n", blocked)
+        return
+    # SuperSuit's SB3 wrapper cannot take a seed (docs/integrations.md)
+    _run(f"{imp}\nenv = {call}\nif hasattr(env, 'reset'):\n    env.reset()\n", blocked)
 
 
 def _result_tables() -> list[tuple[str, list[str]]]:
