@@ -402,6 +402,9 @@ def plot_curve(out: Path) -> None:
 
     rows = [r for r in csv.DictReader((out / "curve.csv").open()) if r["return"]]
     if not rows:
+        from agents.train import no_episode_message
+
+        print(no_episode_message(out))
         return
     x = [float(r["decisions"]) for r in rows]
     fig, axes = plt.subplots(1, 2, figsize=(10, 3))

@@ -399,6 +399,15 @@ def curve_points(out: Path) -> dict[str, list[tuple[float, float]]]:
     return points
 
 
+def no_episode_message(out: Path) -> str:
+    """What a run too short to finish an episode is told (and what the shipped models used)."""
+    return (
+        f"{out}: no episode finished in this run, so there is no return, cost or learning curve yet (an episode is "
+        "200-600 decisions of every UAV); the reference models trained 0.5 M (residual) to 10 M (end to end) "
+        "agent-steps, agents/configs/reference.toml"
+    )
+
+
 def plot_training_curve(out: Path) -> None:
     """``training_curve.png``: the return, the episodic cost and (PPO-Lagrangian) the multiplier
     against agent-steps."""
@@ -409,7 +418,7 @@ def plot_training_curve(out: Path) -> None:
 
     points = curve_points(out)
     if not points["return"]:
-        print(f"{out}: no episode finished in this run, so there is no learning curve yet (an episode is about 400 decisions)")
+        print(no_episode_message(out))
         return
     panels = [("return", "mean episode return per UAV"), ("cost", "mean episodic cost per UAV")]
     if any(v > 0 for _, v in points["lambda"]):  # ppo-lagrangian: the multiplier's curve too

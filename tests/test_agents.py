@@ -16,10 +16,13 @@ from uavspoof_env import uav_spoof_v0  # noqa: E402
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_training_smoke(tmp_path, algo):
+def test_training_smoke(tmp_path, algo, capsys):
     path = train(algo, "end_to_end", 400, 0, tmp_path / algo, n_worlds=2, checkpoint_every=200, progress_bar=False)
     assert path.exists() and (tmp_path / algo / "settings.json").exists()
     assert latest_checkpoint(tmp_path / algo)[1] >= 200
+    # too short to finish an episode: it says so, and what budget the reference models used
+    said = capsys.readouterr().out
+    assert "no episode finished" in said and "reference.toml" in said
 
 
 def test_resume_continues_from_the_checkpoint(tmp_path):
