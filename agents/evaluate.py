@@ -202,12 +202,6 @@ def policy_spec(spec) -> dict:
         return {"policy": spec, "policy_options": {}}
     if callable(spec) or _is_callable_spec(spec):
         obj = spec if callable(spec) else _import_callable(spec)
-        try:
-            source = inspect.getsourcefile(obj)
-        except TypeError:
-            source = None
-        if source is None:
-            raise TypeError(f"policy {policy_name(spec)}: its source file cannot be found, so its episodes cannot be keyed")
         if callable(spec):
             try:
                 pickle.dumps(spec)
@@ -215,12 +209,34 @@ def policy_spec(spec) -> dict:
                 raise TypeError(
                     f"policy {policy_name(spec)}: cannot be sent to the worker processes ({err}); define it at the top level of a module"
                 ) from None
-        return {"policy": policy_name(spec), "source_sha256": file_hash(source)}
+        return {"policy": policy_name(spec), "source_sha256": _source_hash(obj)}
     from agents.policy import model_files
 
     model, settings = model_files(spec)
     libs = {lib: version(lib) for lib in ("torch", "stable_baselines3", "ray")}
     return {"policy": spec, "model_sha256": file_hash(model), "settings_sha256": file_hash(settings)} | libs
+
+
+def _source_hash(obj) -> str:
+    """The hash of the file that defines ``obj``; of its own source where there is no file (a
+    notebook); where neither can be read (code given on standard input), a fresh value, so its
+    episodes are flown again at every run rather than reused by mistake."""
+    import hashlib
+    import uuid
+
+    from baselines.store import file_hash
+
+    try:
+        source = inspect.getsourcefile(obj)
+    except TypeError:
+        source = None
+    if source is not None and Path(source).is_file():
+        return file_hash(source)
+    try:
+        return hashlib.sha256(inspect.getsource(obj).encode()).hexdigest()
+    except (OSError, TypeError):
+        print(f"policy {policy_name(obj)}: no source to key its episodes by, so they are flown again at every run")
+        return f"unkeyed-{uuid.uuid4().hex}"
 
 
 def episode_spec(policy: dict, suite: str, i: int, mission: dict | None = None) -> dict:

@@ -101,5 +101,16 @@ def test_module_callable_on_the_command_line(tmp_path):
 def test_a_callable_that_is_not_a_policy_is_refused(tmp_path):
     with pytest.raises(TypeError, match="act"):
         ev._run(lambda env: 3, "x", 0, {"scenario": "paper", "overrides": {"max_steps": 5}, "seed": 0})
-    with pytest.raises(TypeError, match="worker processes|source file"):
+    with pytest.raises(TypeError, match="worker processes"):
         ev.policy_spec(lambda env: Hover(env))
+
+
+def test_a_policy_without_a_source_file_is_never_reused(capsys):
+    ns: dict = {}
+    exec(compile("class Typed:\n    pass\n", "<stdin>", "exec"), ns)  # as code given on standard input
+    cls = ns["Typed"]
+    a, b = ev._source_hash(cls), ev._source_hash(cls)
+    assert a != b and a.startswith("unkeyed-") and "flown again" in capsys.readouterr().out
+    from baselines.store import file_hash
+
+    assert ev._source_hash(Hover) == file_hash(__file__)  # defined in a file: keyed by that file
