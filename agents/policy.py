@@ -114,28 +114,69 @@ def model_files(path: str | Path) -> tuple[Path, Path]:
     return model_path, settings_path
 
 
+ALGOS = {  # algo of settings.json -> the library that saved the model
+    "ppo": "SB3",
+    "ppo-lagrangian": "SB3",
+    "sac": "SB3",
+    "rllib-ppo": "RLlib",
+    "mappo": "BenchMARL",
+    "ippo": "BenchMARL",
+    "masac": "BenchMARL",
+}
+SETUPS = ("end_to_end", "residual")
+
+
+def read_settings(path: str | Path) -> dict:
+    """A run's ``settings.json``, checked for what :class:`LearnedPolicy` reads (``algo``,
+    ``setup``, ``decision_interval``, ``coordination``): damage raises ``ValueError`` naming the
+    file, not a ``KeyError`` once the policy flies."""
+    path = Path(path)
+    try:
+        settings = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ValueError(f"{path}: not valid JSON ({err})") from None
+    if not isinstance(settings, dict):
+        raise ValueError(f"{path}: expected a JSON object of the run's settings, got {type(settings).__name__}")
+    algo, setup = settings.get("algo"), settings.get("setup")
+    if not isinstance(algo, str) or algo not in ALGOS:
+        raise ValueError(f"{path}: unknown algo {algo!r} ({', '.join(ALGOS)})")
+    if not isinstance(setup, str) or setup not in SETUPS:
+        raise ValueError(f"{path}: setup: must be one of {SETUPS}, got {setup!r}")
+    interval = settings.get("decision_interval", 1)
+    if isinstance(interval, bool) or not isinstance(interval, int) or interval < 1:
+        raise ValueError(f"{path}: decision_interval: must be an int >= 1, got {interval!r}")
+    if settings.get("coordination", "policy") not in ("policy", "env"):
+        raise ValueError(f"{path}: coordination: must be 'policy' or 'env', got {settings['coordination']!r}")
+    return settings
+
+
 def load_policy(path: str | Path, env=None) -> LearnedPolicy:
     """Load a trained policy from its run folder (:func:`model_files`): SB3 PPO/SAC (the
-    ``train`` extra), RLlib (the ``ray`` extra) or BenchMARL (the ``clients`` extra)."""
+    ``train`` extra), RLlib (the ``ray`` extra) or BenchMARL (the ``clients`` extra). A damaged
+    ``settings.json`` or model file (truncated, not the library's format) raises ``ValueError``
+    naming the file; a missing extra raises its ``ImportError``."""
     model_path, settings_path = model_files(path)
+    settings = read_settings(settings_path)
+    algo = settings["algo"]
     try:
-        settings = json.loads(settings_path.read_text())
-    except json.JSONDecodeError as err:
-        raise ValueError(f"{settings_path}: not valid JSON ({err})") from None
-    algo = settings.get("algo")
-    if algo == "rllib-ppo":
-        from agents.rllib import rllib_predict
+        if ALGOS[algo] == "RLlib":
+            from agents.rllib import rllib_predict
 
-        predict = rllib_predict(model_path)
-    elif algo in ("mappo", "ippo", "masac"):
-        from agents.benchmarl import benchmarl_predict
+            predict = rllib_predict(model_path)
+        elif ALGOS[algo] == "BenchMARL":
+            from agents.benchmarl import benchmarl_predict
 
-        predict = benchmarl_predict(model_path, settings)
-    elif algo in ("ppo", "sac", "ppo-lagrangian"):
-        from stable_baselines3 import PPO, SAC
+            predict = benchmarl_predict(model_path, settings)
+        else:
+            from stable_baselines3 import PPO, SAC
 
-        model = (SAC if algo == "sac" else PPO).load(model_path, device="cpu")
-        predict = lambda x: model.predict(x, deterministic=True)[0]  # noqa: E731
-    else:
-        raise ValueError(f"{settings_path}: unknown algo {algo!r} (ppo, ppo-lagrangian, sac, rllib-ppo, mappo, ippo, masac)")
+            model = (SAC if algo == "sac" else PPO).load(model_path, device="cpu")
+            predict = lambda x: model.predict(x, deterministic=True)[0]  # noqa: E731
+    except ImportError:
+        raise
+    except Exception as err:  # the libraries' own errors for a damaged file: AssertionError, BadZipFile, EOFError, ...
+        raise ValueError(
+            f"{model_path}: cannot load it as the {ALGOS[algo]} model of {settings_path.name} (algo {algo!r}): "
+            f"{type(err).__name__}: {err} (a truncated or damaged file?)"
+        ) from err
     return LearnedPolicy(predict, settings, env, str(model_path.parent))

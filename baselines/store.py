@@ -44,6 +44,25 @@ NOT_EPISODE_CODE = (
     "agents/train.py",  # a learned policy is keyed by its model file
 )
 LIBRARIES = ("numpy", "scipy", "numba", "casadi")  # their versions can change the floating point too
+# what every episode record of baselines.rollout holds, and what each command adds: a reused record
+# lacking one would fail in the command's summary, far from the line
+EPISODE_FIELDS = (
+    "seed",
+    "steps",
+    "terminated",
+    "arrival_step",
+    "arrival_spread_s",
+    "mission_time_s",
+    "cost_zone_steps",
+    "cost_estimation_steps",
+    "control_effort",
+    "wall_s",
+    "attacked",
+)
+RECORD_FIELDS: dict[str, tuple[str, ...]] = {
+    "reproduce": (*EPISODE_FIELDS, "key", "policy", "scenario", "r_effect", "policy_stats"),
+    "evaluate": (*EPISODE_FIELDS, "policy", "suite", "index", "scenario", "num_agents"),
+}
 
 
 class StoreError(ValueError):
@@ -101,8 +120,9 @@ def load(path: str | Path, say: Callable[[str], None] = print) -> dict[str, dict
 
     A last line without its newline is a write cut short: it is cut from the file (so the next
     append starts a clean line) and its episode runs again. A line that does not parse anywhere
-    else raises :class:`StoreError`. Records without ``spec_hash`` (written before the keying) are
-    counted and ignored."""
+    else raises :class:`StoreError`, as does a record whose ``spec_hash`` is not its spec's or that
+    lacks a field its command's records hold (:data:`RECORD_FIELDS`). Records without
+    ``spec_hash`` (written before the keying) are counted and ignored."""
     path = Path(path)
     if not path.exists():
         return {}
@@ -126,6 +146,7 @@ def load(path: str | Path, say: Callable[[str], None] = print) -> dict[str, dict
         if "spec_hash" not in rec:
             old += 1
             continue
+        _check_record(rec, f"{path}, line {n}")
         records[rec["spec_hash"]] = rec
     if old:
         say(
@@ -133,6 +154,21 @@ def load(path: str | Path, say: Callable[[str], None] = print) -> dict[str, dict
             "determines them) are not reused; their episodes run again"
         )
     return records
+
+
+def _check_record(rec: dict, where: str) -> None:
+    """A keyed record is reused only whole: its ``spec`` hashes to its ``spec_hash``, and it holds
+    the fields its command's records have (:data:`RECORD_FIELDS`)."""
+    spec = rec.get("spec")
+    if not isinstance(spec, dict):
+        raise StoreError(f"{where}: a record with a spec_hash but {'no' if spec is None else 'a non-object'} spec")
+    if spec_hash(spec) != rec["spec_hash"]:
+        raise StoreError(f"{where}: spec_hash {rec['spec_hash']!r} is not the hash of the record's spec ({spec_hash(spec)!r})")
+    missing = [f for f in RECORD_FIELDS.get(str(spec.get("command")), ()) if f not in rec]
+    if missing:
+        raise StoreError(
+            f"{where}: a {spec['command']} record without {', '.join(missing)}; move the file away or delete that line"
+        )
 
 
 def reuse(path: str | Path, specs: Iterable[dict], say: Callable[[str], None] = print) -> tuple[dict[str, dict], list[dict]]:

@@ -2,7 +2,14 @@
 of bad actions (seeded), each of which must be refused with a ``ValueError``/``TypeError`` naming
 the agent or the input, leave the state bit-identical, and leave the trajectory that of a clean
 run. Also runs the per-world vector views (``CentralizedVectorEnv``, ``SingleAgentVectorEnv``)
-where :mod:`uavspoof_env.gym_vector` has them. Writes ``fuzz.json`` and ``fuzz.md`` to ``--out``.
+where :mod:`uavspoof_env.gym_vector` has them, and adds to the test's bad actions array-likes numpy
+cannot read (torch tensors that need grad, of bfloat16 or on the meta device, when torch is
+installed; an object whose ``__array__`` raises), whole and as entries.
+
+Then, for the PettingZoo forms (parallel, AEC), bad resets and copies in mid-episode: a bad seed
+(negative, a bool, not an int) or non-dict options must be refused naming ``seed`` or ``options``
+and change no state; a ``copy.deepcopy`` or ``pickle`` round trip must step on bit-identically.
+Writes ``fuzz.json`` and ``fuzz.md`` to ``--out``.
 
     python benchmarks/fuzz.py [--steps 1000] [--bad-per-step 10] [--seed 0] [--out benchmarks/results]
 """
@@ -10,8 +17,11 @@ where :mod:`uavspoof_env.gym_vector` has them. Writes ``fuzz.json`` and ``fuzz.m
 from __future__ import annotations
 
 import argparse
+import copy
+import pickle
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +31,57 @@ sys.path.insert(0, str(ROOT / "tests"))  # the harness is the test's, so both ch
 
 import _results  # noqa: E402
 import test_fuzz_actions as harness  # noqa: E402
+
+try:
+    import torch
+except ImportError:  # the unreadable tensors are left out
+    torch = None
+
+UNREADABLE_SHARE = 0.1  # of the entries and of the whole inputs drawn
+
+
+class NoArray:
+    """An array-like whose ``__array__`` raises, as a broken one's would."""
+
+    def __array__(self, *args, **kwargs):
+        raise RuntimeError("no array here")
+
+    def __repr__(self) -> str:
+        return "NoArray()"
+
+
+def unreadable(shape: tuple[int, ...] = ()) -> list:
+    """Array-likes of ``shape`` that numpy cannot read."""
+    out: list = [NoArray()]
+    if torch is not None:
+        out += [
+            torch.zeros(shape, requires_grad=True),
+            torch.zeros(shape, dtype=torch.bfloat16),
+            torch.zeros(shape, device="meta"),
+        ]
+    return out
+
+
+_test_entries, _test_whole = harness._entries, harness._whole
+
+
+def _entries(rng):
+    """The test's bad entries, and now and then one numpy cannot read (a 0-d tensor or ``NoArray``)."""
+    if rng.random() < UNREADABLE_SHARE:
+        pool = unreadable()
+        return pool[int(rng.integers(len(pool)))], False
+    return _test_entries(rng)
+
+
+def _whole(rng, g):
+    """The test's bad whole inputs, and now and then one of the action's shape numpy cannot read."""
+    if rng.random() < UNREADABLE_SHARE:
+        pool = unreadable(g.shape)
+        return pool[int(rng.integers(len(pool)))]
+    return _test_whole(rng, g)
+
+
+harness._entries, harness._whole = _entries, _whole  # bad_array draws from these
 
 
 class CentralizedVector(harness.GymVector):
@@ -51,6 +112,58 @@ def forms() -> list[type]:
     return harness.FORMS + extra
 
 
+BAD_SEEDS = [-1, -(2**70), True, False, np.True_, 1.5, np.float64(2.0), "0", b"0", object()]
+BAD_OPTIONS = [3, "seed", ["a"], ("a", 1), np.zeros(2), object()]
+COPY_STEPS = 5  # good steps a copy must fly as the original does
+RESET_FAILURES = ("accepted", "wrong_error", "unnamed", "state_changed", "copy_differs")
+
+
+def fuzz_resets(form_cls, seed: int, steps: int, tries_per_step: int) -> dict:
+    """``steps`` good steps of a PettingZoo form; before each, ``tries_per_step`` bad resets, and
+    with probability 0.1 a copy (``deepcopy`` or ``pickle``) that must fly the next
+    :data:`COPY_STEPS` good steps bit-identically to the original."""
+    rng, form = np.random.default_rng([seed, 2]), form_cls(seed)
+    counts, examples = Counter(), []
+
+    def fail(what, value, detail=""):
+        counts[what] += 1
+        if len(examples) < 5:
+            examples.append(f"{what} {value!r} {detail}")
+
+    for _ in range(steps):
+        before = form.state()
+        for _ in range(tries_per_step):
+            if rng.random() < 0.6:
+                kwargs, label = {"seed": BAD_SEEDS[int(rng.integers(len(BAD_SEEDS)))]}, "seed"
+            else:
+                kwargs, label = {"options": BAD_OPTIONS[int(rng.integers(len(BAD_OPTIONS)))]}, "options"
+            try:
+                form.env.reset(**kwargs)
+            except (ValueError, TypeError) as err:
+                if f"{label}:" in str(err):
+                    counts["refused"] += 1
+                else:
+                    fail("unnamed", kwargs, f"-> {err!r}")
+            except Exception as err:  # noqa: BLE001  (any other error is a finding)
+                fail("wrong_error", kwargs, f"-> {type(err).__name__}: {err}")
+            else:
+                fail("accepted", kwargs)
+                return {"counts": dict(counts), "examples": examples}  # the episode restarted: the rest is void
+            if not harness._same(form.state(), before):
+                fail("state_changed", kwargs)
+        if rng.random() < 0.1:
+            how = "deepcopy" if rng.random() < 0.5 else "pickle"
+            twin = copy.deepcopy(form) if how == "deepcopy" else pickle.loads(pickle.dumps(form))
+            counts["copies"] += 1
+            for _ in range(COPY_STEPS):
+                good = form.good(rng)
+                if not harness._same(form.step(good), twin.step(good)) or not harness._same(form.state(), twin.state()):
+                    fail("copy_differs", how)
+                    break
+        form.step(form.good(rng))
+    return {"counts": dict(counts), "examples": examples}
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=1000, help="good steps per form")
@@ -76,9 +189,33 @@ def main() -> None:
     rows += [
         "",
         f"{total} bad actions over {len(results)} env forms, {failures} failures (`{command.strip()}`, numpy {np.__version__}).",
+        "",
+        "| form | bad resets | refused as promised | " + " | ".join(RESET_FAILURES[:-1]) + " | copies | copy_differs | s |",
+        "|---" * (len(RESET_FAILURES) + 5) + "|",
     ]
+    resets = {}
+    for form in (harness.Parallel, harness.AEC):
+        t0 = time.perf_counter()
+        r = fuzz_resets(form, args.seed, args.steps, args.bad_per_step)
+        r["seconds"] = round(time.perf_counter() - t0, 1)
+        resets[form.name] = r
+        c = r["counts"]
+        tried = sum(c.get(k, 0) for k in ("refused", *RESET_FAILURES[:-1]))
+        cells = [
+            form.name,
+            tried,
+            *(c.get(k, 0) for k in ("refused", *RESET_FAILURES[:-1], "copies", "copy_differs")),
+            r["seconds"],
+        ]
+        rows.append("| " + " | ".join(map(str, cells)) + " |")
+        print(rows[-1], file=sys.stderr, flush=True)
+    reset_failures = sum(r["counts"].get(k, 0) for r in resets.values() for k in RESET_FAILURES)
+    rows += ["", f"Bad resets and mid-episode copies of the PettingZoo forms: {reset_failures} failures."]
+    failures += reset_failures
     meta = {"command": command.strip(), "seed": args.seed, "steps": args.steps, "bad_per_step": args.bad_per_step}
-    _results.write("fuzz", {"meta": meta, "total_bad_actions": total, "failures": failures, "forms": results}, rows)
+    meta["torch"] = None if torch is None else torch.__version__
+    data = {"meta": meta, "total_bad_actions": total, "failures": failures, "forms": results, "resets_and_copies": resets}
+    _results.write("fuzz", data, rows)
     sys.exit(1 if failures else 0)
 
 

@@ -311,3 +311,305 @@ def test_scripted_policy_refuses_another_team_size():
         policy = baselines.make_policy(name, three)
         with pytest.raises(ValueError, match=r"built for 3 UAVs.*got 5 UAVs"):
             policy.act(obs5)
+
+
+# array-likes numpy cannot read: refused naming the agent, nothing changed -----------------------------
+class _NoArray:
+    """An array-like whose ``__array__`` raises."""
+
+    def __array__(self, *args, **kwargs):
+        raise RuntimeError("no array here")
+
+
+def _unreadable(kind):
+    if kind == "no_array":
+        return _NoArray()
+    torch = pytest.importorskip("torch")
+    return {
+        "requires_grad": lambda: torch.zeros((), requires_grad=True),
+        "bfloat16": lambda: torch.zeros((), dtype=torch.bfloat16),
+        "meta": lambda: torch.zeros((), device="meta"),
+    }[kind]()
+
+
+def _world_bytes(env):
+    w = env.world
+    return [w.fields.tobytes(), w.flags.tobytes(), w.counters.tobytes(), w.k.tobytes(), str(w.rng.bit_generator.state)]
+
+
+UNREADABLE = ["requires_grad", "bfloat16", "meta", "no_array"]
+
+
+@pytest.mark.parametrize("whole", [True, False], ids=["whole", "in_a_list"])
+@pytest.mark.parametrize("kind", UNREADABLE)
+def test_unreadable_array_likes_are_refused_naming_the_agent(kind, whole):
+    env = _env()
+    env.step(_ok())
+    before = _world_bytes(env)
+    x = _unreadable(kind)
+    if whole and kind != "no_array":
+        x = x.expand(3) if kind == "meta" else x.repeat(3)  # a (3,) tensor of the same kind
+    bad = x if whole else [0.0, x, 0.0]
+    with pytest.raises(TypeError, match=r"uav_2: expected real numbers of shape \(3,\).*numpy cannot read"):
+        env.step({**_ok(), "uav_2": bad})
+    assert _world_bytes(env) == before and env.world.k[0] == 1
+    env.step(_ok())
+
+
+@pytest.mark.parametrize("kind", UNREADABLE)
+def test_unreadable_entries_of_a_centralised_or_vector_action_name_their_agent(kind):
+    import gymnasium as gym
+
+    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+
+    central = gym.make("UAVSpoof-Centralized-v0").unwrapped
+    central.reset(seed=0)
+    a = np.zeros(9).astype(object)
+    a[4] = _unreadable(kind)  # uav_1's a_y
+    for value in (a, a.tolist()):
+        with pytest.raises(TypeError, match="uav_1"):
+            central.step(value)
+    vec = UAVSpoofVectorEnv(n_worlds=2, seed=0)
+    vec.reset()
+    rows = np.zeros((6, 3)).astype(object)
+    rows[4, 0] = _unreadable(kind)  # world 1, uav_1
+    with pytest.raises(TypeError, match=r"uav_1 \(world 1"):
+        vec.step(rows.tolist())
+    assert central.par.world.k[0] == 0 and (vec.batch.world.k == 0).all()
+
+
+def test_zero_d_torch_tensors_in_a_list_fly_as_zero_d_numpy_arrays_do():
+    torch = pytest.importorskip("torch")
+    rng = np.random.default_rng(5)
+    a = rng.uniform(-1, 1, (4, 3, 3)).astype(np.float32)
+    as_torch, as_numpy = _env(), _env()
+    for row in a:
+        o1 = as_torch.step({f"uav_{i}": [torch.tensor(x) for x in row[i]] for i in range(3)})[0]
+        o2 = as_numpy.step({f"uav_{i}": [np.array(x) for x in row[i]] for i in range(3)})[0]
+        assert all(np.array_equal(o1[k], o2[k]) for k in o1)
+    for bad in (torch.tensor(True), torch.tensor(1j)):  # not real numbers, as for numpy
+        with pytest.raises(TypeError, match="uav_0"):
+            as_torch.step({**_ok(), "uav_0": [bad, 0.0, 0.0]})
+
+
+# scenarios ------------------------------------------------------------------------------------------
+def test_a_graph_without_edges_is_refused_by_the_random_generator_as_by_the_presets():
+    empty = [[0, 0, 0]] * 3
+    with pytest.raises(ValueError, match="graph: the communication graph must be connected"):
+        make_scenario("paper", graph=empty)
+    with pytest.raises(ValueError, match="graph: the communication graph must be connected"):
+        make_scenario("random", scenario_seed=1, graph=empty)
+
+
+@pytest.mark.parametrize("text", ["bias = " + "[" * 3000 + "]" * 3000, "bias = " + "{a = " * 3000 + "1" + "}" * 3000])
+def test_a_scenario_file_nested_too_deeply_is_refused_naming_the_file(tmp_path, text):
+    path = tmp_path / "deep.toml"
+    path.write_text(text + "\n")
+    with pytest.raises(ValueError, match=r"deep\.toml: invalid TOML: .*nested too deeply"):
+        make_scenario(str(path))
+
+
+# run folders and the episode store ------------------------------------------------------------------
+def _run_folder(tmp_path, settings=None, model=b"not a model"):
+    import json
+
+    (tmp_path / "model.zip").write_bytes(model)
+    base = {"algo": "ppo", "setup": "end_to_end", "decision_interval": 5}
+    (tmp_path / "settings.json").write_text(settings if isinstance(settings, str) else json.dumps(base | (settings or {})))
+    return tmp_path
+
+
+@pytest.mark.parametrize(
+    "settings,match",
+    [
+        ({"algo": "dqn"}, "unknown algo 'dqn'"),
+        ({"algo": ["ppo"]}, "unknown algo"),
+        ({"setup": None}, "setup: must be one of"),
+        ({"setup": "hybrid"}, "setup: must be one of"),
+        ({"decision_interval": "5"}, "decision_interval: must be an int"),
+        ({"decision_interval": True}, "decision_interval: must be an int"),
+        ({"coordination": "both"}, "coordination: must be"),
+        ('{"algo": ', "not valid JSON"),
+        ("[1, 2]", "expected a JSON object"),
+        ("\udcff", "not valid JSON"),
+    ],
+)
+def test_a_damaged_settings_json_is_refused_naming_it(tmp_path, settings, match):
+    from agents.policy import load_policy
+
+    if settings == "\udcff":
+        folder = _run_folder(tmp_path)
+        (folder / "settings.json").write_bytes(b"\xff\xfe{")
+    else:
+        folder = _run_folder(tmp_path, settings)
+    with pytest.raises(ValueError, match=r"settings\.json: " + match):
+        load_policy(folder)
+
+
+def test_a_truncated_model_is_refused_naming_the_file(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from pathlib import Path
+
+    from agents.policy import load_policy
+
+    src = Path(__file__).resolve().parent.parent / "reference/learning/ppo_lagrangian_residual/seed_0"
+    whole = (src / "model.zip").read_bytes()
+    settings = (src / "settings.json").read_text()
+    for cut in (whole[: len(whole) // 2], whole[:100], b""):
+        folder = _run_folder(tmp_path, settings, cut)
+        with pytest.raises(ValueError, match=r"model\.zip: cannot load it as the SB3 model"):
+            load_policy(folder)
+
+
+def test_a_store_record_with_a_hash_but_missing_fields_names_the_file_and_line(tmp_path):
+    import json
+
+    from baselines import store
+
+    path = tmp_path / "episodes.jsonl"
+    spec = {"command": "reproduce", "seed": 0}
+    good = {f: 0 for f in store.RECORD_FIELDS["reproduce"]}
+    with store.EpisodeLog(path) as log:
+        log.append(spec, good)
+        log.append(spec | {"seed": 1}, {k: v for k, v in good.items() if k != "terminated"})
+    with pytest.raises(store.StoreError, match=r"episodes\.jsonl, line 2: a reproduce record without terminated"):
+        store.load(path)
+    h = store.spec_hash(spec)
+    for line, match in [
+        ({"spec_hash": h}, "a record with a spec_hash but no spec"),
+        ({"spec_hash": h, "spec": [1]}, "a record with a spec_hash but a non-object spec"),
+        ({**good, "spec_hash": "0" * 16, "spec": spec}, "spec_hash '0{16}' is not the hash of the record's spec"),
+    ]:
+        path.write_text(json.dumps({**good, "spec": spec, "spec_hash": h}) + "\n" + json.dumps(line) + "\n")
+        with pytest.raises(store.StoreError, match=r"episodes\.jsonl, line 2: " + match):
+            store.load(path)
+
+
+# copies, reset arguments, close ---------------------------------------------------------------------
+def _same(a, b):
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and a.tobytes() == b.tobytes()
+    return a == b
+
+
+def _fly_parallel(env, actions):
+    out = []
+    for a in actions:
+        out.append(env.step(a) if env.agents else env.reset())
+    return out
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+@pytest.mark.parametrize("version", ["v0", "v1"])
+def test_a_copy_in_mid_episode_steps_on_bit_identically(how, version):
+    import copy
+    import pickle
+
+    from uavspoof_env import uav_spoof_v1
+
+    module = uav_spoof_v0 if version == "v0" else uav_spoof_v1
+    rng = np.random.default_rng(7)
+    env = module.parallel_env(max_steps=40)
+    env.reset(seed=3)
+    actions = [{a: rng.uniform(-1, 1, 3).astype(np.float32) for a in env.possible_agents} for _ in range(30)]
+    _fly_parallel(env, actions[:5])
+    twin = copy.deepcopy(env) if how == "deepcopy" else pickle.loads(pickle.dumps(env))
+    assert twin.agents == env.agents
+    assert _same(_fly_parallel(env, actions[5:]), _fly_parallel(twin, actions[5:]))  # across the episode's end too
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copy_of_the_aec_form_in_mid_cycle_steps_on_bit_identically(how):
+    import copy
+    import pickle
+
+    rng = np.random.default_rng(8)
+    env = uav_spoof_v0.env(max_steps=10)
+    env.reset(seed=4)
+    for _ in range(4):  # a cycle and one agent's stored action
+        env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+    twin = copy.deepcopy(env) if how == "deepcopy" else pickle.loads(pickle.dumps(env))
+    actions = [rng.uniform(-1, 1, 3).astype(np.float32) for _ in range(40)]
+    runs = []
+    for e in (env, twin):
+        run = []
+        for a in actions:
+            agent = e.agent_selection
+            e.step(None if e.terminations[agent] or e.truncations[agent] else a)
+            if not e.agents:
+                e.reset()
+            run.append((e.agent_selection, e.observe(e.agent_selection).copy(), dict(e.rewards)))
+        runs.append(run)
+    assert _same(*runs)
+
+
+@pytest.mark.parametrize("options", [3, "seed", ["seed"], np.zeros(2)])
+def test_reset_options_must_be_a_dict(options):
+    env = _env()
+    env.step(_ok())
+    before = _world_bytes(env)
+    with pytest.raises(TypeError, match="options: expected a dict or None"):
+        env.reset(options=options)
+    assert _world_bytes(env) == before
+
+
+def test_unknown_reset_options_are_ignored_with_a_warning_naming_the_key():
+    env = _env()
+    with pytest.warns(UserWarning, match="options: unknown key 'sed' ignored"):
+        env.reset(seed=0, options={"sed": 1})
+    env.reset(options={})  # empty: nothing to say
+
+
+@pytest.mark.parametrize(
+    "seed,error,match",
+    [
+        (-1, ValueError, "seed: expected an int >= 0 or None, got -1"),
+        (-(2**70), ValueError, "seed: expected an int >= 0"),
+        (True, TypeError, "seed: .*a bool is not a seed"),
+        (np.True_, TypeError, "seed: .*a bool is not a seed"),
+        (1.0, TypeError, "seed: expected an int >= 0 or None, got float"),
+        ("0", TypeError, "seed: expected an int"),
+        ([0], TypeError, "seed: expected an int"),
+    ],
+)
+def test_bad_seeds_are_refused_naming_seed(seed, error, match):
+    from uavspoof_env import uav_spoof_v1
+
+    for env in (_env(), uav_spoof_v0.env(), uav_spoof_v1.parallel_env()):
+        env.reset(seed=0)
+        with pytest.raises(error, match=match):
+            env.reset(seed=seed)
+    env = _env()
+    env.step(_ok())
+    before = _world_bytes(env)
+    with pytest.raises(error):
+        env.reset(seed=seed)
+    assert _world_bytes(env) == before
+
+
+def test_numpy_int_seeds_are_seeds():
+    a, b = uav_spoof_v0.parallel_env(), uav_spoof_v0.parallel_env()
+    assert _same(a.reset(seed=np.int64(5))[0], b.reset(seed=5)[0])
+
+
+def test_a_closed_env_refuses_step_and_reset_in_every_pettingzoo_form():
+    import copy
+
+    from uavspoof_env import uav_spoof_v1
+
+    par, aec, learn = _env(), uav_spoof_v0.env(), uav_spoof_v1.parallel_env()
+    aec.reset(seed=0)
+    learn.reset(seed=0)
+    for env, action in ((par, _ok()), (aec, np.zeros(3)), (learn, _ok())):
+        env.close()
+        env.close()  # twice is fine
+        for closed in (env, copy.deepcopy(env)):  # a copy of a closed env is closed too
+            with pytest.raises(RuntimeError, match=r"closed \(close\(\) was called\); make a new one"):
+                closed.step(action)
+            with pytest.raises(RuntimeError, match="closed"):
+                closed.reset(seed=0)
+    assert par.world.k[0] == 0 and aec.agent_selection == "uav_0" and aec.env._actions == dict.fromkeys(aec.agents)

@@ -14,7 +14,9 @@ law Eq. (5) on the on-board estimate. The mapping runs inside the compiled world
 Values outside ``[-1, 1]`` are clipped. :func:`as_array` (arrays) and :func:`from_dict`
 (PettingZoo dicts) are the gate every env form passes user actions through, before any state
 changes: only real numbers are actions (Python or numpy ints and floats, or arrays of
-them); booleans, strings, complex, ``datetime64``/``timedelta64``, ``None`` and other objects raise
+them, a 0-d numpy array or torch tensor counting as its number); booleans, strings, complex,
+``datetime64``/``timedelta64``, ``None``, array-likes numpy cannot read (torch tensors that need
+grad, of bfloat16 or on the meta device; a raising ``__array__``) and other objects raise
 ``TypeError``; a wrong shape, a ragged list, a NaN/inf or a number beyond float64 (``10**400``)
 raises ``ValueError``. Every message names the agent (and world) or says ``actions``, and says
 what was expected. Booleans are refused although Gymnasium's ``Box.contains`` admits them: a
@@ -118,10 +120,17 @@ def _real(value: Any, shape: tuple[int, ...], agents: Sequence[str], dim: int, l
     if isinstance(value, (list, tuple)):
         try:
             a = np.array(value, dtype=object)
-        except ValueError:  # nested sequences numpy cannot lay out
-            raise ValueError(f"{label}: expected {expected}, got a ragged sequence") from None
+        except Exception as err:
+            j, entry = _unreadable_entry(value)
+            if j < 0 and isinstance(err, ValueError):  # nested sequences numpy cannot lay out
+                raise ValueError(f"{label}: expected {expected}, got a ragged sequence") from None
+            size = int(np.prod(shape))  # an entry numpy cannot read (its __array__ raised): name its agent
+            raise _unreadable(_where(j, agents, dim, size) if 0 <= j < size else label, expected, entry, err) from err
     elif isinstance(value, np.ndarray) or (hasattr(value, "__array__") and not isinstance(value, np.generic)):
-        a = np.asarray(value)
+        try:
+            a = np.asarray(value)
+        except Exception as err:  # a torch tensor needing grad, of bfloat16 or on the meta device; a broken __array__
+            raise _unreadable(label, expected, value, err) from err
         if a.dtype.kind not in "fiuO":
             raise TypeError(f"{label}: expected {expected}, got an array of dtype {a.dtype}")
     elif _is_real(value):
@@ -133,11 +142,16 @@ def _real(value: Any, shape: tuple[int, ...], agents: Sequence[str], dim: int, l
         raise ValueError(f"{label}: expected {expected}, got {'a ragged sequence' if ragged else f'shape {a.shape}'}")
     flat = a.reshape(-1)
     if a.dtype.kind == "O":  # objects: look at every element
-        for j, e in enumerate(flat):
-            if not _is_real(e):
-                raise TypeError(
-                    f"{_where(j, agents, dim, flat.size)}: expected real numbers of shape {shape}, got {describe(e)} in it"
-                )
+        bad = [j for j, e in enumerate(flat) if not _is_real(e)]
+        if bad:
+            a = a.copy()  # 0-d array-likes (torch scalars) replaced by their numbers; the caller's array as given
+            flat = a.reshape(-1)
+        for j in bad:
+            e, where = flat[j], _where(j, agents, dim, flat.size)
+            x = _zero_d_number(e, where, expected)
+            if x is None:
+                raise TypeError(f"{where}: expected {expected}, got {describe(e)} in it")
+            flat[j] = x
     try:
         with np.errstate(over="raise"):  # long double beyond float64: an error, not a warning and inf
             return a.astype(np.float64, copy=False)
@@ -155,6 +169,44 @@ def _non_finite(a: np.ndarray, agents: Sequence[str], dim: int) -> None:
 def _is_real(e: Any) -> bool:
     """A real number (:func:`uavspoof_env.config.is_number`: not a bool or timedelta64), or a 0-d array of one."""
     return is_number(e) or (isinstance(e, np.ndarray) and e.ndim == 0 and e.dtype.kind in "fiu")
+
+
+def _zero_d_number(e: Any, where: str, expected: str) -> Any:
+    """The number in ``e`` if it is a 0-d array-like of one (a torch scalar tensor), else None:
+    accepted as a 0-d numpy array is."""
+    if isinstance(e, np.generic) or not hasattr(e, "__array__"):
+        return None
+    try:
+        x = np.asarray(e)
+    except Exception as err:  # a torch scalar needing grad, of bfloat16 or on the meta device
+        raise _unreadable(where, expected, e, err) from err
+    return x[()] if x.ndim == 0 and x.dtype.kind in "fiu" else None
+
+
+def _unreadable(where: str, expected: str, value: Any, err: Exception) -> TypeError:
+    """The error for an array-like numpy cannot read, with the reason its conversion gave."""
+    return TypeError(
+        f"{where}: expected {expected}, got {describe(value)}, which numpy cannot read ({type(err).__name__}: {err})"
+    )
+
+
+def _unreadable_entry(value: Any) -> tuple[int, Any]:
+    """The flat index and value of the first entry of the nested sequences ``value`` that numpy
+    cannot read, counting the entries before it as laid out in the action's shape; ``(-1, value)``
+    if every entry reads alone."""
+    j, stack = 0, [iter(value)]
+    while stack:
+        for e in stack[-1]:
+            if isinstance(e, (list, tuple)):
+                stack.append(iter(e))
+                break
+            try:
+                j += np.asarray(e).size
+            except Exception:  # noqa: BLE001  (the entry the whole conversion failed on)
+                return j, e
+        else:
+            stack.pop()
+    return -1, value
 
 
 def _beyond_float64(e: Any) -> bool:

@@ -5,6 +5,8 @@ The class docstring is the env card; docs/environment.md expands it.
 
 from __future__ import annotations
 
+import warnings
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -28,6 +30,35 @@ class _AgentDict(dict):
 
     def __missing__(self, key):
         raise act.unknown_agent(key, list(self))
+
+
+def check_seed(seed: Any) -> int | None:
+    """A reset seed: None, or an int >= 0 (numpy's ints too). A bool is refused (``True`` is not
+    meant as seed 1), and the message says ``seed``, which numpy's does not."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)):
+        raise TypeError(f"seed: expected an int >= 0 or None, got {seed!r} (a bool is not a seed)")
+    if not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed: expected an int >= 0 or None, got {act.describe(seed)}")
+    if seed < 0:
+        raise ValueError(f"seed: expected an int >= 0 or None, got {seed}")
+    return int(seed)
+
+
+def check_options(options: Any, known: tuple[str, ...] = ()) -> dict:
+    """Reset options: None or a dict (else ``TypeError``). A key outside ``known`` (none here) is
+    ignored with a warning naming it, not refused: PettingZoo's API test passes one to check that
+    ``reset`` takes ``options``, and a misspelt option is still seen."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(f"options: expected a dict or None, got {act.describe(options)}")
+    for key in options:
+        if key not in known:
+            took = f"takes only {list(known)}" if known else "takes no options"
+            warnings.warn(f"options: unknown key {key!r} ignored; reset() {took}", UserWarning, stacklevel=3)
+    return dict(options)
 
 
 class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
@@ -60,6 +91,9 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
     :class:`ScenarioConfig` field by keyword; ``max_cycles`` is accepted as PettingZoo's name for
     ``max_steps``.
 
+    **Copies** ``copy.deepcopy`` and ``pickle`` keep the episode: the copy steps on bit-identically
+    (its renderer, if any, is made anew). After ``close()``, ``reset`` and ``step`` raise ``RuntimeError``.
+
     **Version history** v0: initial release.
     """
 
@@ -87,6 +121,17 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         self.action_spaces = _AgentDict((a, self._act_space) for a in self.possible_agents)
         self._renderer: Renderer | None = None
         self._seeded = False
+        self.closed = False
+
+    def __getstate__(self) -> dict:
+        """The whole state, world and generator included, so a copy or an unpickled env continues
+        the episode (``EzPickle``'s state, the constructor's arguments, would make a fresh env)."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # a matplotlib figure: the copy draws its own when it renders
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]
@@ -95,7 +140,14 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         return self.action_spaces[agent]
 
     # API -------------------------------------------------------------------------------------------
+    def check_open(self) -> None:
+        if self.closed:
+            raise RuntimeError("the env is closed (close() was called); make a new one")
+
     def reset(self, seed: int | None = None, options: dict | None = None):
+        self.check_open()
+        seed = check_seed(seed)
+        check_options(options)
         if seed is not None or not self._seeded:
             self.world.seed(seed)
             self._seeded = True
@@ -108,6 +160,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         return obs, infos
 
     def step(self, actions: dict[str, Any]):
+        self.check_open()
         if not self.agents:
             raise RuntimeError("step(): no episode running (not reset yet, or finished); call reset() first")
         a = act.from_dict(actions, self.possible_agents, self._dim)  # refuses bad input before any state changes
@@ -189,6 +242,7 @@ class UAVSpoofParallelEnv(ParallelEnv, EzPickle):
         return self._renderer.draw()
 
     def close(self):
+        self.closed = True
         self.world.close()
         if self._renderer is not None:
             self._renderer.close()

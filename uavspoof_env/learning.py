@@ -122,7 +122,8 @@ class LearningParallelEnv(ParallelEnv):
     ``scenario`` and ``**overrides`` as for :class:`~uavspoof_env.env.UAVSpoofParallelEnv`;
     ``decision_interval`` control periods per decision (an int >= 1); ``reward`` a
     :class:`LearningReward`. ``coordination="policy"`` (default): the learner sets ``z``;
-    ``"env"``: the paper's law Eq. (5) does, and the action is the acceleration only.
+    ``"env"``: the paper's law Eq. (5) does, and the action is the acceleration only. Copies,
+    pickles, reset arguments and ``close()`` as for the paper's environment.
     """
 
     metadata: dict[str, Any] = {
@@ -169,7 +170,12 @@ class LearningParallelEnv(ParallelEnv):
         self._raw = obs
         return self._features(obs), infos
 
+    @property
+    def closed(self) -> bool:
+        return self.par.closed
+
     def step(self, actions: dict[str, Any]):
+        self.par.check_open()
         if not self.agents:
             raise RuntimeError("step(): no episode running (not reset yet, or finished); call reset() first")
         dim = 3 if self.config.coordination == "policy" else 2  # "env": Eq. (5) sets z

@@ -24,6 +24,7 @@ class UAVSpoofAECEnv(parallel_to_aec_wrapper):
     there, naming nobody, and stayed stored: every later ``step`` raised until ``reset``. Here a
     bad action raises at its own agent's ``step`` (as :func:`uavspoof_env.actions.as_array`)
     and is not stored, so the same agent can step again; only checked copies reach the world.
+    After ``close()`` every turn raises ``RuntimeError``.
     """
 
     def __init__(self, parallel_env: UAVSpoofParallelEnv):
@@ -31,6 +32,7 @@ class UAVSpoofAECEnv(parallel_to_aec_wrapper):
         self._dim = act.action_dim(parallel_env.config.coordination)
 
     def step(self, action: Any) -> None:
+        self.env.check_open()  # at every turn: the base class would store actions until the last
         agent = self.agent_selection
         if self.terminations[agent] or self.truncations[agent]:
             if action is not None:  # PettingZoo's convention; the base class only asserts it

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from uavspoof_env.config.settings import SEED_MAX, ScenarioConfig, check_setting, replace_settings
-from uavspoof_env.config.validation import check_graph, check_int, check_real
+from uavspoof_env.config.validation import check_connected, check_graph, check_int, check_real
 from uavspoof_env.core import bezier
 from uavspoof_env.core.consensus import adjacency_matrix
 
@@ -147,6 +147,8 @@ def random_scenario(
     scenario_seed = check_int("scenario_seed", scenario_seed, 0, SEED_MAX - 1)
     ramp_probability = check_real("ramp_probability", ramp_probability, 0.0, 1.0)
     graph = check_graph(graph, num_agents)
+    if not isinstance(graph, str):  # before the bound on its Laplacian, which is 0 without edges
+        check_connected(adjacency_matrix(graph, num_agents))
     rng = np.random.default_rng(scenario_seed)
     n = num_agents
     starts, goals, length, corridor = (_line_layout if n <= LINE_MAX_AGENTS else _lattice_layout)(n)

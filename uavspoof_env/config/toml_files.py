@@ -27,6 +27,8 @@ def load_toml(path: str | Path, _chain: tuple[Path, ...] = ()) -> ScenarioConfig
         raise ValueError(f"{path}: not UTF-8 text: {err}") from None
     except tomllib.TOMLDecodeError as err:
         raise ValueError(f"{path}: invalid TOML: {err}") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise ValueError(f"{path}: invalid TOML: arrays or tables nested too deeply to read") from None
     base = data.pop("base", "paper")
     if not isinstance(base, str):
         raise TypeError(f"{path}: base: expected a preset name or a .toml path, got {show_value(base)}")

@@ -145,6 +145,12 @@ def check_graph(graph: Any, n: int) -> Any:
     return a
 
 
+def check_connected(adjacency: np.ndarray) -> None:
+    """Refuse a disconnected communication graph (consensus cannot bring its parts together)."""
+    if len(adjacency) > 1 and not is_connected(adjacency):
+        raise ValueError("graph: the communication graph must be connected")
+
+
 # --- rules: the checks, as a settings table names them ------------------------------------------------
 class Rule(Protocol):
     """What a setting may be: ``check`` returns a value normalised or raises naming the setting
@@ -311,8 +317,7 @@ class Graph:
         graph = check_graph(v, cfg.num_agents)
         object.__setattr__(cfg, "graph", graph)  # cfg.adjacency (computed once) reads it
         adj = cfg.adjacency
-        if cfg.num_agents > 1 and not is_connected(adj):
-            raise ValueError("graph: the communication graph must be connected")
+        check_connected(adj)
         return graph if isinstance(graph, str) else tuple(map(tuple, adj.astype(int).tolist()))
 
     text = (
