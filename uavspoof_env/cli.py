@@ -87,7 +87,7 @@ job is "uavspoof reproduce --out results": the paper's simulation section with t
 baseline. Each sub-command's --help lists its options."""
 
 
-class HelpFormatter(argparse.HelpFormatter):
+class _HelpFormatter(argparse.HelpFormatter):
     """Adds "(default: X)" to an option's help where it tells the reader something: not for flags,
     required options or a default of None, and not where the help already speaks of its default."""
 
@@ -107,9 +107,9 @@ class HelpFormatter(argparse.HelpFormatter):
 
 
 def _plain_help(sub) -> None:
-    """Every sub-command's --help with :class:`HelpFormatter` (a provider's parser included)."""
+    """Every sub-command's --help with :class:`_HelpFormatter` (a provider's parser included)."""
     add = sub.add_parser
-    sub.add_parser = lambda *a, **k: add(*a, formatter_class=HelpFormatter, **k)
+    sub.add_parser = lambda *a, **k: add(*a, formatter_class=_HelpFormatter, **k)
 
 
 def _interrupt(signum, frame):
