@@ -54,10 +54,11 @@ N_COUNTERS = 3
 # paths: per-UAV power-basis coefficients of g_i, x then y (c_0..c_3), then the goal g_i(1)
 COEF_X, COEF_Y, GOAL = 0, 4, 8
 N_PATH = 10
-# mission: per-world attacker x^a, effective and GPS-deny radii, the full bias d, the bias ramp
-# (steps), rho and the progress weight w_p / rho
-ATTACKER, R_EFFECT, R_DENY, FULL_BIAS, RAMP_STEPS, RHO, W_PROGRESS = 0, 2, 3, 4, 6, 7, 8
-N_MISSION = 9
+# mission: per-world attacker x^a at step 0, effective and GPS-deny radii, the full bias d, the bias
+# ramp (steps), rho, the progress weight w_p / rho, and the attacker's velocity v^a (m/s): the zone's
+# centre at step k is x^a_k = x^a + v^a k dt (a static spoofer: v^a = 0, and x^a_k = x^a exactly)
+ATTACKER, R_EFFECT, R_DENY, FULL_BIAS, RAMP_STEPS, RHO, W_PROGRESS, ATTACKER_VEL = 0, 2, 3, 4, 6, 7, 8, 9
+N_MISSION = 11
 # params: shared by all worlds; pairs are per axis (x, y)
 (DT, V_MAX, U_MAX, THRESHOLD, DELTA, ESC_THRESHOLD, ESC_FULL, DENY_KNOWN, ARRIVAL_R2, W_TRACK, W_COORD, W_EFFORT,
  W_ARRIVAL, Z_TOP, K_E, K_S, ENV_COORD, ESC_MAX) = range(18)  # fmt: skip
@@ -153,7 +154,11 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
         kk = k[e]
         row = min(kk - 1, K_gps.shape[0] - 1)  # Est. 1's gain by steps since reset (the last: its fixed point)
         K_k = (K_gps[row, 0], K_gps[row, 1], K_gps[row, 2], K_gps[row, 3])
-        zone = (mission[e, ATTACKER], mission[e, ATTACKER + 1], mission[e, R_EFFECT])
+        zone = (
+            mission[e, ATTACKER] + mission[e, ATTACKER_VEL] * (kk * dt),
+            mission[e, ATTACKER + 1] + mission[e, ATTACKER_VEL + 1] * (kk * dt),
+            mission[e, R_EFFECT],
+        )
         deny_zone = (zone[0], zone[1], mission[e, R_DENY])
         full_bias, ramp_steps = (mission[e, FULL_BIAS], mission[e, FULL_BIAS + 1]), mission[e, RAMP_STEPS]
         rho, w_progress = mission[e, RHO], mission[e, W_PROGRESS]
@@ -306,7 +311,8 @@ def write_observations(e0, e1, fields, flags, counters, k, paths, mission, param
             k_a, k_esc = counters[e, i, DETECTION_STEP], counters[e, i, ESCAPE_STEPS]
             since, escape_time = observation.detection_times(k[e], k_a, k_esc, dt)
             obs[e, i, OBS_SINCE_DETECTION + tail], obs[e, i, OBS_ESCAPE_TIME + tail] = since, escape_time
-            x_a, y_a, r_effect = mission[e, ATTACKER], mission[e, ATTACKER + 1], mission[e, R_EFFECT]
+            x_a = mission[e, ATTACKER] + mission[e, ATTACKER_VEL] * t  # x^a_k, where the zone is now
+            y_a, r_effect = mission[e, ATTACKER + 1] + mission[e, ATTACKER_VEL + 1] * t, mission[e, R_EFFECT]
             known, x_a, y_a, r_effect = observation.attacker_seen(flags[e, i, ATTACKER_KNOWN], x_a, y_a, r_effect)
             obs[e, i, OBS_KNOWN + tail], obs[e, i, OBS_ATTACKER + tail], obs[e, i, OBS_ATTACKER + 1 + tail] = known, x_a, y_a
             obs[e, i, OBS_R_EFFECT + tail], obs[e, i, OBS_TIME + tail] = r_effect, t

@@ -241,6 +241,7 @@ class World:
         self.paths[ids, :, kernel.GOAL : kernel.GOAL + 2] = ctrl[:, 3]
         m = self.mission
         m[ids, kernel.ATTACKER : kernel.ATTACKER + 2] = config.attacker
+        m[ids, kernel.ATTACKER_VEL : kernel.ATTACKER_VEL + 2] = config.attacker_velocity
         m[ids, kernel.R_EFFECT] = config.r_effect
         m[ids, kernel.R_DENY] = config.r_effect + config.known_zone_margin
         m[ids, kernel.FULL_BIAS : kernel.FULL_BIAS + 2] = config.bias
@@ -268,6 +269,7 @@ class World:
     k_a, k_esc = _field(kernel.DETECTION_STEP, 1, "counters"), _field(kernel.ESCAPE_STEPS, 1, "counters")
     arrival_step = _field(kernel.ARRIVAL_STEP, 1, "counters")
     attacker, r_effect = _field(kernel.ATTACKER, 2, "mission"), _field(kernel.R_EFFECT, 1, "mission")
+    attacker_velocity = _field(kernel.ATTACKER_VEL, 2, "mission")
     bias, ramp_steps = _field(kernel.FULL_BIAS, 2, "mission"), _field(kernel.RAMP_STEPS, 1, "mission")
     rho = _field(kernel.RHO, 1, "mission")
     goal = _field(kernel.GOAL, 2, "paths")
@@ -286,6 +288,11 @@ class World:
     def x_hat_gps(self) -> np.ndarray:
         """Estimate of the always-GPS filter (Est. 1), ``(E, N, 4)``."""
         return self.fields[..., kernel.POS_GPS : kernel.POS_GPS + 4].copy()
+
+    @property
+    def zone_centre(self) -> np.ndarray:
+        """Where each world's spoofer zone is now, ``x^a_k = x^a + v^a k dt``, ``(E, 2)``."""
+        return self.attacker + self.attacker_velocity * (self.k * self.config.dt)[:, None]
 
     @property
     def P(self) -> np.ndarray:

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from uavspoof_env.config.settings import SEED_MAX, ScenarioConfig, check_setting, replace_settings
+from uavspoof_env.config.settings import SEED_MAX, SPEED_MAX, ScenarioConfig, check_setting, replace_settings
 from uavspoof_env.config.validation import check_connected, check_graph, check_int, check_real
 from uavspoof_env.core import bezier
 from uavspoof_env.core.consensus import adjacency_matrix
@@ -90,11 +90,14 @@ def random_scenario(
     num_agents: int = 3,
     graph: Any = "complete",
     ramp_probability: float = 0.3,
+    attacker_speed_max: float = 0.0,
     **overrides,
 ) -> ScenarioConfig:
     """A seeded random mission: ``num_agents`` (2 to 1,000) cubic Bezier paths flown north and a
     spoofer on one of them (radius 15-70 m, bias 5-20 m, constant or ramping in
-    ``ramp_probability`` of missions). Any ``ScenarioConfig`` field is an override.
+    ``ramp_probability`` of missions), static, or with ``attacker_speed_max > 0`` moving at a
+    speed ``U(0, attacker_speed_max)`` m/s in a direction ``U(0, 2 pi)`` (drawn after every other
+    choice, so a seed's mission is otherwise the same). Any ``ScenarioConfig`` field is an override.
 
     Every choice keeps the mission flyable by the paper's own criteria:
 
@@ -146,6 +149,7 @@ def random_scenario(
     num_agents = check_int("num_agents", num_agents, 2, RANDOM_MAX_AGENTS, why)
     scenario_seed = check_int("scenario_seed", scenario_seed, 0, SEED_MAX - 1)
     ramp_probability = check_real("ramp_probability", ramp_probability, 0.0, 1.0)
+    attacker_speed_max = check_real("attacker_speed_max", attacker_speed_max, 0.0, SPEED_MAX)
     graph = check_graph(graph, num_agents)
     if not isinstance(graph, str):  # before the bound on its Laplacian, which is 0 without edges
         check_connected(adjacency_matrix(graph, num_agents))
@@ -165,6 +169,10 @@ def random_scenario(
     angle = rng.uniform(0, 2 * np.pi)
     bias = rng.uniform(5.0, 20.0) * np.array([np.cos(angle), np.sin(angle)])
     ramp = float(rng.uniform(5.0, 20.0)) if rng.uniform() < ramp_probability else 0.0
+    velocity = (0.0, 0.0)
+    if attacker_speed_max > 0:  # drawn last: the static missions' draws are unchanged
+        speed, heading = rng.uniform(0.0, attacker_speed_max), rng.uniform(0.0, 2 * np.pi)
+        velocity = (float(speed * np.cos(heading)), float(speed * np.sin(heading)))
 
     v_max, dt = _setting(overrides, "v_max"), _setting(overrides, "dt")
     peak = _peak_path_speed(ctrl)
@@ -177,6 +185,7 @@ def random_scenario(
         r_effect=r_effect,
         bias=tuple(bias),
         bias_ramp_time=ramp,
+        attacker_velocity=velocity,
         rho=float(PEAK_SPEED_FRACTION * v_max * dt / peak),
         k_s=min(_DEFAULTS.k_s, 1.0 / lam),
     )

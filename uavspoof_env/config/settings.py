@@ -51,6 +51,7 @@ MISSION_FIELDS = (
     "name",
     "control_points",
     "attacker",
+    "attacker_velocity",
     "r_effect",
     "known_zone_margin",
     "bias",
@@ -64,6 +65,7 @@ MISSION_FIELDS = (
 # GPS-denied covariance grows to at most dt^2 (q_v + sigma_I) k^3 ~ 1e32, the CUSUM to at most
 # k |2 d|^2 / sigma_G ~ 1e35 and positions to ~1e16 m, all below float32's 3.4e38.
 LENGTH_MAX = 1e7  # m: |coordinates| (paths, attacker), |bias| per axis, radii, zeta (Earth's radius: 6.4e6)
+SPEED_MAX = 1e3  # m/s: v_max and the attacker's speed per axis (the zone then moves at most 1e12 m over MAX_STEPS)
 VARIANCE_MIN, VARIANCE_MAX = 1e-12, 1e6  # per-step variances on the diagonals (std 1 um to 1 km)
 MAX_STEPS = 10**8  # steps per episode (116 days at dt = 0.1 s)
 MAX_AGENTS = 10_000  # UAVs per mission: the dense n x n adjacency then takes 800 MB
@@ -235,7 +237,15 @@ SETTINGS: dict[str, Setting] = _table(
         "",
         "`'policy'`: the actions carry z_i; `'env'`: the env applies Eq. (5).",
     ),
-    Setting("attacker", "2 floats", (200.0, 200.0), Point(LENGTH_MAX), "m", "Centre x^a of the spoofer's zone."),
+    Setting("attacker", "2 floats", (200.0, 200.0), Point(LENGTH_MAX), "m", "Centre x^a of the spoofer's zone at step 0."),
+    Setting(
+        "attacker_velocity",
+        "2 floats",
+        (0.0, 0.0),
+        Point(SPEED_MAX),
+        "m/s",
+        "Velocity v^a of the zone's centre, x^a_k = x^a + v^a k dt (a UAV-borne spoofer); (0, 0): the paper's static spoofer.",
+    ),
     Setting("bias", "2 floats", (10.0, 10.0), Point(LENGTH_MAX), "m", "The spoofed GPS bias d."),
     Setting(
         "zeta",
@@ -310,6 +320,7 @@ class ScenarioConfig:
     P0: Any = _default(SETTINGS, "P0")
     graph: Any = _default(SETTINGS, "graph")
     attacker: tuple = _default(SETTINGS, "attacker")
+    attacker_velocity: tuple = _default(SETTINGS, "attacker_velocity")
     r_effect: float = _default(SETTINGS, "r_effect")
     bias: tuple = _default(SETTINGS, "bias")
     bias_ramp_time: float = _default(SETTINGS, "bias_ramp_time")

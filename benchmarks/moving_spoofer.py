@@ -1,0 +1,118 @@
+"""The bi-level baseline against a moving spoofer: escape by the deadline against the attacker's speed.
+
+The ``paper`` mission (``r_effect`` 30 and 50 m) with the zone's centre moving at a constant
+velocity ``v^a`` (``attacker_velocity``) of speed ``f v_max`` for ``f`` in 0-1.25, in a direction
+drawn per seed (uniform), flown by ``bilevel``. Per speed: the attacked UAVs (those whose true
+position enters the zone), the share detected inside it, the share that leave it by ``k_a + k_esc``
+and never re-enter, and the share of missions where every UAV arrives. ``bilevel`` treats the zone
+as static at each solve (it re-solves every step from where the zone is now); a spoofer faster than
+the UAVs (``f > 1``) can follow one out, which no escape controller can guarantee against.
+
+Writes ``results/moving_spoofer.json``, ``results/moving_spoofer.md`` and
+``results/moving_spoofer.png``. ``python benchmarks/moving_spoofer.py [--seeds 10] [--workers 2]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numpy as np
+from _results import OUT, write
+
+FRACTIONS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0, 1.25)
+RADII = (30.0, 50.0)
+
+
+def episode(task: tuple[float, float, int]) -> dict:
+    import baselines
+    from baselines.rollout import run_episode
+    from uavspoof_env import make_scenario, uav_spoof_v0
+
+    fraction, r_effect, seed = task
+    v_max = make_scenario("paper").v_max
+    heading = np.random.default_rng(seed).uniform(0.0, 2 * np.pi)
+    velocity = (fraction * v_max * float(np.cos(heading)), fraction * v_max * float(np.sin(heading)))
+    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=r_effect, attacker_velocity=velocity)
+    res = run_episode(env, baselines.make_policy("bilevel", env), seed)
+    return {"fraction": fraction, "r_effect": r_effect, "seed": seed, "attacked": res["attacked"], "arrived": res["terminated"]}
+
+
+def main() -> None:
+    from scipy.stats import binomtest
+
+    from baselines.rollout import worker_pool
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=10, help="missions per speed and radius (default 10)")
+    ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    tasks = [(f, r, s) for f in FRACTIONS for r in RADII for s in range(args.seeds)]
+    with worker_pool(args.workers) as pool:
+        eps = list(pool.map(episode, tasks))
+    rows, table = [], []
+    for f in FRACTIONS:
+        att = [a for e in eps if e["fraction"] == f for a in e["attacked"]]
+        n = len(att)
+        ok = sum(a["escaped_in_time"] and not a["reentered"] for a in att)
+        detected = sum(a["k_a"] >= 0 for a in att)
+        ci = binomtest(ok, n).proportion_ci(method="wilson") if n else None
+        arrived = np.mean([e["arrived"] for e in eps if e["fraction"] == f])
+        table.append(
+            {
+                "fraction_of_v_max": f,
+                "attacked_uavs": n,
+                "detected": detected,
+                "escaped_in_time": ok,
+                "escape_rate": ok / n if n else None,
+                "escape_rate_ci95": [ci.low, ci.high] if ci else None,
+                "missions_all_arrived": float(arrived),
+            }
+        )
+        rate = f"{ok / n:.2f} [{ci.low:.2f}, {ci.high:.2f}]" if n else "-"
+        rows.append(f"| {f:g} | {f * 5.0:.2f} | {n} | {detected} | {rate} | {arrived:.2f} |")
+    wall = time.perf_counter() - t0
+    head = [
+        f"`bilevel` against a moving spoofer: the `paper` mission, r_effect {', '.join(f'{r:g}' for r in RADII)} m, "
+        f"{args.seeds} seeds per speed and radius, a heading drawn per seed. Escape: out of the zone by k_a + k_esc and "
+        "never back in (Wilson 95 % interval over attacked UAVs).",
+        "",
+        "| speed / v_max | speed (m/s) | attacked UAVs | detected inside | escaped in time, no re-entry | missions all arrived |",
+        "|---|---|---|---|---|---|",
+    ]
+    foot = [
+        "",
+        f"`python benchmarks/moving_spoofer.py --seeds {args.seeds} --workers {args.workers}` ({wall:.0f} s), "
+        f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}.",
+    ]
+    write("moving_spoofer", {"rows": table, "episodes": eps, "wall_s": wall, "seeds": args.seeds}, head + rows + foot)
+    plot(table)
+
+
+def plot(table: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x = [r["fraction_of_v_max"] for r in table if r["attacked_uavs"]]
+    y = [r["escape_rate"] for r in table if r["attacked_uavs"]]
+    lo = [r["escape_rate"] - r["escape_rate_ci95"][0] for r in table if r["attacked_uavs"]]
+    hi = [r["escape_rate_ci95"][1] - r["escape_rate"] for r in table if r["attacked_uavs"]]
+    fig, ax = plt.subplots(figsize=(5.5, 3.5))
+    ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=3, label="bilevel, Wilson 95 % interval")
+    ax.axvline(1.0, color="grey", ls="--", label="spoofer as fast as the UAVs (v_max)")
+    ax.set_xlabel("spoofer speed / v_max")
+    ax.set_ylabel("attacked UAVs out by k_a + k_esc")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_title("Escape against a moving spoofer (paper mission)")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
+    fig.savefig(OUT / "moving_spoofer.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
