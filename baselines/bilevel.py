@@ -19,6 +19,11 @@ while the UAV is deep inside. Then (:mod:`baselines.rollback`) the policy flies 
 entry and, alarm or not, dashes out at ``u_max`` in the direction that leaves
 ``r_effect + margin`` soonest (:meth:`BiLevel._dash`, in place of the ESC) until that estimate is
 first out of it. A prompt detection (every ``paper`` episode) changes nothing.
+
+A moving zone (``attacker_velocity``, docs/decisions.md#moving-spoofer): its velocity comes from
+the centre the UAV is told on two successive steps; while it moves, the UAV dashes out of where
+the zone goes in place of the ESC, and its robust controller walks round the zone ``LOOKAHEAD_S``
+ahead. A static zone (the paper's) is flown exactly as above.
 """
 
 from __future__ import annotations
@@ -33,6 +38,8 @@ from baselines.pd import pd_law
 from baselines.rollback import RollbackMonitor
 from baselines.scripted import CoordinatedPD
 from uavspoof_env.core import bezier, model
+
+LOOKAHEAD_S = 4.0  # s: how far ahead the robust controller meets a moving zone
 
 
 class BiLevel(CoordinatedPD):
@@ -64,6 +71,10 @@ class BiLevel(CoordinatedPD):
         self._escaping = np.zeros(len(self.agents), dtype=bool)
         self.rollback = RollbackMonitor(len(self.agents), c, self.A, self.B)
         self._latched = np.zeros(len(self.agents), dtype=bool)  # ESC kept on after a rollback
+        # the known zone's centre of the last step and its velocity, from what the UAV is told: a
+        # moving spoofer is met where it will be at the deadline (0 for the paper's static one)
+        self._centre = np.full((len(self.agents), 2), np.nan)
+        self._centre_velocity = np.zeros((len(self.agents), 2))
         self.solve_times: list[float] = []
         self.failures = 0
         self.fallbacks = 0
@@ -90,6 +101,8 @@ class BiLevel(CoordinatedPD):
         self._escaping[:] = False
         self.rollback.reset()
         self._latched[:] = False
+        self._centre[:] = np.nan
+        self._centre_velocity[:] = 0.0
         self.solve_times, self.failures, self.fallbacks, self.solves = [], 0, 0, 0
 
     def get_state(self) -> dict:
@@ -98,6 +111,8 @@ class BiLevel(CoordinatedPD):
             "escaping": self._escaping.copy(),
             "latched": self._latched.copy(),
             "rollback": self.rollback.get_state(),
+            "centre": self._centre.copy(),
+            "centre_velocity": self._centre_velocity.copy(),
             "esc": {i: esc.get_state() for i, esc in self._esc.items()},
         }
 
@@ -106,6 +121,8 @@ class BiLevel(CoordinatedPD):
         self._escaping[:] = state["escaping"]
         self._latched[:] = state["latched"]
         self.rollback.set_state(state["rollback"])
+        self._centre[:] = state.get("centre", np.nan)
+        self._centre_velocity[:] = state.get("centre_velocity", 0.0)
         for i, saved in state["esc"].items():
             self._controller(i, saved["N"]).set_state(saved)  # built here (once per process and setting)
 
@@ -147,9 +164,13 @@ class BiLevel(CoordinatedPD):
         alarm = self.field(obs, "alarm")[:, 0] > 0.5
         known = self.field(obs, "attacker_known")[:, 0] > 0.5
         x_a = self.field(obs, "attacker")
+        self._track_zone(x_a, known)
         r_eff = self.field(obs, "r_effect")[:, 0]
         g, g_dot = self.field(obs, "target"), self.field(obs, "target_velocity")
-        ref, ref_vel = avoid_reference(x_hat[:, :2], g, g_dot, x_a, r_eff + self.avoid_margin, known)
+        # a moving zone is walked round where it will be LOOKAHEAD_S ahead, widened by as far as it moves
+        ahead = self._centre_velocity * LOOKAHEAD_S
+        R_avoid = r_eff + self.avoid_margin + np.linalg.norm(ahead, axis=1)
+        ref, ref_vel = avoid_reference(x_hat[:, :2], g, g_dot, x_a + ahead, R_avoid, known)
         u = pd_law(ref, ref_vel, x_hat[:, :2], x_hat[:, 2:], self.k_p, self.k_d, c.u_max)
         # ESC while the alarm is up and the UAV may still be inside; once its estimate is out by
         # the ESC margin the robust controller takes over (the alarm may persist on a drifted estimate)
@@ -162,14 +183,24 @@ class BiLevel(CoordinatedPD):
                 self._esc[i].reset()  # back to the robust controller: next escape starts cold
         self._escaping = escape
         for i in np.flatnonzero(escape).tolist():
-            if self._latched[i]:
-                u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin)
+            if self._latched[i] or self._centre_velocity[i].any():  # a moving zone: the fastest way out of where it goes
+                u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin, self._centre_velocity[i])
             else:
                 u[i] = self._escape(i, obs[i], x_hat[i], x_a[i], r_eff[i])
         self._u = u
         return u
 
-    def _dash(self, x_hat: np.ndarray, x_a: np.ndarray, R: float, n_dir: int = 72, max_steps: int = 600) -> np.ndarray:
+    def _track_zone(self, x_a: np.ndarray, known: np.ndarray) -> None:
+        """The zone's velocity from its centre on two successive steps (exact for a constant
+        velocity; 0 for a static zone, and at the first step it is known)."""
+        seen = known & ~np.isnan(self._centre[:, 0])
+        self._centre_velocity[:] = 0.0
+        self._centre_velocity[seen] = (x_a[seen] - self._centre[seen]) / self.config.dt
+        self._centre[:] = np.where(known[:, None], x_a, np.nan)
+
+    def _dash(
+        self, x_hat: np.ndarray, x_a: np.ndarray, R: float, v_a: np.ndarray | None = None, n_dir: int = 72, max_steps: int = 600
+    ) -> np.ndarray:
         """The fastest way out after a late detection: full acceleration ``u_max`` in the fixed
         direction whose flight behind the velocity governor first reaches ``D > R``, re-chosen every
         step. Deep inside and heading for the centre, the ESC's coasting start leads it straight
@@ -182,6 +213,8 @@ class BiLevel(CoordinatedPD):
         for _ in range(max_steps):
             u = model.velocity_governor_rows(x[:, 2:], u_dir, c.dt, c.v_max, c.u_max)
             x = x @ self.A.T + u @ self.B.T
+            if v_a is not None and v_a.any():  # the zone moves on while the UAV dashes
+                x_a = x_a + v_a * c.dt
             out = np.linalg.norm(x[:, :2] - x_a, axis=1) > R
             if out.any():
                 return u_dir[np.argmax(out)]
@@ -206,6 +239,9 @@ class BiLevel(CoordinatedPD):
         goal = np.pad(goal, ((0, 0), (0, N - n_move)), mode="edge")
         j = np.arange(N + 1)
         mask = (j >= steps_left).astype(float)  # deadline k_a + k_esc fixed in absolute time
+        v_a = self._centre_velocity[i]
+        if v_a.any():  # a moving zone: avoid where it will be at the deadline
+            x_a = x_a + v_a * (max(steps_left, 0) * c.dt)
         res = esc.solve(x_hat, goal, mask, x_a, r_eff)
         self.solves += 1
         self.fallbacks += res.fallback

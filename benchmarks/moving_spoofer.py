@@ -1,15 +1,19 @@
 """The bi-level baseline against a moving spoofer: escape by the deadline against the attacker's speed.
 
-The ``paper`` mission (``r_effect`` 30 and 50 m) with the zone's centre moving at a constant
-velocity ``v^a`` (``attacker_velocity``) of speed ``f v_max`` for ``f`` in 0-1.25, in a direction
-drawn per seed (uniform), flown by ``bilevel``. Per speed: the attacked UAVs (those whose true
-position enters the zone), the share detected inside it, the share that leave it by ``k_a + k_esc``
-and never re-enter, and the share of missions where every UAV arrives. ``bilevel`` treats the zone
-as static at each solve (it re-solves every step from where the zone is now); a spoofer faster than
-the UAVs (``f > 1``) can follow one out, which no escape controller can guarantee against.
+The ``paper`` mission (``r_effect`` 30 and 50 m) and random missions (3 or 5 UAVs, scenario seeds
+from 3e9, never used elsewhere, constant bias) with the zone's centre moving at a constant velocity
+``v^a`` (``attacker_velocity``) of speed ``f v_max`` for ``f`` in 0-1.25, in a direction drawn per
+seed (uniform), flown by ``bilevel``. Per speed: the attacked UAVs (those whose true position
+enters the zone), how many are detected inside it, the share of those detected that leave it by
+``k_a + k_esc`` and never re-enter (the static row is the baseline's own rate, which the moving
+rows are compared with), and the share of missions where every UAV arrives.
+
+``bilevel`` estimates the zone's velocity from where it is told the zone is on successive steps,
+dashes out of where the zone goes and walks round it a few seconds ahead; a spoofer faster than the
+UAVs (``f > 1``) can follow one out, which no escape controller can guarantee against.
 
 Writes ``results/moving_spoofer.json``, ``results/moving_spoofer.md`` and
-``results/moving_spoofer.png``. ``python benchmarks/moving_spoofer.py [--seeds 10] [--workers 2]``
+``results/moving_spoofer.png``. ``python benchmarks/moving_spoofer.py [--seeds 20] [--workers 2]``
 """
 
 from __future__ import annotations
@@ -24,20 +28,36 @@ from _results import OUT, write
 
 FRACTIONS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0, 1.25)
 RADII = (30.0, 50.0)
+RANDOM_BASE = 3 * 10**9
 
 
-def episode(task: tuple[float, float, int]) -> dict:
+def mission(family: str, r_effect: float, seed: int) -> tuple[str, dict]:
+    if family == "paper":
+        return "paper", {"r_effect": r_effect}
+    # a constant bias: the ramps' late detections are the detection benchmark's subject, not this one's
+    return "random", {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": 0.0}
+
+
+def episode(task: tuple[str, float, float, int]) -> dict:
     import baselines
     from baselines.rollout import run_episode
     from uavspoof_env import make_scenario, uav_spoof_v0
 
-    fraction, r_effect, seed = task
-    v_max = make_scenario("paper").v_max
+    family, fraction, r_effect, seed = task
+    scenario, kw = mission(family, r_effect, seed)
+    v_max = make_scenario(scenario, **kw).v_max
     heading = np.random.default_rng(seed).uniform(0.0, 2 * np.pi)
     velocity = (fraction * v_max * float(np.cos(heading)), fraction * v_max * float(np.sin(heading)))
-    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=r_effect, attacker_velocity=velocity)
+    env = uav_spoof_v0.parallel_env(scenario=scenario, attacker_velocity=velocity, **kw)
     res = run_episode(env, baselines.make_policy("bilevel", env), seed)
-    return {"fraction": fraction, "r_effect": r_effect, "seed": seed, "attacked": res["attacked"], "arrived": res["terminated"]}
+    return {
+        "family": family,
+        "fraction": fraction,
+        "r_effect": env.config.r_effect,
+        "seed": seed,
+        "attacked": res["attacked"],
+        "arrived": res["terminated"],
+    }
 
 
 def main() -> None:
@@ -50,21 +70,22 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    tasks = [(f, r, s) for f in FRACTIONS for r in RADII for s in range(args.seeds)]
+    tasks = [("paper", f, r, s) for f in FRACTIONS for r in RADII for s in range(args.seeds)]
+    tasks += [("random", f, 0.0, s) for f in FRACTIONS for s in range(2 * args.seeds)]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
     rows, table = [], []
     for f in FRACTIONS:
         att = [a for e in eps if e["fraction"] == f for a in e["attacked"]]
-        n = len(att)
-        ok = sum(a["escaped_in_time"] and not a["reentered"] for a in att)
-        detected = sum(a["k_a"] >= 0 for a in att)
+        seen = [a for a in att if a["k_a"] >= 0]
+        n = detected = len(seen)
+        ok = sum(a["escaped_in_time"] and not a["reentered"] for a in seen)
         ci = binomtest(ok, n).proportion_ci(method="wilson") if n else None
         arrived = np.mean([e["arrived"] for e in eps if e["fraction"] == f])
         table.append(
             {
                 "fraction_of_v_max": f,
-                "attacked_uavs": n,
+                "attacked_uavs": len(att),
                 "detected": detected,
                 "escaped_in_time": ok,
                 "escape_rate": ok / n if n else None,
@@ -73,14 +94,15 @@ def main() -> None:
             }
         )
         rate = f"{ok / n:.2f} [{ci.low:.2f}, {ci.high:.2f}]" if n else "-"
-        rows.append(f"| {f:g} | {f * 5.0:.2f} | {n} | {detected} | {rate} | {arrived:.2f} |")
+        rows.append(f"| {f:g} | {f * 5.0:.2f} | {len(att)} | {detected} | {rate} | {arrived:.2f} |")
     wall = time.perf_counter() - t0
     head = [
-        f"`bilevel` against a moving spoofer: the `paper` mission, r_effect {', '.join(f'{r:g}' for r in RADII)} m, "
-        f"{args.seeds} seeds per speed and radius, a heading drawn per seed. Escape: out of the zone by k_a + k_esc and "
-        "never back in (Wilson 95 % interval over attacked UAVs).",
+        f"`bilevel` against a moving spoofer: the `paper` mission (r_effect {', '.join(f'{r:g}' for r in RADII)} m, "
+        f"{args.seeds} seeds per speed and radius) and {2 * args.seeds} random missions per speed (3 or 5 UAVs), a heading "
+        "drawn per seed. Escape: out of the zone by k_a + k_esc and "
+        "never back in, over the attacked UAVs detected inside (Wilson 95 % interval).",
         "",
-        "| speed / v_max | speed (m/s) | attacked UAVs | detected inside | escaped in time, no re-entry | missions all arrived |",
+        "| speed / v_max | speed (m/s) | attacked UAVs | detected inside | of those, escaped in time, no re-entry | missions all arrived |",
         "|---|---|---|---|---|---|",
     ]
     foot = [
@@ -106,7 +128,7 @@ def plot(table: list[dict]) -> None:
     ax.errorbar(x, y, yerr=[lo, hi], marker="o", capsize=3, label="bilevel, Wilson 95 % interval")
     ax.axvline(1.0, color="grey", ls="--", label="spoofer as fast as the UAVs (v_max)")
     ax.set_xlabel("spoofer speed / v_max")
-    ax.set_ylabel("attacked UAVs out by k_a + k_esc")
+    ax.set_ylabel("detected UAVs out by k_a + k_esc")
     ax.set_ylim(-0.05, 1.05)
     ax.set_title("Escape against a moving spoofer (paper mission)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)

@@ -56,7 +56,8 @@ COEF_X, COEF_Y, GOAL = 0, 4, 8
 N_PATH = 10
 # mission: per-world attacker x^a at step 0, effective and GPS-deny radii, the full bias d, the bias
 # ramp (steps), rho, the progress weight w_p / rho, and the attacker's velocity v^a (m/s): the zone's
-# centre at step k is x^a_k = x^a + v^a k dt (a static spoofer: v^a = 0, and x^a_k = x^a exactly)
+# centre at step k is x^a_k = x^a + v^a k dt (a static spoofer: v^a = 0, and x^a_k = x^a exactly;
+# docs/decisions.md#moving-spoofer)
 ATTACKER, R_EFFECT, R_DENY, FULL_BIAS, RAMP_STEPS, RHO, W_PROGRESS, ATTACKER_VEL = 0, 2, 3, 4, 6, 7, 8, 9
 N_MISSION = 11
 # params: shared by all worlds; pairs are per axis (x, y)
