@@ -30,6 +30,7 @@ DECISION_ANCHORS = (  # the code cites the decisions by these; they must not mov
     "clipped-s-and-applied-acceleration",
     "target-velocity-at-the-goal",
     "late-detections",
+    "moving-spoofer",
 )
 FENCE = re.compile(r"^(```+|~~~+)")
 INCLUDE = re.compile(r"^```\{include\}\s+(\S+)\s*$")
