@@ -831,7 +831,7 @@ def run(
     roc_res = roc(runs, biases, ramps, window_s, c.alpha)
     res: dict[str, Any] = {
         "meta": {
-            "command": command or f"python -m baselines.detection --out {out} --seeds {seeds}",
+            "command": command or f"uavspoof detection --out {out} --seeds {seeds}",
             "scenario": SCENARIO,
             "policy": POLICY,
             "seeds": seeds,
@@ -921,7 +921,7 @@ def main(args: argparse.Namespace) -> int:
         argv += ["--window", f"{args.window:g}"]
     if args.max_steps is not None:
         argv += ["--max-steps", str(args.max_steps)]
-    command = "python -m baselines.detection " + " ".join(argv)
+    command = "uavspoof detection " + " ".join(argv)
     print(f"detection: flying {len(cases(args.biases, args.ramps))} cases of {args.seeds} seeds in {args.workers} processes")
     res = run(args.out, args.seeds, args.workers, args.biases, args.ramps, args.window, args.max_steps, command)
     print((Path(args.out) / "detection.md").read_text())

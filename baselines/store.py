@@ -33,6 +33,9 @@ NOT_EPISODE_CODE = (
     "uavspoof_env/cli_commands.py",
     "uavspoof_env/registry.py",  # finds a policy by name; the policy's own code is hashed
     "uavspoof_env/learning_gym.py",  # a Gymnasium view of the learning batch; no command flies it
+    "uavspoof_env/__main__.py",
+    "uavspoof_env/render.py",  # draws the world; changes nothing in it
+    "baselines/detection.py",  # flies its own cases; stores no episode
     "baselines/cli.py",
     "baselines/store.py",
     "baselines/backends.py",
