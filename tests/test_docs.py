@@ -31,6 +31,7 @@ DECISION_ANCHORS = (  # the code cites the decisions by these; they must not mov
     "target-velocity-at-the-goal",
     "late-detections",
     "moving-spoofer",
+    "bias-laws",
 )
 FENCE = re.compile(r"^(```+|~~~+)")
 INCLUDE = re.compile(r"^```\{include\}\s+(\S+)\s*$")

@@ -103,6 +103,7 @@ PROBES = {
     "control_points": [lambda n: {"control_points": [PAPER_CONTROL_POINTS[0]] * n, "graph": "complete"}, _paths],
     "attacker": [lambda x: {"attacker": (x, 0.0)}],
     "attacker_velocity": [lambda x: {"attacker_velocity": (0.0, x)}],
+    "capture_point": [lambda x: {"capture_point": (x, 0.0)}],
     "bias": [lambda x: {"bias": (0.0, x)}],
     "zeta": [lambda x: {"zeta": (x, 1.0)}],
     "Sigma_w": [lambda x: {"Sigma_w": (0.1, x, 0.1, 0.1)}],

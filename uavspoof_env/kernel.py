@@ -57,9 +57,11 @@ N_PATH = 10
 # mission: per-world attacker x^a at step 0, effective and GPS-deny radii, the full bias d, the bias
 # ramp (steps), rho, the progress weight w_p / rho, and the attacker's velocity v^a (m/s): the zone's
 # centre at step k is x^a_k = x^a + v^a k dt (a static spoofer: v^a = 0, and x^a_k = x^a exactly;
-# docs/decisions.md#moving-spoofer)
+# docs/decisions.md#moving-spoofer); then the bias law (0 offset, 1 capture, 2 stealthy:
+# core.spoofer.BIAS_LAWS), the capture point p and the stealthy law's CUSUM level (1 - eps) h
 ATTACKER, R_EFFECT, R_DENY, FULL_BIAS, RAMP_STEPS, RHO, W_PROGRESS, ATTACKER_VEL = 0, 2, 3, 4, 6, 7, 8, 9
-N_MISSION = 11
+BIAS_LAW, CAPTURE, STEALTH_LEVEL = 11, 12, 14
+N_MISSION = 15
 # params: shared by all worlds; pairs are per axis (x, y)
 (DT, V_MAX, U_MAX, THRESHOLD, DELTA, ESC_THRESHOLD, ESC_FULL, DENY_KNOWN, ARRIVAL_R2, W_TRACK, W_COORD, W_EFFORT,
  W_ARRIVAL, Z_TOP, K_E, K_S, ENV_COORD, ESC_MAX) = range(18)  # fmt: skip
@@ -162,6 +164,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
         )
         deny_zone = (zone[0], zone[1], mission[e, R_DENY])
         full_bias, ramp_steps = (mission[e, FULL_BIAS], mission[e, FULL_BIAS + 1]), mission[e, RAMP_STEPS]
+        law, capture = int(mission[e, BIAS_LAW]), (mission[e, CAPTURE], mission[e, CAPTURE + 1])
         rho, w_progress = mission[e, RHO], mission[e, W_PROGRESS]
         any_arrival = False
         for i in range(N):
@@ -199,11 +202,14 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             s_prev = fields[e, i, COORD_S]
             s = consensus.coordination_step(s_prev, z)
             # spoofer and sensors
-            inside, steps_inside, d = stages.spoof(x, zone, fields[e, i, STEPS_INSIDE], full_bias, ramp_steps)
-            y_G, innov_I = stages.sensors(x, x_prev, d, u, v_G, v_I, dt)
-            # monitor: detector, GPS-trust gate, the resilient estimator and Est. 1
+            inside, steps_inside, d = stages.spoof(x, zone, fields[e, i, STEPS_INSIDE], full_bias, ramp_steps, law, capture)
             P = (fields[e, i, P_RR], fields[e, i, P_RR + 1], fields[e, i, P_RV], fields[e, i, P_RV + 1],
                  fields[e, i, P_VV], fields[e, i, P_VV + 1])  # fmt: skip
+            if law == 2 and inside:  # zero-alarm: bounded by the monitor's own statistic
+                d = stages.stealthy(x, d, v_G, x_hat, u, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta,
+                                    mission[e, STEALTH_LEVEL])  # fmt: skip
+            y_G, innov_I = stages.sensors(x, x_prev, d, u, v_G, v_I, dt)
+            # monitor: detector, GPS-trust gate, the resilient estimator and Est. 1
             prior, AP, d_hat, S = stages.detect(x_hat, u, y_G, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta)
             alarm = S > threshold
             trusted = task.gps_trusted(alarm, known, deny_known, x_hat, deny_zone)

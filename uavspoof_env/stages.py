@@ -66,16 +66,39 @@ def plant(x, u, w, dt, v_max, u_max):
 
 
 @register_jitable
-def spoof(x, zone, steps_inside, full_bias, ramp_steps):
-    """The spoofer's bias on the GPS of a UAV at ``x``: ``d_k = d min(1, t_in / T_ramp)`` inside
-    ``zone`` (``t_in`` in steps, counting this one; ``ramp_steps = 0`` the paper's constant bias),
-    0 outside. Returns ``(inside, steps_inside, d_k)``."""
+def spoof(x, zone, steps_inside, full_bias, ramp_steps, law=0, capture=(0.0, 0.0)):
+    """The spoofer's bias on the GPS of a UAV at ``x`` inside ``zone``, 0 outside: ``d_k = d
+    min(1, t_in / T_ramp)`` (``law`` 0, the offset: the paper's constant bias with ``ramp_steps =
+    0``; ``t_in`` in steps, counting this one) or the capture law towards the point ``capture``
+    (``law`` 1, :func:`uavspoof_env.core.spoofer.capture_bias`; the codes of ``BIAS_LAWS``); the stealthy law (2) starts from
+    the offset and is bounded by :func:`stealthy` once the monitor's prior is known. Returns
+    ``(inside, steps_inside, d_k)``."""
     inside = spoofer.in_zone(x[0], x[1], zone[0], zone[1], zone[2])
     if inside:
         steps_inside = steps_inside + 1.0
         frac = spoofer.bias_fraction(steps_inside, ramp_steps)
+        if law == 1:
+            return inside, steps_inside, spoofer.capture_bias(x[0], x[1], capture[0], capture[1], frac)
         return inside, steps_inside, (full_bias[0] * frac, full_bias[1] * frac)
     return inside, 0.0, (0.0, 0.0)
+
+
+@register_jitable
+def stealthy(x, d, v_G, x_hat, u, P, S_prev, q_r, sigma_G, dt, delta, level):
+    """The stealthy law's bias: the reading the offset ``d`` would give, ``t = r_k + d + v^G``,
+    moved towards the monitor's prior ``r^-`` until the detector's statistic keeps ``S_k <=
+    level`` (``(1 - eps) h``; :func:`uavspoof_env.core.spoofer.stealthy_reading`), with the prior
+    and ``P^d`` computed as :func:`detect` computes them. Returns ``d_k`` such that the GPS reading
+    ``r_k + d_k + v^G`` is that reading."""
+    alpha_x, _ = estimator.axis_prior(P[0], P[2], P[4], dt)
+    alpha_y, _ = estimator.axis_prior(P[1], P[3], P[5], dt)
+    r_prior_x, _ = estimator.axis_predict(x_hat[0], x_hat[2], u[0], dt)
+    r_prior_y, _ = estimator.axis_predict(x_hat[1], x_hat[3], u[1], dt)
+    P_d_x = detector.axis_attack_covariance(alpha_x, q_r[0], sigma_G[0])
+    P_d_y = detector.axis_attack_covariance(alpha_y, q_r[1], sigma_G[1])
+    t_x, t_y = x[0] + d[0] + v_G[0], x[1] + d[1] + v_G[1]
+    y_x, y_y = spoofer.stealthy_reading(r_prior_x, r_prior_y, t_x, t_y, P_d_x, P_d_y, level - delta * S_prev)
+    return y_x - x[0] - v_G[0], y_y - x[1] - v_G[1]
 
 
 @register_jitable

@@ -30,7 +30,7 @@ import numpy as np
 from uavspoof_env import kernel, normals
 from uavspoof_env.actions import kernel_ready
 from uavspoof_env.config import ScenarioConfig
-from uavspoof_env.core import bezier, consensus, detector, estimator
+from uavspoof_env.core import bezier, consensus, detector, estimator, spoofer
 from uavspoof_env.core.estimator import axis_gain, axis_prior, axis_update_covariance
 from uavspoof_env.observation import obs_dim
 
@@ -242,6 +242,9 @@ class World:
         m = self.mission
         m[ids, kernel.ATTACKER : kernel.ATTACKER + 2] = config.attacker
         m[ids, kernel.ATTACKER_VEL : kernel.ATTACKER_VEL + 2] = config.attacker_velocity
+        m[ids, kernel.BIAS_LAW] = spoofer.BIAS_LAWS.index(config.bias_law)
+        m[ids, kernel.CAPTURE : kernel.CAPTURE + 2] = config.capture_point
+        m[ids, kernel.STEALTH_LEVEL] = (1.0 - config.stealth_margin) * self.threshold
         m[ids, kernel.R_EFFECT] = config.r_effect
         m[ids, kernel.R_DENY] = config.r_effect + config.known_zone_margin
         m[ids, kernel.FULL_BIAS : kernel.FULL_BIAS + 2] = config.bias

@@ -13,6 +13,7 @@ from uavspoof_env.config.settings import SEED_MAX, SPEED_MAX, ScenarioConfig, ch
 from uavspoof_env.config.validation import check_connected, check_graph, check_int, check_real
 from uavspoof_env.core import bezier
 from uavspoof_env.core.consensus import adjacency_matrix
+from uavspoof_env.core.spoofer import BIAS_LAWS
 
 RANDOM_MAX_AGENTS = 1000  # largest team random_scenario makes (flyability verified up to here)
 LINE_MAX_AGENTS = 6  # teams up to this size keep the original start-line layout, bit for bit
@@ -91,13 +92,17 @@ def random_scenario(
     graph: Any = "complete",
     ramp_probability: float = 0.3,
     attacker_speed_max: float = 0.0,
+    bias_laws: Any = ("offset",),
     **overrides,
 ) -> ScenarioConfig:
     """A seeded random mission: ``num_agents`` (2 to 1,000) cubic Bezier paths flown north and a
     spoofer on one of them (radius 15-70 m, bias 5-20 m, constant or ramping in
     ``ramp_probability`` of missions), static, or with ``attacker_speed_max > 0`` moving at a
     speed ``U(0, attacker_speed_max)`` m/s in a direction ``U(0, 2 pi)`` (drawn after every other
-    choice, so a seed's mission is otherwise the same). Any ``ScenarioConfig`` field is an override.
+    choice, so a seed's mission is otherwise the same), with a bias law drawn uniformly from
+    ``bias_laws`` (drawn after that, with the capture point 30-80 m from the zone's centre and the
+    stealthy margin ``U(0.05, 0.5)``; the default, the offset law alone, draws nothing). Any
+    ``ScenarioConfig`` field is an override.
 
     Every choice keeps the mission flyable by the paper's own criteria:
 
@@ -150,6 +155,9 @@ def random_scenario(
     scenario_seed = check_int("scenario_seed", scenario_seed, 0, SEED_MAX - 1)
     ramp_probability = check_real("ramp_probability", ramp_probability, 0.0, 1.0)
     attacker_speed_max = check_real("attacker_speed_max", attacker_speed_max, 0.0, SPEED_MAX)
+    laws = (bias_laws,) if isinstance(bias_laws, str) else tuple(bias_laws)
+    if not laws or any(law not in BIAS_LAWS for law in laws):
+        raise ValueError(f"bias_laws: each must be one of {BIAS_LAWS}, got {bias_laws!r}")
     graph = check_graph(graph, num_agents)
     if not isinstance(graph, str):  # before the bound on its Laplacian, which is 0 without edges
         check_connected(adjacency_matrix(graph, num_agents))
@@ -173,6 +181,12 @@ def random_scenario(
     if attacker_speed_max > 0:  # drawn last: the static missions' draws are unchanged
         speed, heading = rng.uniform(0.0, attacker_speed_max), rng.uniform(0.0, 2 * np.pi)
         velocity = (float(speed * np.cos(heading)), float(speed * np.sin(heading)))
+    law, capture, eps = "offset", _DEFAULTS.capture_point, _DEFAULTS.stealth_margin
+    if laws != ("offset",):  # drawn last: the offset law's missions are unchanged
+        law = laws[int(rng.integers(len(laws)))]
+        reach, bearing = rng.uniform(30.0, 80.0), rng.uniform(0.0, 2 * np.pi)
+        capture = (float(attacker[0] + reach * np.cos(bearing)), float(attacker[1] + reach * np.sin(bearing)))
+        eps = float(rng.uniform(0.05, 0.5))
 
     v_max, dt = _setting(overrides, "v_max"), _setting(overrides, "dt")
     peak = _peak_path_speed(ctrl)
@@ -186,6 +200,9 @@ def random_scenario(
         bias=tuple(bias),
         bias_ramp_time=ramp,
         attacker_velocity=velocity,
+        bias_law=law,
+        capture_point=capture,
+        stealth_margin=eps,
         rho=float(PEAK_SPEED_FRACTION * v_max * dt / peak),
         k_s=min(_DEFAULTS.k_s, 1.0 / lam),
     )

@@ -39,6 +39,7 @@ from uavspoof_env.config.validation import (
 )
 from uavspoof_env.core.consensus import adjacency_matrix
 from uavspoof_env.core.escape import ESCAPE_TESTS
+from uavspoof_env.core.spoofer import BIAS_LAWS
 
 PAPER_CONTROL_POINTS = (  # Table 1
     ((0.0, 0.0), (100.0, 100.0), (10.0, 300.0), (190.0, 400.0)),
@@ -56,6 +57,9 @@ MISSION_FIELDS = (
     "known_zone_margin",
     "bias",
     "bias_ramp_time",
+    "bias_law",
+    "capture_point",
+    "stealth_margin",
     "rho",
     "max_steps",
 )
@@ -248,6 +252,31 @@ SETTINGS: dict[str, Setting] = _table(
     ),
     Setting("bias", "2 floats", (10.0, 10.0), Point(LENGTH_MAX), "m", "The spoofed GPS bias d."),
     Setting(
+        "bias_law",
+        "str",
+        "offset",
+        Choice(BIAS_LAWS),
+        "",
+        "`'offset'`: d_k = d (ramped by `bias_ramp_time`), the paper's; `'capture'`: every UAV reported at "
+        "`capture_point`; `'stealthy'`: the offset, held so the CUSUM stays at or below (1 - `stealth_margin`) h.",
+    ),
+    Setting(
+        "capture_point",
+        "2 floats",
+        (200.0, 260.0),
+        Point(LENGTH_MAX),
+        "m",
+        "The fake point p of the capture law: d_k = (p - r_k) min(1, t_in / T_ramp).",
+    ),
+    Setting(
+        "stealth_margin",
+        "float",
+        0.1,
+        Real(0.0, 1.0, "[)"),
+        "",
+        "eps of the stealthy law: it keeps the CUSUM S_k at or below (1 - eps) times the threshold h.",
+    ),
+    Setting(
         "zeta",
         "2 or 4 floats",
         (10.0, 10.0),
@@ -324,6 +353,9 @@ class ScenarioConfig:
     r_effect: float = _default(SETTINGS, "r_effect")
     bias: tuple = _default(SETTINGS, "bias")
     bias_ramp_time: float = _default(SETTINGS, "bias_ramp_time")
+    bias_law: str = _default(SETTINGS, "bias_law")
+    capture_point: tuple = _default(SETTINGS, "capture_point")
+    stealth_margin: float = _default(SETTINGS, "stealth_margin")
     alpha: float = _default(SETTINGS, "alpha")
     delta: float = _default(SETTINGS, "delta")
     zeta: tuple = _default(SETTINGS, "zeta")

@@ -5,6 +5,17 @@ Sec. "In the presence of GPS spoofing attack": ``d_k = [10, 10]`` while the UAV 
 bias ``d_k = d * min(1, t_in / T_ramp)`` (``t_in`` the time since the UAV entered the zone) models
 the stealthy attacker that a chi-square detector is slow to see.
 
+Two bias laws go beyond the paper (``bias_law``; docs/decisions.md#bias-laws):
+
+- **capture**: every UAV in the zone is reported, at full strength, at one fake point ``p``:
+  ``d_k = (p - r_k) min(1, t_in / T_ramp)``, so each UAV gets its own bias (one transmitter cannot
+  keep a group's spacing);
+- **stealthy** (zero-alarm): the reading is put at the monitor's own prediction plus the largest
+  step towards the offset law's reading that keeps the CUSUM at or below ``(1 - eps) h``
+  (:func:`stealthy_reading`). The threat model: the attacker knows the monitor's state (its prior
+  estimate, ``P^d_k`` and ``S_{k-1}``) and the UAV's true position, the worst case of
+  zero-alarm attacks on chi-square detectors.
+
 ======  ============  ========  ====
 symbol  code          shape     unit
 ======  ============  ========  ====
@@ -17,6 +28,8 @@ d_k     ``d``         (..., 2)  m
 from __future__ import annotations
 
 from numba.extending import register_jitable
+
+BIAS_LAWS = ("offset", "capture", "stealthy")  # their codes 0, 1, 2 in the kernel's mission table
 
 
 @register_jitable
@@ -34,3 +47,25 @@ def bias_fraction(steps_inside: float, ramp_steps: float) -> float:
     if ramp_steps > 0:
         return min(1.0, steps_inside / max(ramp_steps, 1.0))
     return 1.0
+
+
+@register_jitable
+def capture_bias(x, y, p_x, p_y, frac):
+    """The capture law's bias ``d_k = (p - r_k) frac``: the reading pulled from the true position
+    ``(x, y)`` towards the fake point ``p`` by the bias fraction ``frac``."""
+    return (p_x - x) * frac, (p_y - y) * frac
+
+
+@register_jitable
+def stealthy_reading(r_prior_x, r_prior_y, t_x, t_y, P_d_x, P_d_y, budget):
+    """The zero-alarm reading: ``y = r^- + lambda (t - r^-)`` with ``lambda = min(1, sqrt(budget /
+    q))``, ``q = (t - r^-)' (P^d)^-1 (t - r^-)``, so that the statistic of Eq. (10) on it is
+    ``lambda^2 q <= budget``; ``t`` the reading the attacker aims at, ``r^-`` the monitor's prior
+    position and ``budget = (1 - eps) h - delta S_{k-1}`` (Eq. (11)). A hair inside the budget
+    (``1 - 1e-9``) keeps rounding from reaching it."""
+    e_x, e_y = t_x - r_prior_x, t_y - r_prior_y
+    q = e_x * e_x / P_d_x + e_y * e_y / P_d_y
+    lam = 1.0
+    if q > budget:
+        lam = (max(budget, 0.0) * (1.0 - 1e-9) / q) ** 0.5
+    return r_prior_x + lam * e_x, r_prior_y + lam * e_y
