@@ -233,3 +233,18 @@ def test_random_lattice_mission_completes():
     arrival = np.array([hist[-1][a]["arrival_step"] for a in env.possible_agents])
     assert (arrival >= 0).all() and len(hist) < env.config.max_steps
     assert (arrival.max() - arrival.min()) * env.config.dt <= 2.0
+
+
+def test_the_scenario_files_in_the_docs_load(tmp_path):
+    """Every ```toml block of the docs that starts from a base is a scenario file that loads."""
+    import re
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parent.parent / "docs"
+    blocks = [b for page in docs.glob("*.md") for b in re.findall(r"```toml\n(.*?)```", page.read_text(), re.S)]
+    scenario_files = [b for b in blocks if re.search(r"^base = ", b, re.M)]
+    assert len(scenario_files) >= 3
+    for i, text in enumerate(scenario_files):
+        f = tmp_path / f"s{i}.toml"
+        f.write_text(text)
+        make_scenario(str(f))
