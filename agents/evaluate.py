@@ -228,7 +228,7 @@ def _source_hash(obj) -> str:
 
     try:
         source = inspect.getsourcefile(obj)
-    except TypeError:
+    except (TypeError, OSError):  # built in, or defined in code given with -c
         source = None
     if source is not None and Path(source).is_file():
         return file_hash(source)
