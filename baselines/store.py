@@ -36,6 +36,7 @@ NOT_EPISODE_CODE = (
     "uavspoof_env/__main__.py",
     "uavspoof_env/render.py",  # draws the world; changes nothing in it
     "baselines/detection.py",  # flies its own cases; stores no episode
+    "baselines/detection/",  # (a folder: every file under it)
     "baselines/cli.py",
     "baselines/store.py",
     "baselines/backends.py",
@@ -91,7 +92,7 @@ def source_hash() -> str:
     for pkg in PACKAGES:
         for f in sorted((root / pkg).rglob("*.py")):
             rel = f.relative_to(root).as_posix()
-            if rel not in NOT_EPISODE_CODE:
+            if rel not in NOT_EPISODE_CODE and not any(p.endswith("/") and rel.startswith(p) for p in NOT_EPISODE_CODE):
                 h.update(rel.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()[:16]
 
