@@ -110,7 +110,9 @@ def main() -> None:
         f"`python benchmarks/moving_spoofer.py --seeds {args.seeds} --workers {args.workers}` ({wall:.0f} s), "
         f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}.",
     ]
-    write("moving_spoofer", {"rows": table, "episodes": eps, "wall_s": wall, "seeds": args.seeds}, head + rows + foot)
+    machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    data = {"rows": table, "episodes": eps, "wall_s": wall, "seeds": args.seeds, "machine": machine}
+    write("moving_spoofer", data, head + rows + foot)
     plot(table)
 
 

@@ -444,7 +444,79 @@ def _esc_speed() -> str:
         d["command"],
         f"{d['machine']}.",
         replay,
-        "The closed loop, the episode flown by each:\n\n" + loop,
+        "The closed loop, the episode flown by each:\n\n" + loop + _fresh_act(d),
+    )
+
+
+def _fresh_act(d: dict) -> str:
+    """Every ``act()`` of the closed loop in a fresh process (older result files lack it)."""
+    runs = d.get("fresh_act")
+    if not runs:
+        return ""
+    table = _table(
+        [
+            "escape program built",
+            "making the policy (ms)",
+            "first act (ms)",
+            "act at the first detection (ms)",
+            "all acts median / p95 / max (ms)",
+            "acts over 50 ms",
+        ],
+        [
+            [
+                r["build"],
+                f"{r['policy_made_ms']:.0f}",
+                f"{r['first_act_ms']:.2f}",
+                f"{r['first_escape_act_ms']:.2f} (step {r['first_escape_step']})",
+                f"{r['act_ms']['median']:.2f} / {r['act_ms']['p95']:.2f} / {r['act_ms']['max']:.2f}",
+                f"{r['acts_over_50_ms']} of {r['acts']}",
+            ]
+            for r in runs
+        ],
+    )
+    return (
+        "\n\nEvery `act()` of `bilevel` over the same episode in a fresh Python process, the first detection "
+        f"included (control period {runs[0]['control_period_ms']:.0f} ms): with the escape program built when the "
+        "policy is made (the default), and built at the first escape instead:\n\n" + table
+    )
+
+
+def _moving_spoofer() -> str:
+    d = _load("moving_spoofer")
+    rows = [
+        [
+            f"{r['fraction_of_v_max']:g}",
+            f"{r['fraction_of_v_max'] * 5.0:.2f}",
+            r["attacked_uavs"],
+            r["detected"],
+            "-"
+            if r["escape_rate"] is None
+            else f"{r['escape_rate']:.2f} [{r['escape_rate_ci95'][0]:.2f}, {r['escape_rate_ci95'][1]:.2f}]",
+            f"{r['missions_all_arrived']:.2f}",
+        ]
+        for r in d["rows"]
+    ]
+    table = _table(
+        [
+            "speed / v_max",
+            "speed (m/s)",
+            "attacked UAVs",
+            "detected inside",
+            "of those, out in time, no re-entry",
+            "missions all arrived",
+        ],
+        rows,
+    )
+    return _section(
+        "A moving spoofer",
+        "moving_spoofer",
+        f"`bilevel` against a zone whose centre moves at a constant velocity (docs/decisions.md#moving-spoofer): the "
+        f"`paper` mission at r_effect 30 and 50 m ({d['seeds']} seeds each) and {2 * d['seeds']} random missions of 3 or "
+        "5 UAVs per speed, a heading drawn per seed. The static row is the baseline's own rate.",
+        f"python benchmarks/moving_spoofer.py --seeds {d['seeds']}",
+        d.get("machine"),
+        table,
+        "The figure (`benchmarks/results/moving_spoofer.png`) is on the [environment card](environment.md#threat-families).",
     )
 
 
@@ -660,6 +732,7 @@ PAGES = {
         _team_size,
         _startup,
         _esc_speed,
+        _moving_spoofer,
         _large_teams,
         _train_throughput,
         _ray_scaling,
