@@ -125,6 +125,9 @@ def test_the_results_section_has_its_tables():
         "reference/reproduce/metrics.md",
         "reference/learning/heldout/results.md",
         "reference/learning/seeds.md",
+        "reference/detection/detection.md",
+        "reference/detection/detection.md",
+        "benchmarks/results/moving_spoofer.md",
         "benchmarks/results/throughput.md",
     ]
 
