@@ -132,7 +132,7 @@ def plot(table: list[dict]) -> None:
     ax.set_xlabel("spoofer speed / v_max")
     ax.set_ylabel("detected UAVs out by k_a + k_esc")
     ax.set_ylim(-0.05, 1.05)
-    ax.set_title("Escape against a moving spoofer (paper mission)")
+    ax.set_title("Escape against a moving spoofer (paper and random missions)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     fig.savefig(OUT / "moving_spoofer.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
