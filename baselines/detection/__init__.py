@@ -285,13 +285,11 @@ def _options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", required=True, help="folder for detection.json, detection.md and the figures")
     p.add_argument("--seeds", type=int, default=SEEDS, help="episodes (seeds) per case, flown at once in one batched world")
     p.add_argument("--workers", type=int, default=2, help="processes that fly the cases")
-    p.add_argument(
-        "--biases", type=_floats, default=",".join(f"{b:g}" for b in BIASES), help="bias magnitudes in m, separated by commas"
-    )
+    p.add_argument("--biases", type=_floats, default=_join(BIASES), help="bias magnitudes in m, separated by commas")
     p.add_argument(
         "--ramps",
         type=_floats,
-        default=",".join(f"{r:g}" for r in RAMPS),
+        default=_join(RAMPS),
         help="ramp times in s, separated by commas; 0 is the constant bias",
     )
     p.add_argument("--window", type=float, default=WINDOW_S, help="seconds after zone entry within which an ROC detection counts")
