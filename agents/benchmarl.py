@@ -50,7 +50,6 @@ from uavspoof_env.learning_batch import FEATURE_BOUND, LearningBatch
 GROUP = "uav"
 ALGORITHMS = ("mappo", "ippo", "masac")
 DEFAULT_TASK: dict[str, Any] = {"decision_interval": 5, "num_agents": 3, "coordination": "policy", "setup": "end_to_end"}
-SETUPS = ("end_to_end", "residual")
 
 
 class LearningTorchEnv(EnvBase):
@@ -72,13 +71,10 @@ class LearningTorchEnv(EnvBase):
     ):
         from agents.envs import training_sampler
 
-        if setup not in SETUPS:
-            raise ValueError(f"setup: must be one of {SETUPS}, got {setup!r}")
-        base = None
-        if setup == "residual":  # a correction over the bi-level baseline, as the SB3 residual row
-            from agents.residual import BaselinePool
+        from agents.residual import BASED, BaselinePool, check_setup
 
-            base = BaselinePool
+        # a correction over the bi-level baseline, as the SB3 residual rows
+        base = BaselinePool if check_setup(setup) in BASED else None
 
         super().__init__(device=device, batch_size=torch.Size([n_worlds]))
         self.batch = LearningBatch(
@@ -92,6 +88,7 @@ class LearningTorchEnv(EnvBase):
             num_agents=num_agents,
             coordination=coordination,
             base=base,
+            shield=setup == "shielded",
         )
         E, N, F, A = n_worlds, self.batch.n_agents, self.batch.obs_dim, self.batch.action_dim
         self.agent_names = list(self.batch.agent_names)
@@ -331,7 +328,7 @@ def train(
     setup: str = "end_to_end",
 ) -> Path:
     """Train ``algo`` for ``frames`` world-decisions (every UAV of one world deciding once is one
-    frame) and write the run folder (module docstring). ``setup="residual"`` learns a correction
+    frame) and write the run folder (module docstring). ``setup="residual"`` (or ``"shielded"``) learns a correction
     over the bi-level baseline (:class:`agents.residual.BaselinePool`), starting with a standard
     deviation of 0.2 instead of 0.35 so that the first rollouts fly close to the baseline."""
     from benchmarl.experiment import Experiment
@@ -340,8 +337,9 @@ def train(
 
     if algo not in ALGORITHMS:
         raise ValueError(f"algo: must be one of {ALGORITHMS}, got {algo!r}")
-    if setup not in SETUPS:
-        raise ValueError(f"setup: must be one of {SETUPS}, got {setup!r}")
+    from agents.residual import BASED, check_setup
+
+    check_setup(setup)
     torch.set_num_threads(1)
     out = Path(out)
     if (out / "policy.pt").exists() or (out / "curve.csv").exists():
@@ -369,7 +367,7 @@ def train(
     task = LearningTask.TRAINING.get_task({"decision_interval": decision_interval, "coordination": coordination, "setup": setup})  # type: ignore[attr-defined]
     exp = Experiment(
         task=task,
-        algorithm_config=algorithm_config(algo, 0.2 if setup == "residual" else 0.35),
+        algorithm_config=algorithm_config(algo, 0.2 if setup in BASED else 0.35),
         model_config=model,
         critic_model_config=copy.deepcopy(model),
         seed=seed,

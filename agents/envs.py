@@ -40,7 +40,7 @@ def training_env_state(env) -> list[dict]:
     while env is not None:
         state = {k: v for k, v in vars(env).items() if k in _LAYER_STATE.get(type(env).__name__, ())}
         if isinstance(env, LearningVecEnv):  # the batches and the world: every attribute but the few below
-            state["learning"] = {k: v for k, v in vars(env.batch).items() if k in ("_raw", "_base_action")}
+            state["learning"] = {k: v for k, v in vars(env.batch).items() if k in ("_raw", "_base_action", "_base_guard")}
             state["batch"] = {k: v for k, v in vars(env.batch.batch).items() if k not in ("world", "sampler")}
             state["world"] = {k: v for k, v in vars(env.world).items() if k not in _WORLD_NOT_STATE}
             if env.batch.residual:
@@ -83,13 +83,12 @@ def make_training_env(
     coordination: str = "policy",
 ) -> LearningVecEnv:
     """The learning interface on random training missions; ``setup="residual"`` flies a
-    correction over the bi-level baseline (:class:`agents.residual.BaselinePool`);
+    correction over the bi-level baseline (:class:`agents.residual.BaselinePool`), ``"shielded"``
+    the same correction only where the baseline's safety level is clear;
     ``coordination="env"`` leaves ``z`` to the paper's law Eq. (5) (end to end only)."""
-    base = None
-    if setup == "residual":
-        from agents.residual import BaselinePool
+    from agents.residual import BASED, BaselinePool, check_setup
 
-        base = BaselinePool
+    base = BaselinePool if check_setup(setup) in BASED else None
     return LearningVecEnv(
         n_worlds=n_worlds,
         scenario="random",
@@ -98,6 +97,7 @@ def make_training_env(
         decision_interval=decision_interval,
         reward=reward,
         base=base,
+        shield=setup == "shielded",
         scenario_seed=seed,
         num_agents=num_agents,
         coordination=coordination,

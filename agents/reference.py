@@ -13,7 +13,9 @@ Then:
   missions for every policy);
 - ``OUT/seeds.md`` and ``seeds.json``: per row and suite, the headline success of each seed, their
   interquartile mean with a bootstrap interval over seeds, and the probability that a seed of
-  the row beats ``bilevel`` on a mission (the probability of improvement, ties counted half).
+  the row beats ``bilevel`` on a mission (the probability of improvement, ties counted half);
+- ``OUT/aim.md`` and ``aim.json``: the headline row's aim of the config's ``[aim]``, stated
+  before its evaluation, tested seed by seed (:mod:`agents.aim`).
 
 Each step writes its results as it finishes; a rerun skips what is done.
 """
@@ -42,6 +44,14 @@ def load_rows(path: str | Path = CONFIG) -> dict[str, dict[str, Any]]:
             if key not in row:
                 raise ValueError(f"{path}: rows.{name}: missing {key!r}")
     return rows
+
+
+def load_aim(path: str | Path = CONFIG) -> dict[str, Any] | None:
+    """The config's ``[aim]`` (checked against its rows), or ``None`` if it states none."""
+    from agents.aim import check_config
+
+    aim = tomllib.loads(Path(path).read_text()).get("aim")
+    return None if aim is None else check_config(aim, load_rows(path))
 
 
 def run_folder(out: Path, name: str, seed: int) -> Path:
@@ -254,6 +264,7 @@ def main(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = load_rows(args.config)
+    aim = load_aim(args.config)
     if args.row:
         unknown = set(args.row) - set(rows)
         if unknown:
@@ -268,5 +279,12 @@ def main(args) -> int:
         suites = {"heldout": args.episodes, "hard": args.hard_episodes, "paper": args.paper_episodes}
         evaluate_all(out, rows, suites, args.workers)
         seeds_table(out, rows, list(suites))
-    print(f"wrote {out}/ (learning_curves.png, curves.json, heldout/, hard/, paper/, seeds.md)")
+        if aim is not None and aim["row"] in rows:
+            from agents.aim import check, markdown
+
+            verdict = check(aim, out, rows[aim["row"]]["seeds"])
+            (out / "aim.json").write_text(json.dumps(verdict, indent=1))
+            (out / "aim.md").write_text(markdown(verdict))
+            print(markdown(verdict))
+    print(f"wrote {out}/ (learning_curves.png, curves.json, heldout/, hard/, paper/, seeds.md, aim.md)")
     return 0

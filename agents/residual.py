@@ -1,4 +1,9 @@
-"""The bi-level baseline inside the training loop: one policy per world of a vector env."""
+"""The bi-level baseline inside the training loop: one policy per world of a vector env.
+
+The set-ups a learner trains (docs/learned-policies.md#set-ups): ``end_to_end``; ``residual``, a
+bounded correction of the baseline's acceleration; ``shielded``, the same correction added only
+where the baseline's safety level is clear (:attr:`baselines.bilevel.BiLevel.guard`).
+"""
 
 from __future__ import annotations
 
@@ -7,13 +12,22 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from baselines.bilevel import BiLevel
+SETUPS = ("end_to_end", "residual", "shielded")
+BASED = ("residual", "shielded")  # the set-ups that fly the baseline
+
+
+def check_setup(setup: str) -> str:
+    if setup not in SETUPS:
+        raise ValueError(f"setup: must be one of {SETUPS}, got {setup!r}")
+    return setup
 
 
 class BaselinePool:
     """Bi-level actions for every agent of a :class:`~uavspoof_env.vector.UAVSpoofVecEnv`."""
 
     def __init__(self, venv):
+        from baselines.bilevel import BiLevel  # here: the set-up names import without casadi
+
         self.venv = venv
         agents = [f"uav_{i}" for i in range(venv.n_agents)]
         self.policies = [BiLevel(SimpleNamespace(config=self._flown(m), possible_agents=agents)) for m in venv.missions]
@@ -32,6 +46,10 @@ class BaselinePool:
         n = self.venv.n_agents
         obs = raw_obs.reshape(self.venv.n_worlds, n, -1).astype(float)
         return np.concatenate([p.act_array(o) for p, o in zip(self.policies, obs)]).astype(np.float32)
+
+    def guard(self) -> np.ndarray:
+        """Where each world's baseline had its safety level engaged at its last act ``(E * N,)``."""
+        return np.concatenate([p.guard for p in self.policies])
 
     def get_state(self) -> list[dict]:
         """Every world's baseline state (:meth:`baselines.bilevel.BiLevel.get_state`)."""

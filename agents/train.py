@@ -25,8 +25,9 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agents.residual import BASED, check_setup
+
 ALGOS = ("ppo", "ppo-lagrangian", "sac")
-SETUPS = ("end_to_end", "residual")
 DECISION_INTERVAL = 5  # control periods per decision in training (the learning interface's default)
 COST_BUDGET = 10.0  # episodic cost per UAV that ppo-lagrangian aims under (bilevel's mean on the held-out suite: 12.9, median 0)
 
@@ -55,7 +56,7 @@ def _hyper(algo: str, seed: int, setup: str = "end_to_end") -> dict:
             ent_coef=0.0,
             max_grad_norm=0.5,
             # the residual starts at the baseline (SB3's action head starts near 0) with little noise
-            policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.5 if setup == "residual" else -1.0),
+            policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.5 if setup in BASED else -1.0),
             seed=seed,
             verbose=0,
         )
@@ -304,8 +305,7 @@ def train(
 
     if algo not in ALGOS:
         raise ValueError(f"algo: must be one of {ALGOS}, got {algo!r}")
-    if setup not in SETUPS:
-        raise ValueError(f"setup: must be one of {SETUPS}, got {setup!r}")
+    check_setup(setup)
     torch.set_num_threads(1)
     out = Path(out)
     if not resume and checkpoints(out):

@@ -24,6 +24,11 @@ A moving zone (``attacker_velocity``, docs/decisions.md#moving-spoofer): its vel
 the centre the UAV is told on two successive steps; while it moves, the UAV dashes out of where
 the zone goes in place of the ESC, and its robust controller walks round the zone ``LOOKAHEAD_S``
 ahead. A static zone (the paper's) is flown exactly as above.
+
+After every act, :attr:`BiLevel.guard` marks the UAVs whose safety level is engaged: the alarm is
+up, the UAV escapes or flies on a rolled-back estimate, or a known zone lies within its avoidance
+radius plus ``GUARD_MARGIN``. A shielded residual (docs/learned-policies.md#set-ups) adds its
+correction only where it is clear.
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ from baselines.scripted import CoordinatedPD
 from uavspoof_env.core import bezier, model
 
 LOOKAHEAD_S = 4.0  # s: how far ahead the robust controller meets a moving zone
+GUARD_MARGIN = 20.0  # m beyond the avoidance radius where the safety level still counts as engaged
 
 
 class BiLevel(CoordinatedPD):
@@ -69,6 +75,7 @@ class BiLevel(CoordinatedPD):
         self.ctrl_points = np.asarray(c.control_points)
         self._esc: dict[int, EscapeController] = {}  # per agent
         self._escaping = np.zeros(len(self.agents), dtype=bool)
+        self.guard = np.zeros(len(self.agents), dtype=bool)  # safety level engaged at the last act
         self.rollback = RollbackMonitor(len(self.agents), c, self.A, self.B)
         self._latched = np.zeros(len(self.agents), dtype=bool)  # ESC kept on after a rollback
         # the known zone's centre of the last step and its velocity, from what the UAV is told: a
@@ -99,6 +106,7 @@ class BiLevel(CoordinatedPD):
         for esc in self._esc.values():
             esc.reset()
         self._escaping[:] = False
+        self.guard[:] = False
         self.rollback.reset()
         self._latched[:] = False
         self._centre[:] = np.nan
@@ -109,6 +117,7 @@ class BiLevel(CoordinatedPD):
         """The policy's state across steps (who is escaping, each ESC's warm start), for checkpoints."""
         return {
             "escaping": self._escaping.copy(),
+            "guard": self.guard.copy(),
             "latched": self._latched.copy(),
             "rollback": self.rollback.get_state(),
             "centre": self._centre.copy(),
@@ -119,6 +128,7 @@ class BiLevel(CoordinatedPD):
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state` on a policy flying the same mission (call ``set_mission`` first)."""
         self._escaping[:] = state["escaping"]
+        self.guard[:] = state.get("guard", False)
         self._latched[:] = state["latched"]
         self.rollback.set_state(state["rollback"])
         self._centre[:] = state.get("centre", np.nan)
@@ -182,6 +192,7 @@ class BiLevel(CoordinatedPD):
             if i in self._esc:
                 self._esc[i].reset()  # back to the robust controller: next escape starts cold
         self._escaping = escape
+        self.guard = alarm | escape | self.rollback.active | (known & (D_hat < R_avoid + GUARD_MARGIN))
         for i in np.flatnonzero(escape).tolist():
             if self._latched[i] or self._centre_velocity[i].any():  # a moving zone: the fastest way out of where it goes
                 u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin, self._centre_velocity[i])

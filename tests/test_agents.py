@@ -64,7 +64,7 @@ def test_residual_env_appends_the_baseline_action():
     assert infos[0]["control_periods"] == 5
 
 
-@pytest.mark.parametrize("setup", ["end_to_end", "residual"])
+@pytest.mark.parametrize("setup", ["end_to_end", "residual", "shielded"])
 def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tmp_path, setup):
     """On the paper interface a learned policy decides every decision_interval control periods and
     maps its action as the learning interface does: the flight equals the learning interface's
@@ -78,7 +78,8 @@ def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tm
     env = uav_spoof_v0.parallel_env(scenario=learning_config("paper", {"r_effect": 50.0}))
     pol = load_policy(tmp_path / setup, env)
     assert pol.decision_interval == 5
-    batch = LearningBatch(1, env.config, decision_interval=5, base=BaselinePool if setup == "residual" else None)
+    based = setup in ("residual", "shielded")
+    batch = LearningBatch(1, env.config, decision_interval=5, base=BaselinePool if based else None, shield=setup == "shielded")
     feats = batch.reset(seed=4)
     obs, _ = env.reset(seed=4)
     pol.reset(4)
@@ -88,6 +89,38 @@ def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tm
         for _ in range(5):
             obs, *_ = env.step(pol.act(obs))
         assert np.array_equal(env.world.x, batch.world.x)
+
+
+def test_the_shield_leaves_the_baseline_alone_where_its_safety_level_is_engaged():
+    """A shielded residual pushing as hard as it may flies bilevel's own action at every step where
+    bilevel's guard is up (alarm, escape, a known zone near), and its correction everywhere else;
+    over the paper mission the guard comes up at the detection and goes down again."""
+    from baselines.bilevel import BiLevel
+    from uavspoof_env.learning_batch import RESIDUAL_SCALE, residual_action
+
+    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=50.0, max_steps=1400)
+    base = BiLevel(env)
+    obs, _ = env.reset(seed=0)
+    base.reset(0)
+    push = np.ones((3, 2))
+    guarded, clear = 0, 0
+    first_alarm = None
+    for k in range(1400):
+        raw = np.stack([obs[a] for a in env.possible_agents])
+        b = base.act_array(raw)
+        a = residual_action(b, push, base.guard)
+        alarm = base.field(raw, "alarm")[:, 0] > 0.5
+        assert np.all(base.guard[alarm])  # an alarm always raises the guard
+        if alarm.any() and first_alarm is None:
+            first_alarm = k
+        assert np.array_equal(a[base.guard], b[base.guard])
+        free = ~base.guard
+        assert np.allclose(a[free, :2], np.clip(b[free, :2] + RESIDUAL_SCALE, -1, 1))
+        guarded, clear = guarded + base.guard.sum(), clear + free.sum()
+        obs, *_ = env.step(dict(zip(env.possible_agents, a.astype(np.float32))))
+        if not env.agents:
+            break
+    assert first_alarm is not None and guarded > 0 and clear > guarded
 
 
 def test_features_fixed_size_and_finite():

@@ -153,6 +153,8 @@ def test_benchmarl_residual_run_flies_over_the_baseline(tmp_path):
     par = uav_spoof_v1.raw_env("paper", max_steps=20).par
     pol = load_policy(tmp_path / "res", par)
     assert pol.residual and pol.settings["setup"] == "residual"
+    shielded = LearningTorchEnv(n_worlds=2, seed=0, setup="shielded")
+    assert shielded.batch.shield and shielded.batch.obs_dim == DIM + 3
     obs, _ = par.reset(seed=0)
     pol.reset(0)
     acts = pol.act(obs)
@@ -176,6 +178,18 @@ def test_env_coordination_leaves_z_to_the_paper_law():
         assert np.array_equal(np.array(list(rp.values())), out["reward"][0])
     with pytest.raises(ValueError, match="residual"):
         LearningBatch(1, "paper", coordination="env", base=object())
+
+
+def test_a_shield_needs_a_base_that_says_where_its_safety_level_is_engaged():
+    class NoGuard:
+        def reset(self, worlds):
+            pass
+
+        def act(self, raw):
+            return np.zeros((len(raw), 3))
+
+    with pytest.raises(ValueError, match="shield"):
+        LearningBatch(1, "paper", base=NoGuard(), shield=True)
 
 
 def test_gymnasium_vector_env():

@@ -21,7 +21,9 @@ Two action forms:
   project's residual set-up flies the bi-level baseline there): ``[a_x,
   a_y]``, a correction added to the base policy's acceleration at every control period
   (:func:`residual_action`); the base policy's coordination input is kept. The base action at the
-  decision is appended to the features.
+  decision is appended to the features. With ``shield=True`` the base policy also reports, after
+  each act, where its safety level is engaged (``guard() -> (n_worlds * N,)`` bool), and the
+  correction is not added there: the base flies those UAVs alone.
 """
 
 from __future__ import annotations
@@ -79,11 +81,15 @@ def base_features(base: np.ndarray, rho: np.ndarray, z_top: float) -> np.ndarray
     return out.astype(np.float32)
 
 
-def residual_action(base: np.ndarray, correction: np.ndarray) -> np.ndarray:
+def residual_action(base: np.ndarray, correction: np.ndarray, guard: np.ndarray | None = None) -> np.ndarray:
     """The base action with a bounded acceleration correction, ``clip(a_base[:2] + RESIDUAL_SCALE
-    clip(a))``; the base's coordination input kept. ``(..., 3)`` and ``(..., 2)`` in, ``(..., 3)`` out."""
+    clip(a))``; the base's coordination input kept. ``(..., 3)`` and ``(..., 2)`` in, ``(..., 3)`` out.
+    ``guard`` (``base.shape[:-1]`` bool): where it is set, the base action is returned unchanged."""
     out = np.array(base, dtype=float, copy=True)
-    out[..., :2] = np.clip(out[..., :2] + RESIDUAL_SCALE * np.clip(correction[..., :2], -1.0, 1.0), -1.0, 1.0)
+    step = RESIDUAL_SCALE * np.clip(correction[..., :2], -1.0, 1.0)
+    if guard is not None:
+        step = np.where(np.asarray(guard, dtype=bool)[..., None], 0.0, step)
+    out[..., :2] = np.clip(out[..., :2] + step, -1.0, 1.0)
     return out
 
 
@@ -129,6 +135,7 @@ class LearningBatch:
         num_threads: int = 1,
         *,
         autoreset: bool = True,
+        shield: bool = False,
         **overrides: Any,
     ):
         from uavspoof_env.learning import LearningReward
@@ -162,10 +169,14 @@ class LearningBatch:
         if base is not None and (isinstance(base, type) or not hasattr(base, "act")):
             base = base(self)
         self.base: Any = base
+        self.shield = bool(shield)
+        if self.shield and not callable(getattr(base, "guard", None)):
+            raise ValueError("shield: needs a base policy with guard() (where its safety level is engaged), got " + repr(base))
         self.action_dim = 2 if self.residual or self.config.coordination == "env" else 3
         self.obs_dim = DIM + (3 if self.residual else 0)
         self._raw: np.ndarray | None = None
         self._base_action: np.ndarray | None = None
+        self._base_guard: np.ndarray | None = None
 
     @property
     def missions(self) -> list[ScenarioConfig]:
@@ -179,6 +190,7 @@ class LearningBatch:
             return f
         assert self.base is not None
         self._base_action = self.base.act(raw.reshape(self.num_envs, -1).astype(float)).reshape(self.n_worlds, self.n_agents, 3)
+        self._base_guard = self._guard()
         return np.concatenate([f, base_features(self._base_action, self.world.rho[:, None], self.config.z_top)], axis=-1)
 
     def reset(self, seed: int | None = None) -> np.ndarray:
@@ -199,15 +211,22 @@ class LearningBatch:
         self._raw = self.world.observations().copy()
         return self._features(self._raw).reshape(self.num_envs, -1)
 
+    def _guard(self) -> np.ndarray | None:
+        """Where the base policy's safety level was engaged at its last act ``(E, N)``; ``None`` unshielded."""
+        if not self.shield:
+            return None
+        return np.asarray(self.base.guard(), dtype=bool).reshape(self.n_worlds, self.n_agents)
+
     # stepping --------------------------------------------------------------------------------------
     def _paper_actions(self, a: np.ndarray, raw: np.ndarray, first: bool) -> np.ndarray:
         if self.residual:
             assert self.base is not None and self._base_action is not None
             if first:  # the base policy acted on this state for the features: once per control period
-                base = self._base_action
+                base, guard = self._base_action, self._base_guard
             else:
                 base = self.base.act(raw.reshape(self.num_envs, -1).astype(float)).reshape(a.shape[0], a.shape[1], 3)
-            return residual_action(base, a)
+                guard = self._guard()
+            return residual_action(base, a, guard)
         out = np.empty((*a.shape[:2], 3 if self.config.coordination == "policy" else 2))
         out[..., :2] = np.clip(a[..., :2], -1.0, 1.0)
         if self.config.coordination == "policy":
