@@ -106,6 +106,9 @@ def markdown(verdict: dict[str, Any]) -> str:
                 for c in r["bounds"]
             ]
             lines.append(f"| {seed} | {suite} | " + " | ".join(cells) + f" | {'yes' if r['passes'] else 'no'} |")
-    lines += ["", f"Seeds passing every suite: {verdict['seeds_passing']} of {len(verdict['seeds'])}; aim reached: "
-              f"{'yes' if verdict['reached'] else 'no'}."]
+    lines += [
+        "",
+        f"Seeds passing every suite: {verdict['seeds_passing']} of {len(verdict['seeds'])}; aim reached: "
+        f"{'yes' if verdict['reached'] else 'no'}.",
+    ]
     return "\n".join(lines) + "\n"

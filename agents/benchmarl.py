@@ -70,7 +70,6 @@ class LearningTorchEnv(EnvBase):
         setup: str = "end_to_end",
     ):
         from agents.envs import training_sampler
-
         from agents.residual import BASED, BaselinePool, check_setup
 
         # a correction over the bi-level baseline, as the SB3 residual rows

@@ -20,12 +20,11 @@ from typing import Any
 
 import numpy as np
 
+from agents.residual import BASED, SETUPS
 from uavspoof_env.actions import z_to_action
 from uavspoof_env.features import features
 from uavspoof_env.learning_batch import base_features, coordination_action, residual_action
 from uavspoof_env.policy import Policy
-
-from agents.residual import BASED, SETUPS
 
 Predict = Callable[[np.ndarray], np.ndarray]  # features (N, F) float32 -> actions (N, A)
 
@@ -44,7 +43,7 @@ class LearnedPolicy(Policy):
         # "env": the model outputs the acceleration only; the paper's law Eq. (5) sets z
         self.coordination = settings.get("coordination", "policy")
         self._consensus: Any = None  # a baselines.scripted.CoordinatedPD
-        self.base: Policy | None = None  # the residual models' bi-level baseline
+        self.base: Any = None  # the residual models' bi-level baseline (a BiLevel)
         self._held: np.ndarray | None = None
         self._k = 0
         if env is not None:

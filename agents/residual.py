@@ -1,8 +1,8 @@
 """The bi-level baseline inside the training loop: one policy per world of a vector env.
 
-The set-ups a learner trains (docs/learned-policies.md#set-ups): ``end_to_end``; ``residual``, a
+The set-ups a learner trains (docs/learned-policies.md#learners-and-set-ups): ``end_to_end``; ``residual``, a
 bounded correction of the baseline's acceleration; ``shielded``, the same correction added only
-where the baseline's safety level is clear (:attr:`baselines.bilevel.BiLevel.guard`).
+where the baseline's safety level is clear (``baselines.bilevel.BiLevel.guard``).
 """
 
 from __future__ import annotations

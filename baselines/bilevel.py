@@ -25,9 +25,14 @@ the centre the UAV is told on two successive steps; while it moves, the UAV dash
 the zone goes in place of the ESC, and its robust controller walks round the zone ``LOOKAHEAD_S``
 ahead. A static zone (the paper's) is flown exactly as above.
 
-After every act, :attr:`BiLevel.guard` marks the UAVs whose safety level is engaged: the alarm is
+Several spoofers (``spoofers``, docs/decisions.md#spoofer-list): each UAV flies the logic above
+against the known zone nearest its estimate (by the distance to its edge), re-chosen every step,
+with each zone's velocity tracked in its own slot; the coordination law's attack term counts every
+known zone. An escape aims out of its own zone only: a zone not yet known cannot be avoided.
+
+After every act, ``BiLevel.guard`` marks the UAVs whose safety level is engaged: the alarm is
 up, the UAV escapes or flies on a rolled-back estimate, or a known zone lies within its avoidance
-radius plus ``GUARD_MARGIN``. A shielded residual (docs/learned-policies.md#set-ups) adds its
+radius plus ``GUARD_MARGIN``. A shielded residual (docs/learned-policies.md#learners-and-set-ups) adds its
 correction only where it is clear.
 """
 
@@ -80,8 +85,9 @@ class BiLevel(CoordinatedPD):
         self._latched = np.zeros(len(self.agents), dtype=bool)  # ESC kept on after a rollback
         # the known zone's centre of the last step and its velocity, from what the UAV is told: a
         # moving spoofer is met where it will be at the deadline (0 for the paper's static one)
-        self._centre = np.full((len(self.agents), 2), np.nan)
-        self._centre_velocity = np.zeros((len(self.agents), 2))
+        n, K = len(self.agents), self.config.zone_slots
+        self._centre = np.full((n, K, 2), np.nan)  # every zone slot's centre, for its velocity
+        self._centre_velocity = np.zeros((n, 2))  # of the zone each UAV flies against
         self.solve_times: list[float] = []
         self.failures = 0
         self.fallbacks = 0
@@ -131,7 +137,7 @@ class BiLevel(CoordinatedPD):
         self.guard[:] = state.get("guard", False)
         self._latched[:] = state["latched"]
         self.rollback.set_state(state["rollback"])
-        self._centre[:] = state.get("centre", np.nan)
+        self._centre[:] = np.reshape(state["centre"], self._centre.shape) if "centre" in state else np.nan
         self._centre_velocity[:] = state.get("centre_velocity", 0.0)
         for i, saved in state["esc"].items():
             self._controller(i, saved["N"]).set_state(saved)  # built here (once per process and setting)
@@ -157,7 +163,32 @@ class BiLevel(CoordinatedPD):
             self._esc[i] = esc
         return esc
 
+    def _nearest_zone(self, obs: np.ndarray) -> np.ndarray:
+        """The observation with, in the attacker fields of each UAV, the known zone nearest its
+        estimate, swapped with the first slot (so the set of zones is kept; with one spoofer
+        nothing changes); each slot's centre tracked for its velocity."""
+        known, centres, radii = self.zones(obs)
+        rows = np.arange(len(obs))
+        j = np.zeros(len(obs), dtype=int)
+        if known.shape[1] > 1:
+            gap = np.linalg.norm(centres - self.field(obs, "x_hat")[:, None, :2], axis=2) - radii
+            j = np.argmin(np.where(known, gap, np.inf), axis=1)
+            order = np.tile(np.arange(known.shape[1]), (len(obs), 1))
+            order[rows, j], order[:, 0] = 0, j  # swap slot j and slot 0
+            slots = np.concatenate(
+                [known[rows[:, None], order, None], centres[rows[:, None], order], radii[rows[:, None], order, None]], axis=2
+            )
+            obs = obs.copy()
+            obs[:, self.layout["attacker_known"]] = slots[:, 0, :1]
+            obs[:, self.layout["attacker"]] = slots[:, 0, 1:3]
+            obs[:, self.layout["r_effect"]] = slots[:, 0, 3:]
+            obs[:, self.layout["zones"]] = slots[:, 1:].reshape(len(obs), -1)
+        self._track_zone(centres, known)
+        self._centre_velocity = self._slot_velocity[rows, j]
+        return obs
+
     def act_array(self, obs: np.ndarray) -> np.ndarray:
+        obs = self._nearest_zone(obs)
         sl, known = self.layout["x_hat"], self.field(obs, "attacker_known")[:, 0] > 0.5
         rolled = self.rollback.rolled.copy()
         x_hat = self.rollback.correct(obs[:, sl], known, self.field(obs, "attacker"), self.field(obs, "r_effect")[:, 0])
@@ -174,7 +205,6 @@ class BiLevel(CoordinatedPD):
         alarm = self.field(obs, "alarm")[:, 0] > 0.5
         known = self.field(obs, "attacker_known")[:, 0] > 0.5
         x_a = self.field(obs, "attacker")
-        self._track_zone(x_a, known)
         r_eff = self.field(obs, "r_effect")[:, 0]
         g, g_dot = self.field(obs, "target"), self.field(obs, "target_velocity")
         # a moving zone is walked round where it will be LOOKAHEAD_S ahead, widened by as far as it moves
@@ -202,12 +232,12 @@ class BiLevel(CoordinatedPD):
         return u
 
     def _track_zone(self, x_a: np.ndarray, known: np.ndarray) -> None:
-        """The zone's velocity from its centre on two successive steps (exact for a constant
-        velocity; 0 for a static zone, and at the first step it is known)."""
-        seen = known & ~np.isnan(self._centre[:, 0])
-        self._centre_velocity[:] = 0.0
-        self._centre_velocity[seen] = (x_a[seen] - self._centre[seen]) / self.config.dt
-        self._centre[:] = np.where(known[:, None], x_a, np.nan)
+        """Each zone slot's velocity from its centre on two successive steps (exact for a constant
+        velocity; 0 for a static zone, and at the first step it is known); ``x_a (N, K, 2)``."""
+        seen = known & ~np.isnan(self._centre[..., 0])
+        self._slot_velocity = np.zeros_like(self._centre)
+        self._slot_velocity[seen] = (x_a[seen] - self._centre[seen]) / self.config.dt
+        self._centre[:] = np.where(known[..., None], x_a, np.nan)
 
     def _dash(
         self, x_hat: np.ndarray, x_a: np.ndarray, R: float, v_a: np.ndarray | None = None, n_dir: int = 72, max_steps: int = 600

@@ -37,17 +37,11 @@ class CoordinatedPD(Policy):
         g = self.field(obs, "target")
         err = np.linalg.norm(g - x_hat[:, :2], axis=-1)
         attacked = np.zeros(len(obs), dtype=bool)
-        if self.use_attack_term:
-            x_a = self.field(obs, "attacker")
+        if self.use_attack_term:  # the indicator over every zone the UAV knows
+            known, x_a, r_eff = self.zones(obs)
             attacked = consensus.attacked_indicator(
-                self.field(obs, "alarm")[:, 0] > 0.5,
-                self.field(obs, "attacker_known")[:, 0] > 0.5,
-                g[:, 0],
-                g[:, 1],
-                x_a[:, 0],
-                x_a[:, 1],
-                self.field(obs, "r_effect")[:, 0],
-            )
+                self.field(obs, "alarm")[:, :1] > 0.5, known, g[:, :1], g[:, 1:], x_a[..., 0], x_a[..., 1], r_eff
+            ).any(axis=1)
         return consensus.coordination_input(err, self.field(obs, "disagreement")[:, 0], attacked, c.rho, c.k_e, c.k_s)
 
     def reference(self, obs: np.ndarray, x_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

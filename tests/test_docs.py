@@ -17,6 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 PAGES = [ROOT / "README.md"] + sorted(DOCS.glob("*.md"))
 DECISION_ANCHORS = (  # the code cites the decisions by these; they must not move
+    "spoofer-list",
     "gain-and-d",
     "pd-gains",
     "detector-innovation",

@@ -320,7 +320,7 @@ def test_sampled_mission_fields_are_loaded_per_world():
     for i, m in enumerate(missions):
         assert w.r_effect[i] == m.r_effect and w.rho[i] == m.rho and w.max_steps[i] == m.max_steps
         assert w.attacker[i].tolist() == list(m.attacker) and w.bias[i].tolist() == list(m.bias)
-        assert w.mission[i, kernel.R_DENY] == m.r_effect + m.known_zone_margin  # the monitor's known-zone radius
+        assert w.zones[i, 0, kernel.Z_R_DENY] == m.r_effect + m.known_zone_margin  # the monitor's known-zone radius
     assert venv.missions == missions
 
 

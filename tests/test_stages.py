@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from uavspoof_env import kernel, make_scenario, observation, stages, task
-from uavspoof_env.core import bezier, consensus, detector, estimator, model
+from uavspoof_env.core import bezier, consensus, detector, estimator, model, spoofer
 from uavspoof_env.observation import layout
 from uavspoof_env.world import World
 
@@ -121,8 +121,9 @@ def test_coordination_input_is_eq_5_on_the_estimate():
         err = math.hypot(target[0] - r_hat[0], target[1] - r_hat[1])
         attacked = alarm or (known and math.hypot(target[0] - 50.0, target[1] - 50.0) <= 20.0)
         ref = max(-k_e * err - k_s * dis + rho + attacked * k_e * err, 0.0)
-        assert stages.coordination_input(target, r_hat, dis, alarm, known, zone, rho, k_e, k_s) == pytest.approx(ref, abs=1e-18)
-    assert stages.coordination_input((0.0, 0.0), (300.0, 400.0), 0.0, False, False, zone, rho, k_e, k_s) == 0.0
+        hit = known and bool(spoofer.in_zone(target[0], target[1], *zone))  # the kernel's test of each known zone
+        assert stages.coordination_input(target, r_hat, dis, alarm, hit, rho, k_e, k_s) == pytest.approx(ref, abs=1e-18)
+    assert stages.coordination_input((0.0, 0.0), (300.0, 400.0), 0.0, False, False, rho, k_e, k_s) == 0.0
 
 
 def test_target_is_the_bezier_point():
@@ -145,7 +146,8 @@ def test_gps_trust_gate_truth_table():
     for alarm, known, deny_known, inside in itertools.product((False, True), repeat=4):
         r_hat = inside_r_hat if inside else outside_r_hat
         want = (not inside) if (deny_known and known) else (not alarm)
-        assert task.gps_trusted(alarm, known, deny_known, r_hat, deny_zone) == want, (alarm, known, deny_known, inside)
+        in_deny = bool(spoofer.in_zone(r_hat[0], r_hat[1], *deny_zone))
+        assert task.gps_trusted(alarm, known, deny_known, in_deny) == want, (alarm, known, deny_known, inside)
 
 
 def test_attacker_becomes_known_on_a_detection_inside_the_zone():
@@ -260,7 +262,9 @@ def test_a_layout_the_writer_does_not_follow_is_refused_at_import(monkeypatch):
 def test_the_writer_fills_every_field_where_the_layout_says(n_agents, graph):
     """A random state (estimates, covariance, detections, zone knowledge, s near and at 1) through
     ``write_observations``, each field of ``observation.layout`` against that state."""
-    cfg = make_scenario("random", scenario_seed=1, num_agents=n_agents, graph=graph)
+    # a second spoofer (moving) and a third, unused zone slot
+    extra = [{"attacker": (120.0, 80.0), "attacker_velocity": (1.0, -0.5), "r_effect": 25.0}]
+    cfg = make_scenario("random", scenario_seed=1, num_agents=n_agents, graph=graph, spoofers=extra, max_spoofers=3)
     w = World(cfg, num_envs=4)
     rng = np.random.default_rng(n_agents)
     E, N = w.E, w.N
@@ -268,13 +272,15 @@ def test_the_writer_fills_every_field_where_the_layout_says(n_agents, graph):
     w.fields[..., kernel.COORD_S] = rng.uniform(0, 1, (E, N))
     w.fields[0, 0, kernel.COORD_S] = 1.0  # the target stops at the goal
     w.flags[:] = rng.random(w.flags.shape) < 0.5
+    w.zone_uav[..., kernel.ZU_KNOWN] = rng.random(w.zone_uav.shape[:3]) < 0.5
     w.counters[:] = rng.integers(-1, 500, w.counters.shape)
     w.counters[1, :, kernel.DETECTION_STEP] = -1
     w.k[:] = rng.integers(0, 3000, E)
     obs = np.full((E, N, w.obs_dim), np.nan, dtype=np.float32)
     w._write_observations(0, E, obs)
-    lay, nbrs, f32 = layout(N, w.neighbours.shape[1]), w.neighbours, np.float32
-    assert lay["time"].stop == w.obs_dim and np.isfinite(obs).all()  # every entry written
+    lay, nbrs, f32 = layout(N, w.neighbours.shape[1], 3), w.neighbours, np.float32
+    assert lay["zones"].stop == w.obs_dim and np.isfinite(obs).all()  # every entry written
+    centres = w.zone_centres
     for e, i in itertools.product(range(E), range(N)):
         o = obs[e, i]
         get = lambda name, o=o: o[lay[name]]  # noqa: E731
@@ -294,11 +300,14 @@ def test_the_writer_fills_every_field_where_the_layout_says(n_agents, graph):
         detected = w.k_a[e, i] >= 0
         assert get("time_since_detection")[0] == (f32((w.k[e] - w.k_a[e, i]) * cfg.dt) if detected else -1.0)
         assert get("escape_time")[0] == (f32(w.k_esc[e, i] * cfg.dt) if detected else -1.0)
-        known = bool(w.attacker_known[e, i])
+        known = bool(w.zone_known[e, i, 0])
         assert get("attacker_known")[0] == float(known)
-        np.testing.assert_array_equal(get("attacker"), f32(w.attacker[e]) if known else [0.0, 0.0])
+        np.testing.assert_array_equal(get("attacker"), f32(centres[e, 0]) if known else [0.0, 0.0])
         assert get("r_effect")[0] == (f32(w.r_effect[e]) if known else 0.0)
         assert get("time")[0] == f32(w.k[e] * cfg.dt)
+        for j, slot in enumerate(get("zones").reshape(-1, 4), start=1):  # (known, x^a, r_effect); slot 2 unused
+            want = [1.0, *centres[e, j], w.zones[e, j, kernel.Z_R_EFFECT]] if w.zone_known[e, i, j] else [0.0] * 4
+            np.testing.assert_array_equal(slot, f32(want))
 
 
 def test_observation_values():

@@ -3,7 +3,9 @@
 
 The environment's observation is raw SI units with absolute positions and one slot per other
 agent; a network learns faster from relative, scaled quantities, and a fixed size lets one policy
-fly 3- and 5-UAV missions. All inputs are observation fields (what the UAV has on board).
+fly 3- and 5-UAV missions. All inputs are observation fields (what the UAV has on board). With
+several zone slots the zone features describe the known zone nearest the UAV (by the distance
+to its edge), so the size stays fixed whatever the number of spoofers.
 """
 
 from __future__ import annotations
@@ -41,9 +43,9 @@ def features(obs: np.ndarray, num_agents: int, num_neighbours: int | None = None
     L = layout(num_agents, num_neighbours)
     f = lambda name: obs[..., L[name]]  # noqa: E731
     r_hat, v_hat = f("x_hat")[..., :2], f("x_hat")[..., 2:]
-    known = f("attacker_known")
-    att_rel = (f("attacker") - r_hat) * known
-    clearance = (np.linalg.norm(f("attacker") - r_hat, axis=-1, keepdims=True) - f("r_effect")) * known
+    known, x_a, r_effect = _nearest_zone(obs, L, r_hat)
+    att_rel = (x_a - r_hat) * known
+    clearance = (np.linalg.norm(x_a - r_hat, axis=-1, keepdims=True) - r_effect) * known
     P = f("P")
     alarm = f("alarm")
     deadline = (f("escape_time") - f("time_since_detection")) * alarm
@@ -66,3 +68,18 @@ def features(obs: np.ndarray, num_agents: int, num_neighbours: int | None = None
         axis=-1,
     )
     return np.clip(out, -10.0, 10.0).astype(np.float32)
+
+
+def _nearest_zone(obs: np.ndarray, L: dict, r_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(known, x^a, r_effect)`` (``(..., 1)``, ``(..., 2)``, ``(..., 1)``) of the first zone slot,
+    or with several slots (the columns after ``L["zones"].start``) of the known zone nearest
+    ``r_hat`` (the first slot where none is known)."""
+    first = obs[..., L["attacker_known"]], obs[..., L["attacker"]], obs[..., L["r_effect"]]
+    extra = obs[..., L["zones"].start :]
+    if extra.shape[-1] == 0:
+        return first
+    slots = np.concatenate([np.concatenate(first, axis=-1)[..., None, :], extra.reshape(*extra.shape[:-1], -1, 4)], axis=-2)
+    gap = np.linalg.norm(slots[..., 1:3] - r_hat[..., None, :], axis=-1) - slots[..., 3]
+    j = np.argmin(np.where(slots[..., 0] > 0.5, gap, np.inf), axis=-1)[..., None, None]
+    best = np.take_along_axis(slots, j, axis=-2)[..., 0, :]
+    return best[..., :1], best[..., 1:3], best[..., 3:]

@@ -15,7 +15,9 @@ State layout (agent-major, so one UAV's values share cache lines), with the offs
 - ``fields (E, N, N_FIELDS)`` float64: each UAV's vectors (pairs are ``(x, y)``) and scalars;
 - ``flags (E, N, N_FLAGS)`` bool, ``counters (E, N, N_COUNTERS)`` int64 (step numbers, -1 unset);
 - ``paths (E, N, N_PATH)``: each UAV's path (power-basis coefficients of ``g_i`` per axis, goal);
-- ``mission (E, N_MISSION)``: each world's spoofer, rates and reward scale;
+- ``mission (E, N_MISSION)``: each world's rates and reward scale;
+- ``zones (E, K, N_ZONE)``: each world's spoofers, one zone slot each (unused slots off);
+- ``zone_uav (E, N, K, N_ZONE_UAV)``: each UAV's steps inside each zone and whether it knows it;
 - ``params (N_PARAMS,)``: the parameters all worlds share.
 
 Nothing here runs at import: numba compiles on the first step of a process, or loads the compiled
@@ -32,6 +34,7 @@ from pathlib import Path
 
 import numba
 import numpy as np
+from numba.extending import register_jitable
 
 from uavspoof_env import actions, normals, observation, stages, task
 from uavspoof_env.core import bezier, consensus, detector, escape, estimator, model, spoofer
@@ -40,12 +43,13 @@ from uavspoof_env.core import bezier, consensus, detector, escape, estimator, mo
 # estimate, *_GPS the always-GPS Est. 1, ACCEL the applied acceleration u, TARGET g_i(s_i), BIAS the
 # spoofer's d_k, BIAS_HAT the attack estimate d_hat_k, P_RR/P_RV/P_VV the per-axis entries a, b, c of
 # P_k; COORD_S/COORD_Z the coordination state s_i and input z_i, CUSUM the detector's S_k (these
-# three in this order), STEPS_INSIDE the steps in the zone, DISAGREEMENT sum_j (s_i - s_j)
+# three in this order), STEPS_INSIDE the steps in the zone whose bias the UAV gets, DISAGREEMENT
+# sum_j (s_i - s_j)
 (POS, VEL, POS_HAT, VEL_HAT, POS_GPS, VEL_GPS, ACCEL, TARGET, BIAS, BIAS_HAT,
  P_RR, P_RV, P_VV) = range(0, 26, 2)  # fmt: skip
 COORD_S, COORD_Z, CUSUM, STEPS_INSIDE, DISAGREEMENT = range(26, 31)
 N_FIELDS = 31
-# flags: per-UAV booleans
+# flags: per-UAV booleans (IN_ZONE: inside any zone; ATTACKER_KNOWN: any zone known)
 ALARM, GPS_TRUSTED, IN_ZONE, ATTACKER_KNOWN, ARRIVED = range(5)
 N_FLAGS = 5
 # counters: per-UAV step numbers: k^a of the latest detection, its escape time k^esc (steps), arrival
@@ -54,14 +58,21 @@ N_COUNTERS = 3
 # paths: per-UAV power-basis coefficients of g_i, x then y (c_0..c_3), then the goal g_i(1)
 COEF_X, COEF_Y, GOAL = 0, 4, 8
 N_PATH = 10
-# mission: per-world attacker x^a at step 0, effective and GPS-deny radii, the full bias d, the bias
-# ramp (steps), rho, the progress weight w_p / rho, and the attacker's velocity v^a (m/s): the zone's
+# mission: per-world rho and the progress weight w_p / rho
+RHO, W_PROGRESS = 0, 1
+N_MISSION = 2
+# zones: per world and zone slot, the attacker x^a at step 0, its velocity v^a (m/s): the zone's
 # centre at step k is x^a_k = x^a + v^a k dt (a static spoofer: v^a = 0, and x^a_k = x^a exactly;
-# docs/decisions.md#moving-spoofer); then the bias law (0 offset, 1 capture, 2 stealthy:
-# core.spoofer.BIAS_LAWS), the capture point p and the stealthy law's CUSUM level (1 - eps) h
-ATTACKER, R_EFFECT, R_DENY, FULL_BIAS, RAMP_STEPS, RHO, W_PROGRESS, ATTACKER_VEL = 0, 2, 3, 4, 6, 7, 8, 9
-BIAS_LAW, CAPTURE, STEALTH_LEVEL = 11, 12, 14
-N_MISSION = 15
+# docs/decisions.md#moving-spoofer), the effective and GPS-deny radii, the full bias d, the bias
+# ramp (steps), the bias law (0 offset, 1 capture, 2 stealthy: core.spoofer.BIAS_LAWS), the
+# capture point p, the stealthy law's CUSUM level (1 - eps) h, the first step it transmits, and
+# whether the slot holds a spoofer (docs/decisions.md#spoofer-list)
+Z_CENTRE, Z_VEL, Z_R_EFFECT, Z_R_DENY, Z_BIAS, Z_RAMP, Z_LAW, Z_CAPTURE, Z_STEALTH, Z_START, Z_ON = (
+    0, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14)  # fmt: skip
+N_ZONE = 15
+# zone_uav: per UAV and zone slot, the steps inside it (0 outside) and whether the UAV knows it (0/1)
+ZU_STEPS, ZU_KNOWN = 0, 1
+N_ZONE_UAV = 2
 # params: shared by all worlds; pairs are per axis (x, y)
 (DT, V_MAX, U_MAX, THRESHOLD, DELTA, ESC_THRESHOLD, ESC_FULL, DENY_KNOWN, ARRIVAL_R2, W_TRACK, W_COORD, W_EFFORT,
  W_ARRIVAL, Z_TOP, K_E, K_S, ENV_COORD, ESC_MAX) = range(18)  # fmt: skip
@@ -80,7 +91,7 @@ _OBS_WRITTEN = {
     "x_hat": (4, 0), "x_hat_gps": (4, 0), "target": (2, 0), "target_velocity": (2, 0), "goal": (2, 0), "s": (1, 0),
     "z_prev": (1, 0), "disagreement": (1, 0), "neighbour_s": ("M", 0), "neighbour_mask": ("M", 1), "d_hat": (2, 2),
     "S": (1, 2), "alarm": (1, 2), "P": (10, 2), "time_since_detection": (1, 2), "escape_time": (1, 2),
-    "attacker_known": (1, 2), "attacker": (2, 2), "r_effect": (1, 2), "time": (1, 2),
+    "attacker_known": (1, 2), "attacker": (2, 2), "r_effect": (1, 2), "time": (1, 2), "zones": ("Z", 2),
 }  # fmt: skip
 
 
@@ -105,7 +116,7 @@ OBS_NEIGHBOUR_S, OBS_NEIGHBOUR_MASK = _OBS["neighbour_s"], _OBS["neighbour_mask"
 # after the neighbour slots (+ 2 M)
 OBS_D_HAT, OBS_CUSUM, OBS_ALARM, OBS_P = _OBS["d_hat"], _OBS["S"], _OBS["alarm"], _OBS["P"]
 OBS_SINCE_DETECTION, OBS_ESCAPE_TIME, OBS_KNOWN = _OBS["time_since_detection"], _OBS["escape_time"], _OBS["attacker_known"]
-OBS_ATTACKER, OBS_R_EFFECT, OBS_TIME = _OBS["attacker"], _OBS["r_effect"], _OBS["time"]
+OBS_ATTACKER, OBS_R_EFFECT, OBS_TIME, OBS_ZONES = _OBS["attacker"], _OBS["r_effect"], _OBS["time"], _OBS["zones"]
 
 
 def _source_hash() -> str:
@@ -123,9 +134,26 @@ def _compiled(fn):
     return numba.njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 
+@register_jitable
+def _centre(zones, e, j, kk, dt):
+    """Where zone ``j`` of world ``e`` is at step ``kk``: ``x^a_k = x^a + v^a k dt``."""
+    return zones[e, j, Z_CENTRE] + zones[e, j, Z_VEL] * (kk * dt), zones[e, j, Z_CENTRE + 1] + zones[e, j, Z_VEL + 1] * (kk * dt)
+
+
+@register_jitable
+def _in_known_zone(zones, zone_uav, e, i, kk, dt, px, py, radius_col):
+    """Whether the point ``(px, py)`` is inside a zone UAV ``i`` knows (radius column ``radius_col``)."""
+    for j in range(zones.shape[1]):
+        if zone_uav[e, i, j, ZU_KNOWN] > 0:
+            cx, cy = _centre(zones, e, j, kk, dt)
+            if spoofer.in_zone(px, py, cx, cy, zones[e, j, radius_col]):
+                return True
+    return False
+
+
 @_compiled
-def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, max_steps, params, K_gps,
-                 neighbours, out, truncated):  # fmt: skip
+def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, max_steps,
+                 params, K_gps, neighbours, out, truncated):  # fmt: skip
     """One step of the worlds ``[e0, e1)`` (see the module docstring for the arrays). Each UAV's
     state is read from the arrays into local values named after the paper's symbols, passed
     through the stages, and written back.
@@ -137,8 +165,13 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
     Noise: with a PCG64 state ``st`` (:mod:`uavspoof_env.normals`) each UAV draws its 8 normals
     in order, the stream of ``standard_normal((E, N, 8))``, and ``st`` is advanced in place; with
     ``st`` empty they are read from ``noise`` (drawn beforehand). Drawing inline saves a pass over
-    memory and the buffer (drawing one UAV ahead, to overlap the arithmetic, does not pay)."""
-    N = fields.shape[1]
+    memory and the buffer (drawing one UAV ahead, to overlap the arithmetic, does not pay).
+
+    Spoofers (docs/decisions.md#spoofer-list): each zone slot in use transmits from its start step;
+    a UAV inside several zones gets the bias of the nearest centre (its receiver locks onto the
+    strongest signal); an alarm reveals every zone the UAV is inside; GPS is distrusted inside any
+    known zone's deny radius, and the zone cost counts a step inside any known zone."""
+    N, K = fields.shape[1], zones.shape[1]
     dt, v_max, u_max, delta, threshold = params[DT], params[V_MAX], params[U_MAX], params[DELTA], params[THRESHOLD]
     q_r, q_v = (params[Q_R], params[Q_R + 1]), (params[Q_V], params[Q_V + 1])
     sigma_G, sigma_I = (params[SIGMA_G], params[SIGMA_G + 1]), (params[SIGMA_I], params[SIGMA_I + 1])
@@ -157,26 +190,19 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
         kk = k[e]
         row = min(kk - 1, K_gps.shape[0] - 1)  # Est. 1's gain by steps since reset (the last: its fixed point)
         K_k = (K_gps[row, 0], K_gps[row, 1], K_gps[row, 2], K_gps[row, 3])
-        zone = (
-            mission[e, ATTACKER] + mission[e, ATTACKER_VEL] * (kk * dt),
-            mission[e, ATTACKER + 1] + mission[e, ATTACKER_VEL + 1] * (kk * dt),
-            mission[e, R_EFFECT],
-        )
-        deny_zone = (zone[0], zone[1], mission[e, R_DENY])
-        full_bias, ramp_steps = (mission[e, FULL_BIAS], mission[e, FULL_BIAS + 1]), mission[e, RAMP_STEPS]
-        law, capture = int(mission[e, BIAS_LAW]), (mission[e, CAPTURE], mission[e, CAPTURE + 1])
         rho, w_progress = mission[e, RHO], mission[e, W_PROGRESS]
         any_arrival = False
         for i in range(N):
             x = (fields[e, i, POS], fields[e, i, POS + 1], fields[e, i, VEL], fields[e, i, VEL + 1])
             x_hat = (fields[e, i, POS_HAT], fields[e, i, POS_HAT + 1], fields[e, i, VEL_HAT], fields[e, i, VEL_HAT + 1])
-            alarm_prev, known = flags[e, i, ALARM], flags[e, i, ATTACKER_KNOWN]
+            alarm_prev, known = flags[e, i, ALARM], flags[e, i, ATTACKER_KNOWN]  # known: any zone
             # actions: the commanded acceleration, and z from the policy or from Eq. (5) on board
             u = (actions.u_from_action(a[e, i, 0], u_max), actions.u_from_action(a[e, i, 1], u_max))
             if env_coord:
                 target_prev = (fields[e, i, TARGET], fields[e, i, TARGET + 1])
                 dis_prev = fields[e, i, DISAGREEMENT]
-                z = stages.coordination_input(target_prev, x_hat, dis_prev, alarm_prev, known, zone, rho, k_e, k_s)
+                hit = known and _in_known_zone(zones, zone_uav, e, i, kk, dt, target_prev[0], target_prev[1], Z_R_EFFECT)
+                z = stages.coordination_input(target_prev, x_hat, dis_prev, alarm_prev, hit, rho, k_e, k_s)
             else:
                 z = actions.z_from_action(a[e, i, 2], z_top)
             # noise: 8 standard normals, w (4), v^G (2), v^I (2)
@@ -201,22 +227,43 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             # coordination state (Eq. (4)), kept in [0, 1]
             s_prev = fields[e, i, COORD_S]
             s = consensus.coordination_step(s_prev, z)
-            # spoofer and sensors
-            inside, steps_inside, d = stages.spoof(x, zone, fields[e, i, STEPS_INSIDE], full_bias, ramp_steps, law, capture)
+            # spoofers and sensors: the bias of the nearest zone that holds the UAV
+            best, best_d2, steps_inside, d = -1, np.inf, 0.0, (0.0, 0.0)
+            for j in range(K):
+                steps_j = 0.0
+                if zones[e, j, Z_ON] > 0 and kk >= zones[e, j, Z_START]:
+                    cx, cy = _centre(zones, e, j, kk, dt)
+                    bias_j, law_j = (zones[e, j, Z_BIAS], zones[e, j, Z_BIAS + 1]), int(zones[e, j, Z_LAW])
+                    in_j, steps_j, d_j = stages.spoof(x, (cx, cy, zones[e, j, Z_R_EFFECT]), zone_uav[e, i, j, ZU_STEPS], bias_j,
+                                                      zones[e, j, Z_RAMP], law_j, (zones[e, j, Z_CAPTURE], zones[e, j, Z_CAPTURE + 1]))  # fmt: skip
+                    if in_j:
+                        d2 = (x[0] - cx) * (x[0] - cx) + (x[1] - cy) * (x[1] - cy)
+                        if d2 < best_d2:
+                            best, best_d2, steps_inside, d = j, d2, steps_j, d_j
+                zone_uav[e, i, j, ZU_STEPS] = steps_j
+            inside = best >= 0
             P = (fields[e, i, P_RR], fields[e, i, P_RR + 1], fields[e, i, P_RV], fields[e, i, P_RV + 1],
                  fields[e, i, P_VV], fields[e, i, P_VV + 1])  # fmt: skip
-            if law == 2 and inside:  # zero-alarm: bounded by the monitor's own statistic
+            if inside and int(zones[e, best, Z_LAW]) == 2:  # zero-alarm: bounded by the monitor's own statistic
                 d = stages.stealthy(x, d, v_G, x_hat, u, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta,
-                                    mission[e, STEALTH_LEVEL])  # fmt: skip
+                                    zones[e, best, Z_STEALTH])  # fmt: skip
             y_G, innov_I = stages.sensors(x, x_prev, d, u, v_G, v_I, dt)
             # monitor: detector, GPS-trust gate, the resilient estimator and Est. 1
             prior, AP, d_hat, S = stages.detect(x_hat, u, y_G, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta)
             alarm = S > threshold
-            trusted = task.gps_trusted(alarm, known, deny_known, x_hat, deny_zone)
+            in_deny = deny_known and known and _in_known_zone(zones, zone_uav, e, i, kk, dt, x_hat[0], x_hat[1], Z_R_DENY)
+            trusted = task.gps_trusted(alarm, known, deny_known, in_deny)
             x_hat, P = stages.estimate(prior, AP, P, d_hat, innov_I, trusted, kappa, q_r, q_v, sigma_G, sigma_I)
             x_gps = (fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1])
             x_gps = stages.estimate_gps(x_gps, u, y_G, innov_I, K_k, kappa, dt)
-            known = task.attacker_known(known, alarm, inside)
+            # an alarm reveals the zones the UAV is inside (docs/decisions.md#attacker-knowledge)
+            known, inside_known = False, False
+            for j in range(K):
+                in_j = zone_uav[e, i, j, ZU_STEPS] > 0
+                known_j = task.attacker_known(zone_uav[e, i, j, ZU_KNOWN] > 0, alarm, in_j)
+                zone_uav[e, i, j, ZU_KNOWN] = 1.0 if known_j else 0.0
+                known = known or known_j
+                inside_known = inside_known or (in_j and known_j)
             # virtual target g_i(s_i)
             coef_x = (paths[e, i, COEF_X], paths[e, i, COEF_X + 1], paths[e, i, COEF_X + 2], paths[e, i, COEF_X + 3])
             coef_y = (paths[e, i, COEF_Y], paths[e, i, COEF_Y + 1], paths[e, i, COEF_Y + 2], paths[e, i, COEF_Y + 3])
@@ -249,7 +296,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
                 any_arrival = True
             track_err = task.tracking_error(g, x)
             k_a, k_esc = counters[e, i, DETECTION_STEP], counters[e, i, ESCAPE_STEPS]
-            cost_zone, cost_estimation = task.costs(x, x_hat, zeta, inside, known, kk, k_a, k_esc)
+            cost_zone, cost_estimation = task.costs(x, x_hat, zeta, inside_known, known, kk, k_a, k_esc)
             out[COST_ZONE, e, i], out[COST_ESTIMATION, e, i] = cost_zone, cost_estimation
             out[COST, e, i] = cost_zone + cost_estimation
             out[TRACKING_ERROR, e, i] = track_err
@@ -281,11 +328,11 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
 
 
 @_compiled
-def write_observations(e0, e1, fields, flags, counters, k, paths, mission, params, neighbours, obs):
+def write_observations(e0, e1, fields, flags, counters, k, paths, zones, zone_uav, params, neighbours, obs):
     """Observations of worlds ``[e0, e1)`` into ``obs (E, N, obs_dim)`` float32, in the layout of
     :data:`uavspoof_env.observation.FIELDS` with ``M = neighbours.shape[1]`` neighbour slots (the
-    ``OBS_*`` offsets, plus ``2 M`` after the slots)."""
-    N, M = fields.shape[1], neighbours.shape[1]
+    ``OBS_*`` offsets, plus ``2 M`` after the slots) and ``K = zones.shape[1]`` zone slots."""
+    N, M, K = fields.shape[1], neighbours.shape[1], zones.shape[1]
     tail = 2 * M  # shift of the fields after the neighbour slots
     dt = params[DT]
     for e in range(e0, e1):
@@ -318,25 +365,32 @@ def write_observations(e0, e1, fields, flags, counters, k, paths, mission, param
             k_a, k_esc = counters[e, i, DETECTION_STEP], counters[e, i, ESCAPE_STEPS]
             since, escape_time = observation.detection_times(k[e], k_a, k_esc, dt)
             obs[e, i, OBS_SINCE_DETECTION + tail], obs[e, i, OBS_ESCAPE_TIME + tail] = since, escape_time
-            x_a = mission[e, ATTACKER] + mission[e, ATTACKER_VEL] * t  # x^a_k, where the zone is now
-            y_a, r_effect = mission[e, ATTACKER + 1] + mission[e, ATTACKER_VEL + 1] * t, mission[e, R_EFFECT]
-            known, x_a, y_a, r_effect = observation.attacker_seen(flags[e, i, ATTACKER_KNOWN], x_a, y_a, r_effect)
-            obs[e, i, OBS_KNOWN + tail], obs[e, i, OBS_ATTACKER + tail], obs[e, i, OBS_ATTACKER + 1 + tail] = known, x_a, y_a
-            obs[e, i, OBS_R_EFFECT + tail], obs[e, i, OBS_TIME + tail] = r_effect, t
+            # zone slot 0 in the attacker fields, the others in `zones`: where each zone is now, once known
+            for j in range(K):
+                x_a = zones[e, j, Z_CENTRE] + zones[e, j, Z_VEL] * t  # x^a_k
+                y_a, r_effect = zones[e, j, Z_CENTRE + 1] + zones[e, j, Z_VEL + 1] * t, zones[e, j, Z_R_EFFECT]
+                known, x_a, y_a, r_effect = observation.attacker_seen(zone_uav[e, i, j, ZU_KNOWN] > 0, x_a, y_a, r_effect)
+                if j == 0:
+                    obs[e, i, OBS_KNOWN + tail], obs[e, i, OBS_ATTACKER + tail] = known, x_a
+                    obs[e, i, OBS_ATTACKER + 1 + tail], obs[e, i, OBS_R_EFFECT + tail] = y_a, r_effect
+                else:
+                    z0 = OBS_ZONES + tail + 4 * (j - 1)
+                    obs[e, i, z0], obs[e, i, z0 + 1], obs[e, i, z0 + 2], obs[e, i, z0 + 3] = known, x_a, y_a, r_effect
+            obs[e, i, OBS_TIME + tail] = t
 
 
 @_compiled
-def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, max_steps, params, K_gps,
-                neighbours, out, truncated, obs):  # fmt: skip
+def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, max_steps,
+                params, K_gps, neighbours, out, truncated, obs):  # fmt: skip
     """The world step for worlds ``[e0, e1)``, then their observations, a chunk of worlds at a time
     (so the observations are written while the chunk's state is still in cache). The noise: drawn
     inline from the PCG64 state ``st`` (advanced in place), or read from ``noise`` (``st`` empty)."""
     chunk = max(1, CHUNK_UAVS // fields.shape[1])
     for c0 in range(e0, e1, chunk):
         c1 = min(c0 + chunk, e1)
-        _step_worlds(c0, c1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, max_steps, params, K_gps,
-                     neighbours, out, truncated)  # fmt: skip
-        write_observations(c0, c1, fields, flags, counters, k, paths, mission, params, neighbours, obs)
+        _step_worlds(c0, c1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, max_steps,
+                     params, K_gps, neighbours, out, truncated)  # fmt: skip
+        write_observations(c0, c1, fields, flags, counters, k, paths, zones, zone_uav, params, neighbours, obs)
 
 
 @_compiled

@@ -4,7 +4,12 @@ The observation table of the environment card (docs/environment.md) is generated
 :data:`FIELDS` when the documentation is built (``uavspoof observation-table`` prints it). ``M`` neighbour slots: the maximum degree of the communication graph
 (``num_agents - 1`` on the complete graph, the paper's, where slot ``m`` is the ``m``-th other
 agent in index order). Slot ``m`` of agent ``i`` holds its ``m``-th neighbour in index order, and
-the mask marks the slots in use, so observations are ``O(N * degree)``. The compiled step writes
+the mask marks the slots in use, so observations are ``O(N * degree)``. ``K`` zone slots (the
+config's ``zone_slots``: one per spoofer, or ``max_spoofers``): the first spoofer's zone is in
+``attacker_known``, ``attacker`` and ``r_effect``, and each further slot holds ``(known, x^a_x,
+x^a_y, r_effect)`` in ``zones``, zeros until its zone is known; the known flag is the slot's mask
+(a UAV cannot know how many spoofers there are before it meets them). With one spoofer, the
+paper's case, ``zones`` is empty. The compiled step writes
 them (:func:`uavspoof_env.kernel.write_observations`), at the offsets :func:`field_offset` gives,
 with the values derived here (:func:`target_velocity`, :func:`detection_times`,
 :func:`attacker_seen`: ``register_jitable`` functions of scalars, compiled into the writer).
@@ -18,7 +23,8 @@ from numba.extending import register_jitable
 
 from uavspoof_env.core import bezier
 
-# (name, size, description); size "M" = number of neighbour slots (the graph's maximum degree)
+# (name, size, description); size "M" = number of neighbour slots (the graph's maximum degree),
+# "Z" = 4 values per zone slot after the first (the last field, so no other field moves with it)
 FIELDS: tuple[tuple[str, int | str, str], ...] = (
     ("x_hat", 4, "on-board estimate [r^x, r^y, v^x, v^y] (m, m/s), never the true state"),
     ("x_hat_gps", 4, "estimate that always fuses GPS (the paper's Est. 1): what a GPS-trusting UAV believes"),
@@ -40,18 +46,19 @@ FIELDS: tuple[tuple[str, int | str, str], ...] = (
     ("attacker", 2, "attacker location x^a (m); 0 until known"),
     ("r_effect", 1, "effective radius (m); 0 until known"),
     ("time", 1, "mission time k dt (s)"),
+    ("zones", "Z", "each further zone slot: known, x^a (m), r_effect (m), zeros until known; none with one spoofer"),
 )
 
 
 @functools.lru_cache(maxsize=64)
-def layout(num_agents: int, num_neighbours: int | None = None) -> dict[str, slice]:
+def layout(num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1) -> dict[str, slice]:
     """Slices of each field in the observation vector; ``num_neighbours`` is the number of
     neighbour slots (default ``num_agents - 1``, the complete graph; else
-    the config's ``max_degree``; :func:`config_layout`)."""
+    the config's ``max_degree``; :func:`config_layout`), ``zone_slots`` the number of zone slots."""
     M = num_agents - 1 if num_neighbours is None else num_neighbours
     out, start = {}, 0
     for name, size, _ in FIELDS:
-        n = M if isinstance(size, str) else size  # "M": the neighbour slots
+        n = size if isinstance(size, int) else M if size == "M" else 4 * (zone_slots - 1)
         out[name] = slice(start, start + n)
         start += n
     return out
@@ -65,20 +72,20 @@ def field_offset(name: str) -> tuple[int, int]:
     for field, size, _ in FIELDS:
         if field == name:
             return fixed, blocks
-        if isinstance(size, str):  # "M"
+        if size == "M":
             blocks += 1
-        else:
+        elif isinstance(size, int):  # ("Z", the zone slots, is the last field: nothing comes after it)
             fixed += size
     raise KeyError(f"{name!r}: not an observation field; the fields are {[f[0] for f in FIELDS]}")
 
 
-def obs_dim(num_agents: int, num_neighbours: int | None = None) -> int:
-    return layout(num_agents, num_neighbours)["time"].stop
+def obs_dim(num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1) -> int:
+    return layout(num_agents, num_neighbours, zone_slots)[FIELDS[-1][0]].stop
 
 
 def config_layout(config) -> dict[str, slice]:
     """:func:`layout` of a :class:`~uavspoof_env.config.ScenarioConfig`."""
-    return layout(config.num_agents, config.max_degree)
+    return layout(config.num_agents, config.max_degree, config.zone_slots)
 
 
 def markdown_table(num_agents: int = 3) -> str:

@@ -42,7 +42,7 @@ class Policy:
 
     def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         # a policy built for another team would read the wrong slots and fly garbage: refuse it
-        width = self.layout["time"].stop
+        width = self.layout["zones"].stop
         unknown = observations.keys() - set(self.agents)
         if unknown or any(np.shape(o) != (width,) for o in observations.values()):
             got = {np.shape(o) for o in observations.values()}
@@ -64,6 +64,15 @@ class Policy:
 
     def field(self, obs: np.ndarray, name: str) -> np.ndarray:
         return obs[..., self.layout[name]]
+
+    def zones(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every zone slot as the UAVs see it: ``(known (N, K) bool, centres (N, K, 2), radii (N,
+        K))``, slot 0 from the attacker fields, the others from ``zones``; zeros where unknown."""
+        extra = self.field(obs, "zones").reshape(len(obs), -1, 4)
+        known = np.concatenate([self.field(obs, "attacker_known"), extra[..., 0]], axis=1) > 0.5
+        centres = np.concatenate([self.field(obs, "attacker")[:, None], extra[..., 1:3]], axis=1)
+        radii = np.concatenate([self.field(obs, "r_effect"), extra[..., 3]], axis=1)
+        return known, centres, radii
 
     def stats(self) -> dict:
         """Counters a policy wants reported (solver failures, solve times)."""

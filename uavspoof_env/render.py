@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from uavspoof_env import kernel
 from uavspoof_env.core import bezier
 
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
@@ -94,9 +95,11 @@ class Renderer:
             ax.plot(*x_hat[i, :2], "o", mfc="none", color=col, ms=11)
             ax.plot(*bezier.point(w.ctrl[0, i], w.s[0, i]), "x", color=col, ms=8)
         alarm = bool(w.alarm[0].any())
-        zone = self.plt.Circle(w.zone_centre[0], w.r_effect[0], color="red" if alarm else "lightblue", alpha=0.3)
-        ax.add_patch(zone)
-        ax.plot(*w.zone_centre[0], "k^")
+        centres = w.zone_centres[0]
+        for j in np.flatnonzero(w.zones[0, :, kernel.Z_ON] > 0):  # every spoofer's zone, red while an alarm is up
+            r = w.zones[0, j, kernel.Z_R_EFFECT]
+            ax.add_patch(self.plt.Circle(centres[j], r, color="red" if alarm else "lightblue", alpha=0.3))
+            ax.plot(*centres[j], "k^")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title(f"t = {w.k[0] * w.config.dt:6.1f} s   alarm: {alarm_words(w.alarm[0], self.names)}")
         ax.set_xlabel("x (m)")

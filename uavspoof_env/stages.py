@@ -33,13 +33,13 @@ from uavspoof_env.core import bezier, consensus, detector, estimator, model, spo
 
 
 @register_jitable
-def coordination_input(target, r_hat, disagreement, alarm, attacker_known, zone, rho, k_e, k_s):
+def coordination_input(target, r_hat, disagreement, alarm, target_in_known_zone, rho, k_e, k_s):
     """``z_{i,k}`` of Eq. (5) on what the UAV has on board: the tracking error of its estimate
-    ``||g_i(s_i) - r_hat||``, the disagreement of the last step and the indicator
-    :func:`uavspoof_env.core.consensus.attacked_indicator` (alarm, or the known zone holds the
-    target); ``zone`` the attacker's ``(x^a, r_effect)``."""
+    ``||g_i(s_i) - r_hat||``, the disagreement of the last step and the indicator ``1_attacked``
+    (:func:`uavspoof_env.core.consensus.attacked_indicator`: the alarm, or a zone the UAV knows
+    holds its target, ``target_in_known_zone``)."""
     err = np.sqrt((target[0] - r_hat[0]) ** 2 + (target[1] - r_hat[1]) ** 2)
-    attacked = consensus.attacked_indicator(alarm, attacker_known, target[0], target[1], zone[0], zone[1], zone[2])
+    attacked = alarm or target_in_known_zone  # attacked_indicator over the zones: the kernel tests each known zone
     return consensus.coordination_input(err, disagreement, attacked, rho, k_e, k_s)
 
 

@@ -32,17 +32,16 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
-from uavspoof_env.core import spoofer
-
 
 @register_jitable
-def gps_trusted(alarm, attacker_known, deny_known, r_hat, deny_zone):
+def gps_trusted(alarm, attacker_known, deny_known, in_known_deny_zone):
     """Whether the estimator fuses GPS this step (``gamma_k = 1``): while the alarm is down; with
-    ``deny_known`` (``deny_gps_in_known_zone``) and the zone known, instead exactly while the
-    estimate ``r_hat`` (``x_hat_{k-1}``) is outside ``deny_zone`` = ``(x^a, r_effect + margin)``
-    (docs/decisions.md#gps-trust-in-a-known-zone)."""
+    ``deny_known`` (``deny_gps_in_known_zone``) and a zone known, instead exactly while the
+    estimate ``r_hat`` (``x_hat_{k-1}``) is outside every known zone's ``(x^a, r_effect + margin)``
+    (``in_known_deny_zone``: :func:`uavspoof_env.core.spoofer.in_zone` of the known zones;
+    docs/decisions.md#gps-trust-in-a-known-zone)."""
     if deny_known and attacker_known:
-        return not spoofer.in_zone(r_hat[0], r_hat[1], deny_zone[0], deny_zone[1], deny_zone[2])
+        return not in_known_deny_zone
     return not alarm
 
 

@@ -11,7 +11,7 @@ The on-board monitor (estimator, detector, escape time) is part of the environme
 its outputs in the observation, never the true state (which is in the infos, for evaluation).
 
 Layout: agent-major. Each UAV's values are contiguous in the state arrays ``fields``, ``flags``,
-``counters`` and ``paths``, each world's in ``mission``, the shared ones in ``params``
+``counters``, ``paths`` and ``zone_uav``, each world's in ``mission`` and ``zones``, the shared ones in ``params``
 (:mod:`uavspoof_env.kernel` lists the offsets); the named attributes below (``r``, ``v``,
 ``x_hat``, ``P``, ``alarm``, ...) are ``(E, N, ...)`` views or assemblies of that state. The
 estimate covariance is kept as its per-axis entries ``(a, b, c)`` (see
@@ -68,6 +68,12 @@ def _field(offset: int, width: int = 2, array: str = "fields"):
         getattr(self, array)[..., sl] = value
 
     return property(get, set_)
+
+
+def _zone(offset: int, width: int = 1):
+    """A named ``(E, width)`` (or ``(E,)``) view of the first zone slot (the first spoofer)."""
+    sl = offset if width == 1 else slice(offset, offset + width)
+    return property(lambda self: self.zones[:, 0, sl])
 
 
 @functools.cache
@@ -129,7 +135,7 @@ class World:
         self.P0_scale = np.sqrt(p0)
         self.threshold = detector.cusum_threshold(c.alpha, c.delta, df=2)
         self.neighbours = consensus.neighbour_lists(c.adjacency)  # (N, max degree), padded with -1
-        self.obs_dim = obs_dim(N, self.neighbours.shape[1])
+        self.obs_dim = obs_dim(N, self.neighbours.shape[1], c.zone_slots)
         self.K_gps = self._gps_gain_table()
         self.params = self._parameters()
         self.rng = np.random.default_rng()
@@ -143,6 +149,9 @@ class World:
         self.terminated = np.zeros(E, dtype=bool)  # all UAVs of the env arrived
         self.paths = np.zeros((E, N, kernel.N_PATH))
         self.mission = np.zeros((E, kernel.N_MISSION))
+        self.K = c.zone_slots  # zone slots: one per spoofer, or max_spoofers
+        self.zones = np.zeros((E, self.K, kernel.N_ZONE))
+        self.zone_uav = np.zeros((E, N, self.K, kernel.N_ZONE_UAV))
         self.max_steps = np.zeros(E, dtype=np.int64)
         self.ctrl = np.zeros((E, N, 4, 2))
         self._noise = np.empty((E, N, 8))
@@ -214,8 +223,9 @@ class World:
 
     # mission data --------------------------------------------------------------------------------
     def set_mission(self, config: ScenarioConfig, env_ids=slice(None)) -> None:
-        """Load the paths, spoofer (``attacker``, ``r_effect``, ``known_zone_margin``, ``bias``,
-        ``bias_ramp_time``), ``rho`` and step limit of ``config`` into the envs ``env_ids``.
+        """Load the paths, spoofers (``attacker``, ``r_effect``, ``known_zone_margin``, ``bias``,
+        ``bias_ramp_time``, ..., and ``spoofers``), ``rho`` and step limit of ``config`` into the
+        envs ``env_ids``; a mission with more spoofers than the world's zone slots raises.
 
         Every other setting is compiled for all envs from the world's config (noise, ``dt``,
         limits, monitor, graph, reward weights; ``k_e``, ``k_s`` with ``coordination="env"``,
@@ -233,22 +243,34 @@ class World:
                 f"mission value (world value): {'; '.join(differ)}; only paths, spoofer, rho and step limit change per env"
             )
         ids = np.arange(self.E)[env_ids]
+        spoofers = config.spoofer_list
+        if len(spoofers) > self.K:
+            raise ValueError(
+                f"spoofers: mission {config.name!r} has {len(spoofers)} spoofers, the world {self.K} zone slots; "
+                "set max_spoofers on the world's config"
+            )
         ctrl = np.asarray(config.control_points)
         coef = bezier.power_basis(ctrl)  # (N, 4, 2)
         self.ctrl[ids] = ctrl
         self.paths[ids, :, kernel.COEF_X : kernel.COEF_X + 4] = coef[:, :, 0]
         self.paths[ids, :, kernel.COEF_Y : kernel.COEF_Y + 4] = coef[:, :, 1]
         self.paths[ids, :, kernel.GOAL : kernel.GOAL + 2] = ctrl[:, 3]
+        zones = np.zeros((self.K, kernel.N_ZONE))
+        for j, sp in enumerate(spoofers):
+            z = zones[j]
+            z[kernel.Z_CENTRE : kernel.Z_CENTRE + 2] = sp.attacker
+            z[kernel.Z_VEL : kernel.Z_VEL + 2] = sp.attacker_velocity
+            z[kernel.Z_R_EFFECT] = sp.r_effect
+            z[kernel.Z_R_DENY] = sp.r_effect + config.known_zone_margin
+            z[kernel.Z_BIAS : kernel.Z_BIAS + 2] = sp.bias
+            z[kernel.Z_RAMP] = sp.bias_ramp_time / config.dt
+            z[kernel.Z_LAW] = spoofer.BIAS_LAWS.index(sp.bias_law)
+            z[kernel.Z_CAPTURE : kernel.Z_CAPTURE + 2] = sp.capture_point
+            z[kernel.Z_STEALTH] = (1.0 - sp.stealth_margin) * self.threshold
+            z[kernel.Z_START] = np.ceil(sp.start_time / config.dt - 1e-9)  # the first step at or after start_time
+            z[kernel.Z_ON] = 1.0
+        self.zones[ids] = zones
         m = self.mission
-        m[ids, kernel.ATTACKER : kernel.ATTACKER + 2] = config.attacker
-        m[ids, kernel.ATTACKER_VEL : kernel.ATTACKER_VEL + 2] = config.attacker_velocity
-        m[ids, kernel.BIAS_LAW] = spoofer.BIAS_LAWS.index(config.bias_law)
-        m[ids, kernel.CAPTURE : kernel.CAPTURE + 2] = config.capture_point
-        m[ids, kernel.STEALTH_LEVEL] = (1.0 - config.stealth_margin) * self.threshold
-        m[ids, kernel.R_EFFECT] = config.r_effect
-        m[ids, kernel.R_DENY] = config.r_effect + config.known_zone_margin
-        m[ids, kernel.FULL_BIAS : kernel.FULL_BIAS + 2] = config.bias
-        m[ids, kernel.RAMP_STEPS] = config.bias_ramp_time / config.dt
         m[ids, kernel.RHO] = config.rho
         m[ids, kernel.W_PROGRESS] = self.config.reward.progress / np.full(len(ids), config.rho)
         self.max_steps[ids] = config.max_steps
@@ -267,13 +289,10 @@ class World:
     s, z, S = _field(kernel.COORD_S, 1), _field(kernel.COORD_Z, 1), _field(kernel.CUSUM, 1)
     steps_inside, disagreement = _field(kernel.STEPS_INSIDE, 1), _field(kernel.DISAGREEMENT, 1)
     alarm, gps_trusted = _field(kernel.ALARM, 1, "flags"), _field(kernel.GPS_TRUSTED, 1, "flags")
-    in_zone, attacker_known = _field(kernel.IN_ZONE, 1, "flags"), _field(kernel.ATTACKER_KNOWN, 1, "flags")
+    in_zone, attacker_known = _field(kernel.IN_ZONE, 1, "flags"), _field(kernel.ATTACKER_KNOWN, 1, "flags")  # any zone
     arrived = _field(kernel.ARRIVED, 1, "flags")
     k_a, k_esc = _field(kernel.DETECTION_STEP, 1, "counters"), _field(kernel.ESCAPE_STEPS, 1, "counters")
     arrival_step = _field(kernel.ARRIVAL_STEP, 1, "counters")
-    attacker, r_effect = _field(kernel.ATTACKER, 2, "mission"), _field(kernel.R_EFFECT, 1, "mission")
-    attacker_velocity = _field(kernel.ATTACKER_VEL, 2, "mission")
-    bias, ramp_steps = _field(kernel.FULL_BIAS, 2, "mission"), _field(kernel.RAMP_STEPS, 1, "mission")
     rho = _field(kernel.RHO, 1, "mission")
     goal = _field(kernel.GOAL, 2, "paths")
 
@@ -292,10 +311,25 @@ class World:
         """Estimate of the always-GPS filter (Est. 1), ``(E, N, 4)``."""
         return self.fields[..., kernel.POS_GPS : kernel.POS_GPS + 4].copy()
 
+    # the first spoofer's zone, (E, ...) views: the paper's one spoofer
+    attacker, attacker_velocity = _zone(kernel.Z_CENTRE, 2), _zone(kernel.Z_VEL, 2)
+    r_effect, bias, ramp_steps = _zone(kernel.Z_R_EFFECT), _zone(kernel.Z_BIAS, 2), _zone(kernel.Z_RAMP)
+
     @property
     def zone_centre(self) -> np.ndarray:
-        """Where each world's spoofer zone is now, ``x^a_k = x^a + v^a k dt``, ``(E, 2)``."""
-        return self.attacker + self.attacker_velocity * (self.k * self.config.dt)[:, None]
+        """Where each world's first spoofer zone is now, ``x^a_k = x^a + v^a k dt``, ``(E, 2)``."""
+        return self.zone_centres[:, 0]
+
+    @property
+    def zone_centres(self) -> np.ndarray:
+        """Where every zone slot's centre is now, ``(E, K, 2)`` (unused slots: 0)."""
+        t = (self.k * self.config.dt)[:, None, None]
+        return self.zones[..., kernel.Z_CENTRE : kernel.Z_CENTRE + 2] + self.zones[..., kernel.Z_VEL : kernel.Z_VEL + 2] * t
+
+    @property
+    def zone_known(self) -> np.ndarray:
+        """Which zones each UAV knows, ``(E, N, K)`` bool."""
+        return self.zone_uav[..., kernel.ZU_KNOWN] > 0
 
     @property
     def P(self) -> np.ndarray:
@@ -362,6 +396,7 @@ class World:
         self.flags[ids] = False
         self.flags[ids, :, kernel.GPS_TRUSTED] = True
         self.counters[ids] = -1
+        self.zone_uav[ids] = 0.0
         self.k[ids] = 0
         self.terminated[ids] = False
         if len(ids) == self.E or self._obs is None:
@@ -380,7 +415,7 @@ class World:
         return self._obs
 
     def _write_observations(self, e0: int, e1: int, obs: np.ndarray) -> None:
-        state = (self.fields, self.flags, self.counters, self.k, self.paths, self.mission, self.params)
+        state = (self.fields, self.flags, self.counters, self.k, self.paths, self.zones, self.zone_uav, self.params)
         kernel.write_observations(e0, e1, *state, self.neighbours, obs)
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
@@ -400,7 +435,8 @@ class World:
         self._obs = None  # so the last buffer is reused (still in cache) unless a caller holds it
         obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
         args: tuple[np.ndarray, ...] = (a, self._noise, self.fields, self.flags, self.counters, self.k, self.terminated)
-        args += (self.paths, self.mission, self.max_steps, self.params, self.K_gps, self.neighbours, out, truncated, obs)
+        args += (self.paths, self.mission, self.zones, self.zone_uav, self.max_steps, self.params, self.K_gps, self.neighbours)
+        args += (out, truncated, obs)
         if self._pool is None:
             if self._compiled_draw(self._noise.size):  # the kernel draws as it goes
                 st = normals.get_state(self.rng)

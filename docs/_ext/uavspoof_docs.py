@@ -77,15 +77,17 @@ def _decision_links(text: str) -> str:
 def observation_fragment() -> str:
     from uavspoof_env import observation
 
-    fixed = sum(size for _, size, _ in observation.FIELDS if size != "M")
+    fixed = sum(size for _, size, _ in observation.FIELDS if isinstance(size, int))
     per_slot = sum(1 for _, size, _ in observation.FIELDS if size == "M")
     n3 = observation.obs_dim(3)
     assert n3 == fixed + per_slot * 2, (n3, fixed, per_slot)
+    assert observation.obs_dim(3, None, 3) == n3 + 8
     return (
-        f"`obs_dim = {fixed} + {per_slot} M`, where `M` is the communication graph's maximum degree: "
+        f"`obs_dim = {fixed} + {per_slot} M + 4 (K - 1)`, where `M` is the communication graph's maximum degree: "
         f"`N - 1` on the complete graph (the paper's), so {n3} for `N = 3`; 2 on a ring of any size, "
-        f"so {fixed + per_slot * 2} there. The indices below are those of the complete graph of `N = 3`; each "
-        "neighbour block has `M` entries.\n\n" + _decision_links(observation.markdown_table(3)) + "\n"
+        f"so {fixed + per_slot * 2} there; and `K` the zone slots, 1 with the paper's one spoofer. The indices "
+        "below are those of the complete graph of `N = 3` and one spoofer; each neighbour block has `M` "
+        "entries.\n\n" + _decision_links(observation.markdown_table(3)) + "\n"
     )
 
 

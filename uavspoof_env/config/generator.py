@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from uavspoof_env.config.settings import SEED_MAX, SPEED_MAX, ScenarioConfig, check_setting, replace_settings
+from uavspoof_env.config.settings import MAX_SPOOFERS, SEED_MAX, SPEED_MAX, ScenarioConfig, check_setting, replace_settings
 from uavspoof_env.config.validation import check_connected, check_graph, check_int, check_real
 from uavspoof_env.core import bezier
 from uavspoof_env.core.consensus import adjacency_matrix
@@ -81,6 +81,34 @@ def _laplacian_bound(graph: Any, n: int) -> float:
     return 2.0 * float(adjacency_matrix(graph, n).sum(axis=1).max())  # raises on a bad graph
 
 
+def _draw_spoofer(rng: np.random.Generator, attacker: np.ndarray, ramp_probability: float) -> dict[str, Any]:
+    """A static offset spoofer at ``attacker``: radius ``U(15, 70)`` m, bias ``U(5, 20)`` m in a
+    direction ``U(0, 2 pi)``, ramping over ``U(5, 20)`` s in ``ramp_probability`` of draws."""
+    r_effect = float(rng.uniform(15.0, 70.0))
+    angle = rng.uniform(0, 2 * np.pi)
+    bias = rng.uniform(5.0, 20.0) * np.array([np.cos(angle), np.sin(angle)])
+    ramp = float(rng.uniform(5.0, 20.0)) if rng.uniform() < ramp_probability else 0.0
+    return dict(attacker=tuple(attacker.tolist()), r_effect=r_effect, bias=tuple(bias.tolist()), bias_ramp_time=ramp)
+
+
+def _draw_threat(rng: np.random.Generator, spoofer: dict[str, Any], speed_max: float, laws: tuple[str, ...]) -> None:
+    """The spoofer's motion (speed ``U(0, speed_max)``, heading ``U(0, 2 pi)``) and bias law (from
+    ``laws``, with its capture point and stealthy margin), into ``spoofer``; nothing is drawn for a
+    static offset spoofer, so those missions are unchanged by the options."""
+    velocity = (0.0, 0.0)
+    if speed_max > 0:
+        speed, heading = rng.uniform(0.0, speed_max), rng.uniform(0.0, 2 * np.pi)
+        velocity = (float(speed * np.cos(heading)), float(speed * np.sin(heading)))
+    law, capture, eps = "offset", _DEFAULTS.capture_point, _DEFAULTS.stealth_margin
+    if laws != ("offset",):
+        law = laws[int(rng.integers(len(laws)))]
+        reach, bearing = rng.uniform(30.0, 80.0), rng.uniform(0.0, 2 * np.pi)
+        x_a = spoofer["attacker"]
+        capture = (float(x_a[0] + reach * np.cos(bearing)), float(x_a[1] + reach * np.sin(bearing)))
+        eps = float(rng.uniform(0.05, 0.5))
+    spoofer.update(attacker_velocity=velocity, bias_law=law, capture_point=capture, stealth_margin=eps)
+
+
 def _setting(settings: dict, name: str) -> float:
     """A scalar setting of the generator's mission (an override, else the default), checked."""
     return check_setting(name, settings.get(name, getattr(_DEFAULTS, name)))
@@ -93,6 +121,7 @@ def random_scenario(
     ramp_probability: float = 0.3,
     attacker_speed_max: float = 0.0,
     bias_laws: Any = ("offset",),
+    num_spoofers: Any = 1,
     **overrides,
 ) -> ScenarioConfig:
     """A seeded random mission: ``num_agents`` (2 to 1,000) cubic Bezier paths flown north and a
@@ -101,8 +130,12 @@ def random_scenario(
     speed ``U(0, attacker_speed_max)`` m/s in a direction ``U(0, 2 pi)`` (drawn after every other
     choice, so a seed's mission is otherwise the same), with a bias law drawn uniformly from
     ``bias_laws`` (drawn after that, with the capture point 30-80 m from the zone's centre and the
-    stealthy margin ``U(0.05, 0.5)``; the default, the offset law alone, draws nothing). Any
-    ``ScenarioConfig`` field is an override.
+    stealthy margin ``U(0.05, 0.5)``; the default, the offset law alone, draws nothing).
+    ``num_spoofers`` (an int, or ``(low, high)`` drawn uniformly) adds further spoofers, drawn
+    after everything else (so a seed's first spoofer is the one-spoofer mission's), each placed
+    as the first on the path of a UAV drawn anew, with its own radius, bias, ramp, motion and law
+    drawn by the same rules; their zones may overlap. Such missions get ``max_spoofers = high``,
+    so a batch of them shares the zone slots. Any ``ScenarioConfig`` field is an override.
 
     Every choice keeps the mission flyable by the paper's own criteria:
 
@@ -155,6 +188,12 @@ def random_scenario(
     scenario_seed = check_int("scenario_seed", scenario_seed, 0, SEED_MAX - 1)
     ramp_probability = check_real("ramp_probability", ramp_probability, 0.0, 1.0)
     attacker_speed_max = check_real("attacker_speed_max", attacker_speed_max, 0.0, SPEED_MAX)
+    count = (num_spoofers, num_spoofers) if isinstance(num_spoofers, (int, np.integer)) else tuple(num_spoofers)
+    if len(count) != 2 or not all(isinstance(c, (int, np.integer)) and not isinstance(c, bool) for c in count):
+        raise ValueError(f"num_spoofers: expected an int or (low, high) ints, got {num_spoofers!r}")
+    low, high = (check_int("num_spoofers", c, 1, MAX_SPOOFERS) for c in count)
+    if low > high:
+        raise ValueError(f"num_spoofers: low {low} above high {high}")
     laws = (bias_laws,) if isinstance(bias_laws, str) else tuple(bias_laws)
     if not laws or any(law not in BIAS_LAWS for law in laws):
         raise ValueError(f"bias_laws: each must be one of {BIAS_LAWS}, got {bias_laws!r}")
@@ -173,20 +212,18 @@ def random_scenario(
         s_att = _crossing(ctrl[victim], corridor[0] + s_att * (corridor[1] - corridor[0]))
     offset = rng.uniform(-10.0, 10.0, 2)
     attacker = bezier.point(ctrl[victim], s_att) + offset
-    r_effect = float(rng.uniform(15.0, 70.0))
-    angle = rng.uniform(0, 2 * np.pi)
-    bias = rng.uniform(5.0, 20.0) * np.array([np.cos(angle), np.sin(angle)])
-    ramp = float(rng.uniform(5.0, 20.0)) if rng.uniform() < ramp_probability else 0.0
-    velocity = (0.0, 0.0)
-    if attacker_speed_max > 0:  # drawn last: the static missions' draws are unchanged
-        speed, heading = rng.uniform(0.0, attacker_speed_max), rng.uniform(0.0, 2 * np.pi)
-        velocity = (float(speed * np.cos(heading)), float(speed * np.sin(heading)))
-    law, capture, eps = "offset", _DEFAULTS.capture_point, _DEFAULTS.stealth_margin
-    if laws != ("offset",):  # drawn last: the offset law's missions are unchanged
-        law = laws[int(rng.integers(len(laws)))]
-        reach, bearing = rng.uniform(30.0, 80.0), rng.uniform(0.0, 2 * np.pi)
-        capture = (float(attacker[0] + reach * np.cos(bearing)), float(attacker[1] + reach * np.sin(bearing)))
-        eps = float(rng.uniform(0.05, 0.5))
+    first = _draw_spoofer(rng, attacker, ramp_probability)
+    _draw_threat(rng, first, attacker_speed_max, laws)
+    extra = []
+    for _ in range(int(rng.integers(low, high + 1)) - 1 if high > 1 else 0):  # drawn last: one spoofer unchanged
+        victim = rng.integers(n)
+        s_att = rng.uniform(0.3, 0.7)
+        if corridor is not None:
+            s_att = _crossing(ctrl[victim], corridor[0] + s_att * (corridor[1] - corridor[0]))
+        centre = bezier.point(ctrl[victim], s_att) + rng.uniform(-10.0, 10.0, 2)
+        spoofer = _draw_spoofer(rng, centre, ramp_probability)
+        _draw_threat(rng, spoofer, attacker_speed_max, laws)
+        extra.append(spoofer)
 
     v_max, dt = _setting(overrides, "v_max"), _setting(overrides, "dt")
     peak = _peak_path_speed(ctrl)
@@ -195,17 +232,12 @@ def random_scenario(
         name=f"random-{scenario_seed}",
         control_points=ctrl,
         graph=graph,
-        attacker=tuple(attacker),
-        r_effect=r_effect,
-        bias=tuple(bias),
-        bias_ramp_time=ramp,
-        attacker_velocity=velocity,
-        bias_law=law,
-        capture_point=capture,
-        stealth_margin=eps,
+        **first,
         rho=float(PEAK_SPEED_FRACTION * v_max * dt / peak),
         k_s=min(_DEFAULTS.k_s, 1.0 / lam),
     )
+    if high > 1:
+        settings.update(spoofers=tuple(extra), max_spoofers=high)
     settings.update(overrides)
     rho = _setting(settings, "rho")
     settings.setdefault("k_e", min(_DEFAULTS.k_e, rho / STALL_ERROR_MIN))

@@ -60,9 +60,23 @@ MISSION_FIELDS = (
     "bias_law",
     "capture_point",
     "stealth_margin",
+    "spoofers",
     "rho",
     "max_steps",
 )
+# the settings of one spoofer: the top-level ones are the first spoofer's, and each entry of
+# `spoofers` takes them too, with a start time (docs/decisions.md#spoofer-list)
+SPOOFER_KEYS = (
+    "attacker",
+    "attacker_velocity",
+    "r_effect",
+    "bias",
+    "bias_ramp_time",
+    "bias_law",
+    "capture_point",
+    "stealth_margin",
+)
+MAX_SPOOFERS = 16  # zone slots of a world at most
 
 # --- bounds ------------------------------------------------------------------------------------------
 # Why these suffice (docs/environment.md#settings): over MAX_STEPS steps of dt <= 10 s the
@@ -76,6 +90,83 @@ MAX_AGENTS = 10_000  # UAVs per mission: the dense n x n adjacency then takes 80
 REWARD_WEIGHT_MAX = 1e6
 MAX_BATCH_UAVS = 10**7  # n_worlds * num_agents in a vector env (about 1.7 KB of memory a UAV)
 SEED_MAX = 2**64  # scenario seeds in [0, SEED_MAX)
+
+
+@dataclass(frozen=True)
+class Spoofer:
+    """One further spoofer of a mission (an entry of ``spoofers``): the first spoofer's settings
+    (:data:`SPOOFER_KEYS`, the same meaning, units and bounds) and ``start_time``, the time (s)
+    from which it transmits. Normalised by the ``spoofers`` rule; ``dict(spoofer)`` gives the
+    table back."""
+
+    attacker: tuple
+    attacker_velocity: tuple
+    r_effect: float
+    bias: tuple
+    bias_ramp_time: float
+    bias_law: str
+    capture_point: tuple
+    stealth_margin: float
+    start_time: float
+
+    def keys(self):
+        return [f.name for f in dataclasses.fields(self)]
+
+    def __getitem__(self, key: str) -> Any:
+        return getattr(self, key)
+
+
+START_TIME = Setting(
+    "start_time", "float", 0.0, Real(0.0, 1e9), "s", "Time from which the spoofer transmits (its zone is empty before)."
+)
+
+
+@dataclass(frozen=True)
+class SpooferList:
+    """A list of tables (a TOML ``[[spoofers]]`` array), each with ``attacker`` and any of the
+    first spoofer's settings and ``start_time``; each checked by its setting's rule and named
+    ``spoofers[j].<key>`` in an error. At most ``MAX_SPOOFERS - 1`` entries."""
+
+    def check(self, s: Setting, v: Any, cfg: Any = None) -> tuple:
+        if isinstance(v, (dict, str)) or not isinstance(v, (list, tuple)):
+            raise TypeError(f"spoofers: expected a list of tables (TOML [[spoofers]]), got {show_value(v)}")
+        if len(v) > MAX_SPOOFERS - 1:
+            raise ValueError(f"spoofers: at most {MAX_SPOOFERS - 1} further spoofers, got {len(v)}")
+        valid = (*SPOOFER_KEYS, "start_time")
+        out = []
+        for j, entry in enumerate(v):
+            if isinstance(entry, Spoofer):
+                entry = dict(entry)
+            if not isinstance(entry, dict):
+                raise TypeError(f"spoofers[{j}]: expected a table of spoofer settings, got {show_value(entry)}")
+            unknown = sorted(set(entry) - set(valid), key=str)
+            if unknown:
+                raise TypeError(f"spoofers[{j}]: unknown setting {unknown[0]!r}; a spoofer takes {list(valid)}")
+            if "attacker" not in entry:
+                raise ValueError(f"spoofers[{j}].attacker: required (the centre of its zone at step 0, m)")
+            values = {}
+            for key in valid:
+                setting = START_TIME if key == "start_time" else SETTINGS[key]
+                named = dataclasses.replace(setting, name=f"spoofers[{j}].{key}")
+                values[key] = named.check(entry.get(key, setting.default), cfg)
+            out.append(Spoofer(**values))
+        return tuple(out)
+
+    text = f"a list of up to {MAX_SPOOFERS - 1} tables of the spoofer settings above, `attacker` required, and `start_time`"
+
+
+@dataclass(frozen=True)
+class ZoneSlots:
+    """``None`` (one slot per spoofer of the mission) or an int in ``[1 + len(spoofers),
+    MAX_SPOOFERS]`` (checked after ``spoofers``)."""
+
+    def check(self, s: Setting, v: Any, cfg: Any) -> int | None:
+        if v is None:
+            return None
+        need = 1 + len(cfg.spoofers)
+        return check_int(s.name, v, need, MAX_SPOOFERS, f" (the mission has {need} spoofers)")
+
+    text = f"None or an int in [1 + len(spoofers), {MAX_SPOOFERS}]"
 
 
 # the rule of the reward field (the other rules: validation)
@@ -277,6 +368,24 @@ SETTINGS: dict[str, Setting] = _table(
         "eps of the stealthy law: it keeps the CUSUM S_k at or below (1 - eps) times the threshold h.",
     ),
     Setting(
+        "spoofers",
+        "list of tables",
+        (),
+        SpooferList(),
+        "",
+        "Further spoofers (TOML `[[spoofers]]`), each with the settings above of its own (`attacker` required) and "
+        "`start_time` (s); where zones overlap, the UAV's receiver follows the nearest transmitter; "
+        "`()`: the paper's one spoofer.",
+    ),
+    Setting(
+        "max_spoofers",
+        "int or None",
+        None,
+        ZoneSlots(),
+        "",
+        "Zone slots of the observation (a world's batch of missions shares them); None: 1 + len(spoofers).",
+    ),
+    Setting(
         "zeta",
         "2 or 4 floats",
         (10.0, 10.0),
@@ -356,6 +465,8 @@ class ScenarioConfig:
     bias_law: str = _default(SETTINGS, "bias_law")
     capture_point: tuple = _default(SETTINGS, "capture_point")
     stealth_margin: float = _default(SETTINGS, "stealth_margin")
+    spoofers: tuple = _default(SETTINGS, "spoofers")
+    max_spoofers: int | None = _default(SETTINGS, "max_spoofers")
     alpha: float = _default(SETTINGS, "alpha")
     delta: float = _default(SETTINGS, "delta")
     zeta: tuple = _default(SETTINGS, "zeta")
@@ -379,6 +490,17 @@ class ScenarioConfig:
     @property
     def num_agents(self) -> int:
         return len(self.control_points)
+
+    @property
+    def zone_slots(self) -> int:
+        """Zone slots of a world built from this config: ``max_spoofers``, or one per spoofer."""
+        return 1 + len(self.spoofers) if self.max_spoofers is None else self.max_spoofers
+
+    @property
+    def spoofer_list(self) -> tuple[Spoofer, ...]:
+        """Every spoofer of the mission, the first (the top-level settings) included."""
+        first = Spoofer(**{key: getattr(self, key) for key in SPOOFER_KEYS}, start_time=0.0)
+        return (first, *self.spoofers)
 
     @property
     def z_top(self) -> float:
