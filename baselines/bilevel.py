@@ -28,7 +28,10 @@ ahead. A static zone (the paper's) is flown exactly as above.
 Several spoofers (``spoofers``, docs/decisions.md#spoofer-list): each UAV flies the logic above
 against the known zone nearest its estimate (by the distance to its edge), re-chosen every step,
 with each zone's velocity tracked in its own slot; the coordination law's attack term counts every
-known zone. An escape aims out of its own zone only: a zone not yet known cannot be avoided.
+known zone. Where other known zones come within ``avoid_margin`` of it (overlapping or chained
+zones), the UAV dashes out of all of them at once (the fastest exit from their union, in place of
+the ESC, whose program holds one zone), and its robust controller walks round the smallest circle
+that holds them. A zone not yet known cannot be avoided.
 
 After every act, ``BiLevel.guard`` marks the UAVs whose safety level is engaged: the alarm is
 up, the UAV escapes or flies on a rolled-back estimate, or a known zone lies within its avoidance
@@ -47,10 +50,21 @@ from baselines.esc import EscapeController, ESCWeights
 from baselines.pd import pd_law
 from baselines.rollback import RollbackMonitor
 from baselines.scripted import CoordinatedPD
-from uavspoof_env.core import bezier, model
+from uavspoof_env.core import bezier, consensus, model, spoofer
 
 LOOKAHEAD_S = 4.0  # s: how far ahead the robust controller meets a moving zone
 GUARD_MARGIN = 20.0  # m beyond the avoidance radius where the safety level still counts as engaged
+
+
+def enclosing_circle(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -> tuple[np.ndarray, float]:
+    """The smallest circle that holds the circles ``(c1, r1)`` and ``(c2, r2)``."""
+    d = float(np.linalg.norm(c2 - c1))
+    if d + r2 <= r1:
+        return c1, r1
+    if d + r1 <= r2:
+        return c2, r2
+    R = (d + r1 + r2) / 2.0
+    return c1 + (c2 - c1) / d * (R - r1), R
 
 
 class BiLevel(CoordinatedPD):
@@ -88,6 +102,9 @@ class BiLevel(CoordinatedPD):
         n, K = len(self.agents), self.config.zone_slots
         self._centre = np.full((n, K, 2), np.nan)  # every zone slot's centre, for its velocity
         self._centre_velocity = np.zeros((n, 2))  # of the zone each UAV flies against
+        # several zones: per UAV the known zones near its nearest one, and the circle that holds them
+        self._cluster: list[tuple[np.ndarray, np.ndarray]] | None = None
+        self._round: tuple[np.ndarray, np.ndarray] | None = None
         self.solve_times: list[float] = []
         self.failures = 0
         self.fallbacks = 0
@@ -185,7 +202,31 @@ class BiLevel(CoordinatedPD):
             obs[:, self.layout["zones"]] = slots[:, 1:].reshape(len(obs), -1)
         self._track_zone(centres, known)
         self._centre_velocity = self._slot_velocity[rows, j]
+        self._round = self._cluster = None
+        if known.shape[1] > 1:
+            self._cluster, self._round = self._clusters(known, centres, radii, j)
         return obs
+
+    def _clusters(self, known: np.ndarray, centres: np.ndarray, radii: np.ndarray, j: np.ndarray):
+        """Per UAV, zone ``j`` and every known zone whose edge comes within ``avoid_margin`` of
+        the circle that holds those taken so far: their centres and radii (a list of ``(m, 2)``,
+        ``(m,)``), and that circle (centres ``(N, 2)``, radii ``(N,)``)."""
+        rows = np.arange(len(j))
+        centre, radius = centres[rows, j].copy(), radii[rows, j].copy()
+        cluster = []
+        for i in rows.tolist():
+            taken, todo = [int(j[i])], set(np.flatnonzero(known[i]).tolist()) - {int(j[i])}
+            grown = True
+            while todo and grown:
+                grown = False
+                for m in sorted(todo):
+                    if np.linalg.norm(centres[i, m] - centre[i]) - radii[i, m] - radius[i] < self.avoid_margin:
+                        centre[i], radius[i] = enclosing_circle(centre[i], radius[i], centres[i, m], radii[i, m])
+                        taken.append(m)
+                        todo.discard(m)
+                        grown = True
+            cluster.append((centres[i, taken], radii[i, taken]))
+        return cluster, (centre, radius)
 
     def act_array(self, obs: np.ndarray) -> np.ndarray:
         obs = self._nearest_zone(obs)
@@ -200,6 +241,23 @@ class BiLevel(CoordinatedPD):
         self.rollback.record(obs[:, sl], self._u)
         return acts
 
+    def coordination(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
+        """Eq. (5); with zones near one another, a target inside the circle that holds them counts
+        as attacked too (the UAV walks round that circle, so its target must move on through it)."""
+        if self._round is None:
+            return super().coordination(obs, x_hat)
+        c = self.config
+        g = self.field(obs, "target")
+        known, x_a, r_eff = self.zones(obs)
+        centre, radius = self._round
+        attacked = (
+            (self.field(obs, "alarm")[:, 0] > 0.5)
+            | consensus.attacked_indicator(False, known, g[:, :1], g[:, 1:], x_a[..., 0], x_a[..., 1], r_eff).any(axis=1)
+            | (known.any(axis=1) & spoofer.in_zone(g[:, 0], g[:, 1], centre[:, 0], centre[:, 1], radius))
+        )
+        err = np.linalg.norm(g - x_hat[:, :2], axis=-1)
+        return consensus.coordination_input(err, self.field(obs, "disagreement")[:, 0], attacked, c.rho, c.k_e, c.k_s)
+
     def control(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
         c = self.config
         alarm = self.field(obs, "alarm")[:, 0] > 0.5
@@ -209,22 +267,30 @@ class BiLevel(CoordinatedPD):
         g, g_dot = self.field(obs, "target"), self.field(obs, "target_velocity")
         # a moving zone is walked round where it will be LOOKAHEAD_S ahead, widened by as far as it moves
         ahead = self._centre_velocity * LOOKAHEAD_S
-        R_avoid = r_eff + self.avoid_margin + np.linalg.norm(ahead, axis=1)
-        ref, ref_vel = avoid_reference(x_hat[:, :2], g, g_dot, x_a + ahead, R_avoid, known)
+        x_round, r_round = (x_a, r_eff) if self._round is None else self._round
+        R_avoid = r_round + self.avoid_margin + np.linalg.norm(ahead, axis=1)
+        ref, ref_vel = avoid_reference(x_hat[:, :2], g, g_dot, x_round + ahead, R_avoid, known)
         u = pd_law(ref, ref_vel, x_hat[:, :2], x_hat[:, 2:], self.k_p, self.k_d, c.u_max)
         # ESC while the alarm is up and the UAV may still be inside; once its estimate is out by
         # the ESC margin the robust controller takes over (the alarm may persist on a drifted estimate)
         D_hat = np.linalg.norm(x_hat[:, :2] - x_a, axis=1)
         inside = D_hat < r_eff + self.weights.margin
+        if self._cluster is not None:  # inside any of the zones near one another
+            inside = np.array([(np.linalg.norm(x_hat[i, :2] - cx, axis=1) < cr + self.weights.margin).any()
+                               for i, (cx, cr) in enumerate(self._cluster)])  # fmt: skip
         self._latched &= inside  # released at the first exit
         escape = (alarm | self._latched) & known & inside
         for i in np.flatnonzero(self._escaping & ~escape).tolist():
             if i in self._esc:
                 self._esc[i].reset()  # back to the robust controller: next escape starts cold
         self._escaping = escape
-        self.guard = alarm | escape | self.rollback.active | (known & (D_hat < R_avoid + GUARD_MARGIN))
+        near = np.linalg.norm(x_hat[:, :2] - x_round, axis=1) < R_avoid + GUARD_MARGIN
+        self.guard = alarm | escape | self.rollback.active | (known & near)
         for i in np.flatnonzero(escape).tolist():
-            if self._latched[i] or self._centre_velocity[i].any():  # a moving zone: the fastest way out of where it goes
+            if self._cluster is not None and len(self._cluster[i][1]) > 1:  # zones near one another: out of them all
+                cx, cr = self._cluster[i]
+                u[i] = self._dash(x_hat[i], cx, cr + self.weights.margin)
+            elif self._latched[i] or self._centre_velocity[i].any():  # a moving zone: the fastest way out of where it goes
                 u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin, self._centre_velocity[i])
             else:
                 u[i] = self._escape(i, obs[i], x_hat[i], x_a[i], r_eff[i])
@@ -240,13 +306,15 @@ class BiLevel(CoordinatedPD):
         self._centre[:] = np.where(known[..., None], x_a, np.nan)
 
     def _dash(
-        self, x_hat: np.ndarray, x_a: np.ndarray, R: float, v_a: np.ndarray | None = None, n_dir: int = 72, max_steps: int = 600
+        self, x_hat: np.ndarray, x_a: np.ndarray, R: Any, v_a: np.ndarray | None = None, n_dir: int = 72, max_steps: int = 600
     ) -> np.ndarray:
         """The fastest way out after a late detection: full acceleration ``u_max`` in the fixed
         direction whose flight behind the velocity governor first reaches ``D > R``, re-chosen every
         step. Deep inside and heading for the centre, the ESC's coasting start leads it straight
         through the centre (2 steps late in a late-detection mission); turning off sideways is out
-        10 steps sooner."""
+        10 steps sooner. ``x_a (M, 2)`` and ``R (M,)`` for several zones: out of every one."""
+        if np.ndim(x_a) == 2:
+            return self._dash_all(x_hat, x_a, np.asarray(R), n_dir, max_steps)
         c = self.config
         th = np.linspace(0.0, 2 * np.pi, n_dir, endpoint=False)
         u_dir = c.u_max * np.stack([np.cos(th), np.sin(th)], 1)
@@ -260,6 +328,22 @@ class BiLevel(CoordinatedPD):
             if out.any():
                 return u_dir[np.argmax(out)]
         away = x_hat[:2] - x_a
+        return c.u_max * away / max(np.linalg.norm(away), 1e-6)
+
+    def _dash_all(self, x_hat: np.ndarray, x_a: np.ndarray, R: np.ndarray, n_dir: int, max_steps: int) -> np.ndarray:
+        """:meth:`_dash` out of several static zones ``(x_a, R)``: the first direction whose flight
+        is outside every one."""
+        c = self.config
+        th = np.linspace(0.0, 2 * np.pi, n_dir, endpoint=False)
+        u_dir = c.u_max * np.stack([np.cos(th), np.sin(th)], 1)
+        x = np.tile(x_hat, (n_dir, 1))
+        for _ in range(max_steps):
+            u = model.velocity_governor_rows(x[:, 2:], u_dir, c.dt, c.v_max, c.u_max)
+            x = x @ self.A.T + u @ self.B.T
+            out = (np.linalg.norm(x[:, None, :2] - x_a[None], axis=2) > R).all(axis=1)
+            if out.any():
+                return u_dir[np.argmax(out)]
+        away = x_hat[:2] - x_a.mean(axis=0)
         return c.u_max * away / max(np.linalg.norm(away), 1e-6)
 
     def _escape(self, i: int, obs: np.ndarray, x_hat: np.ndarray, x_a: np.ndarray, r_eff: float) -> np.ndarray:

@@ -42,7 +42,9 @@ def profile(n_worlds: int) -> dict[str, float]:
     E, N = w.E, w.N
     out, truncated = np.empty((len(kernel.OUTCOME_KEYS), E, N)), np.empty(E, dtype=bool)
     obs = np.empty((E, N, w.obs_dim), dtype=np.float32)
-    state = (w.fields, w.flags, w.counters, w.k, w.terminated, w.paths, w.mission, w.max_steps, w.params, w.K_gps, w.neighbours)
+    state = (w.fields, w.flags, w.counters, w.k, w.terminated, w.paths, w.mission, w.zones, w.zone_uav, w.history)
+    state += (w.max_steps, w.params)
+    state += (w.K_gps, w.neighbours)
     st = normals.get_state(np.random.default_rng(1))
     steps = max(5, 20_000 // (n_worlds * N))
     rows = {
@@ -56,7 +58,7 @@ def profile(n_worlds: int) -> dict[str, float]:
         ),
         "kernel: write_observations alone": _best(
             lambda i: kernel.write_observations(
-                0, E, w.fields, w.flags, w.counters, w.k, w.paths, w.mission, w.params, w.neighbours, obs
+                0, E, w.fields, w.flags, w.counters, w.k, w.paths, w.zones, w.zone_uav, w.params, w.neighbours, obs
             ),
             steps,
         ),

@@ -124,3 +124,21 @@ def test_toml_round_trip(tmp_path):
     f.write_text('base = "paper"\nbias_law = "capture"\ncapture_point = [120.0, 250.0]\nstealth_margin = 0.3\n')
     c = make_scenario(str(f))
     assert (c.bias_law, c.capture_point, c.stealth_margin) == ("capture", (120.0, 250.0), 0.3)
+
+
+@pytest.mark.parametrize("delay, ramp", [(1.0, 0.0), (2.5, 3.0)])
+def test_meaconing_reports_each_uav_where_it_was_tau_ago(delay, ramp):
+    """d_k = (r_{k - tau} - r_k) min(1, t_in / T_ramp) inside the zone, r before the start as r_0."""
+    env, rows = fly("meaconing", meaconing_delay=delay, bias_ramp_time=ramp)
+    tau, ramp_steps = round(delay / 0.1), ramp / 0.1
+    start = np.array(env.config.control_points)[:, 0]
+    past = [start] * tau + [r["x"][:, :2] for r in rows]
+    steps_in = np.zeros(3)
+    checked = 0
+    for k, r in enumerate(rows):
+        steps_in = np.where(r["inside"], steps_in + 1, 0)
+        frac = np.minimum(1.0, steps_in / ramp_steps) if ramp_steps else np.ones(3)
+        want = np.where(r["inside"][:, None], (past[k] - r["x"][:, :2]) * frac[:, None], 0.0)
+        np.testing.assert_allclose(r["d"], want, rtol=0, atol=1e-9)
+        checked += int(r["inside"].sum())
+    assert checked > 0

@@ -77,3 +77,31 @@ def test_toml_round_trip(tmp_path):
     f = tmp_path / "moving.toml"
     f.write_text('base = "paper"\nattacker_velocity = [0.5, -1.5]\n')
     assert make_scenario(str(f)).attacker_velocity == (0.5, -1.5)
+
+
+def test_route_point_is_piecewise_linear_interpolation():
+    from uavspoof_env.core.spoofer import route_point
+
+    route = ((10.0, 50.0, 0.0), (15.0, 50.0, 40.0), (40.0, -10.0, 40.0))
+    row = np.array([0.0, 0.0, *np.ravel(route)])
+    times, xs, ys = np.array([0.0, *[r[0] for r in route]]), [0.0, *[r[1] for r in route]], [0.0, *[r[2] for r in route]]
+    for t in np.linspace(0.0, 60.0, 121):
+        want = (np.interp(t, times, xs), np.interp(t, times, ys))  # held at the last waypoint after it
+        assert route_point(row, 0, 2, 3, t) == pytest.approx(want, abs=1e-12)
+
+
+def test_a_zone_on_a_route_spoofs_where_it_is():
+    route = ((20.0, 250.0, 250.0), (60.0, 150.0, 300.0))
+    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=40.0, attacker_waypoints=route, max_steps=900)
+    obs, _ = env.reset(seed=1)
+    w, c = env.world, env.config
+    pol = baselines.make_policy("bilevel", env)
+    pol.reset(1)
+    times = [0.0, 20.0, 60.0]
+    while env.agents:
+        obs, *_ = env.step(pol.act(obs))
+        t = float(w.k[0] * c.dt)
+        centre = np.array([np.interp(t, times, [200.0, 250.0, 150.0]), np.interp(t, times, [200.0, 250.0, 300.0])])
+        assert np.allclose(w.zone_centre[0], centre, atol=1e-9)
+        inside = np.linalg.norm(w.x[0, :, :2] - centre, axis=1) <= c.r_effect
+        assert np.array_equal(w.in_zone[0], inside)

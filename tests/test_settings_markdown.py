@@ -103,6 +103,7 @@ PROBES = {
     "control_points": [lambda n: {"control_points": [PAPER_CONTROL_POINTS[0]] * n, "graph": "complete"}, _paths],
     "attacker": [lambda x: {"attacker": (x, 0.0)}],
     "attacker_velocity": [lambda x: {"attacker_velocity": (0.0, x)}],
+    "attacker_waypoints": [lambda x: {"attacker_waypoints": [(1.0, x, 0.0)]}],
     "capture_point": [lambda x: {"capture_point": (x, 0.0)}],
     "bias": [lambda x: {"bias": (0.0, x)}],
     "zeta": [lambda x: {"zeta": (x, 1.0)}],

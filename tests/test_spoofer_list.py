@@ -165,3 +165,18 @@ def test_bilevel_escapes_each_zone_it_detects_and_never_returns_to_one():
     w = env.world
     assert w.zone_known[0].any(axis=0).all()  # both zones were met and detected
     assert ep["terminated"] and sum(ep["cost_zone_steps"]) == 0
+
+
+def test_the_enclosing_circle_holds_both_circles_and_touches_each():
+    from baselines.bilevel import enclosing_circle
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        c1, c2 = rng.uniform(-50, 50, 2), rng.uniform(-50, 50, 2)
+        r1, r2 = rng.uniform(1, 40, 2)
+        c, R = enclosing_circle(c1, r1, c2, r2)
+        gaps = [R - (np.linalg.norm(cc - c) + rr) for cc, rr in ((c1, r1), (c2, r2))]
+        assert min(gaps) >= -1e-9  # holds both
+        assert min(gaps) <= 1e-9  # and is no larger than it must be (touches the outer one)
+    c, R = enclosing_circle(np.zeros(2), 10.0, np.array([1.0, 0.0]), 2.0)  # one inside the other
+    assert R == 10.0 and np.array_equal(c, np.zeros(2))

@@ -64,12 +64,15 @@ N_MISSION = 2
 # zones: per world and zone slot, the attacker x^a at step 0, its velocity v^a (m/s): the zone's
 # centre at step k is x^a_k = x^a + v^a k dt (a static spoofer: v^a = 0, and x^a_k = x^a exactly;
 # docs/decisions.md#moving-spoofer), the effective and GPS-deny radii, the full bias d, the bias
-# ramp (steps), the bias law (0 offset, 1 capture, 2 stealthy: core.spoofer.BIAS_LAWS), the
-# capture point p, the stealthy law's CUSUM level (1 - eps) h, the first step it transmits, and
-# whether the slot holds a spoofer (docs/decisions.md#spoofer-list)
+# ramp (steps), the bias law (0 offset, 1 capture, 2 stealthy, 3 meaconing: core.spoofer.BIAS_LAWS), the
+# capture point p, the stealthy law's CUSUM level (1 - eps) h, the first step it transmits,
+# whether the slot holds a spoofer (docs/decisions.md#spoofer-list), and its route: the number of
+# waypoints and up to W_MAX rows (t, x, y) (docs/decisions.md#moving-spoofer)
 Z_CENTRE, Z_VEL, Z_R_EFFECT, Z_R_DENY, Z_BIAS, Z_RAMP, Z_LAW, Z_CAPTURE, Z_STEALTH, Z_START, Z_ON = (
     0, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14)  # fmt: skip
-N_ZONE = 15
+Z_DELAY = 15  # the meaconing law's replay delay tau (steps, >= 1)
+Z_N_WAYPOINTS, Z_WAYPOINTS, W_MAX = 16, 17, 8
+N_ZONE = Z_WAYPOINTS + 3 * W_MAX
 # zone_uav: per UAV and zone slot, the steps inside it (0 outside) and whether the UAV knows it (0/1)
 ZU_STEPS, ZU_KNOWN = 0, 1
 N_ZONE_UAV = 2
@@ -136,8 +139,14 @@ def _compiled(fn):
 
 @register_jitable
 def _centre(zones, e, j, kk, dt):
-    """Where zone ``j`` of world ``e`` is at step ``kk``: ``x^a_k = x^a + v^a k dt``."""
-    return zones[e, j, Z_CENTRE] + zones[e, j, Z_VEL] * (kk * dt), zones[e, j, Z_CENTRE + 1] + zones[e, j, Z_VEL + 1] * (kk * dt)
+    """Where zone ``j`` of world ``e`` is at step ``kk``: ``x^a_k = x^a + v^a k dt``, or on its route
+    (:func:`uavspoof_env.core.spoofer.route_point`)."""
+    n = int(zones[e, j, Z_N_WAYPOINTS])
+    if n == 0:
+        return zones[e, j, Z_CENTRE] + zones[e, j, Z_VEL] * (kk * dt), zones[e, j, Z_CENTRE + 1] + zones[e, j, Z_VEL + 1] * (
+            kk * dt
+        )
+    return spoofer.route_point(zones[e, j], Z_CENTRE, Z_WAYPOINTS, n, kk * dt)
 
 
 @register_jitable
@@ -152,8 +161,8 @@ def _in_known_zone(zones, zone_uav, e, i, kk, dt, px, py, radius_col):
 
 
 @_compiled
-def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, max_steps,
-                 params, K_gps, neighbours, out, truncated):  # fmt: skip
+def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
+                 max_steps, params, K_gps, neighbours, out, truncated):  # fmt: skip
     """One step of the worlds ``[e0, e1)`` (see the module docstring for the arrays). Each UAV's
     state is read from the arrays into local values named after the paper's symbols, passed
     through the stages, and written back.
@@ -170,8 +179,10 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
     Spoofers (docs/decisions.md#spoofer-list): each zone slot in use transmits from its start step;
     a UAV inside several zones gets the bias of the nearest centre (its receiver locks onto the
     strongest signal); an alarm reveals every zone the UAV is inside; GPS is distrusted inside any
-    known zone's deny radius, and the zone cost counts a step inside any known zone."""
-    N, K = fields.shape[1], zones.shape[1]
+    known zone's deny radius, and the zone cost counts a step inside any known zone. ``history (E,
+    N, H, 2)`` is a ring of each UAV's true positions (step ``k`` at ``k % H``) for the meaconing
+    law, empty (``H = 0``) where no zone replays."""
+    N, K, H = fields.shape[1], zones.shape[1], history.shape[2]
     dt, v_max, u_max, delta, threshold = params[DT], params[V_MAX], params[U_MAX], params[DELTA], params[THRESHOLD]
     q_r, q_v = (params[Q_R], params[Q_R + 1]), (params[Q_V], params[Q_V + 1])
     sigma_G, sigma_I = (params[SIGMA_G], params[SIGMA_G + 1]), (params[SIGMA_I], params[SIGMA_I + 1])
@@ -224,6 +235,8 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             # (docs/decisions.md#clipped-s-and-applied-acceleration)
             x_prev = x
             u, x = stages.plant(x_prev, u, w, dt, v_max, u_max)
+            if H > 0:  # the true positions a replayed signal reports
+                history[e, i, kk % H, 0], history[e, i, kk % H, 1] = x[0], x[1]
             # coordination state (Eq. (4)), kept in [0, 1]
             s_prev = fields[e, i, COORD_S]
             s = consensus.coordination_step(s_prev, z)
@@ -234,8 +247,12 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
                 if zones[e, j, Z_ON] > 0 and kk >= zones[e, j, Z_START]:
                     cx, cy = _centre(zones, e, j, kk, dt)
                     bias_j, law_j = (zones[e, j, Z_BIAS], zones[e, j, Z_BIAS + 1]), int(zones[e, j, Z_LAW])
+                    p_j = (zones[e, j, Z_CAPTURE], zones[e, j, Z_CAPTURE + 1])
+                    if law_j == 3:  # meaconing: the capture law towards the UAV's own position tau ago
+                        back = (kk - int(zones[e, j, Z_DELAY])) % H
+                        law_j, p_j = 1, (history[e, i, back, 0], history[e, i, back, 1])
                     in_j, steps_j, d_j = stages.spoof(x, (cx, cy, zones[e, j, Z_R_EFFECT]), zone_uav[e, i, j, ZU_STEPS], bias_j,
-                                                      zones[e, j, Z_RAMP], law_j, (zones[e, j, Z_CAPTURE], zones[e, j, Z_CAPTURE + 1]))  # fmt: skip
+                                                      zones[e, j, Z_RAMP], law_j, p_j)  # fmt: skip
                     if in_j:
                         d2 = (x[0] - cx) * (x[0] - cx) + (x[1] - cy) * (x[1] - cy)
                         if d2 < best_d2:
@@ -257,12 +274,12 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             x_gps = (fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1])
             x_gps = stages.estimate_gps(x_gps, u, y_G, innov_I, K_k, kappa, dt)
             # an alarm reveals the zones the UAV is inside (docs/decisions.md#attacker-knowledge)
-            known, inside_known = False, False
+            known_before, known, inside_known, revealed = known, False, False, False
             for j in range(K):
-                in_j = zone_uav[e, i, j, ZU_STEPS] > 0
-                known_j = task.attacker_known(zone_uav[e, i, j, ZU_KNOWN] > 0, alarm, in_j)
+                in_j, was_j = zone_uav[e, i, j, ZU_STEPS] > 0, zone_uav[e, i, j, ZU_KNOWN] > 0
+                known_j = task.attacker_known(was_j, alarm, in_j)
                 zone_uav[e, i, j, ZU_KNOWN] = 1.0 if known_j else 0.0
-                known = known or known_j
+                known, revealed = known or known_j, revealed or (known_j and not was_j)
                 inside_known = inside_known or (in_j and known_j)
             # virtual target g_i(s_i)
             coef_x = (paths[e, i, COEF_X], paths[e, i, COEF_X + 1], paths[e, i, COEF_X + 2], paths[e, i, COEF_X + 3])
@@ -281,8 +298,9 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             fields[e, i, COORD_S], fields[e, i, COORD_Z], fields[e, i, CUSUM], fields[e, i, STEPS_INSIDE] = s, z, S, steps_inside
             flags[e, i, ALARM], flags[e, i, GPS_TRUSTED], flags[e, i, IN_ZONE] = alarm, trusted, inside
             flags[e, i, ATTACKER_KNOWN] = known
-            # detection: k^a and the escape time from P_{k^a} (Definition 1; docs/decisions.md#escape-time)
-            if alarm and not alarm_prev:
+            # detection: k^a and the escape time from P_{k^a} (Definition 1; docs/decisions.md#escape-time);
+            # a further zone revealed under an alarm that stayed up is a detection too (its own deadline)
+            if (alarm and not alarm_prev) or (revealed and known_before):
                 counters[e, i, DETECTION_STEP] = kk
                 counters[e, i, ESCAPE_STEPS] = escape.axis_escape_time(
                     fields[e, i, P_RR : P_RR + 2], fields[e, i, P_RV : P_RV + 2], fields[e, i, P_VV : P_VV + 2],
@@ -367,8 +385,8 @@ def write_observations(e0, e1, fields, flags, counters, k, paths, zones, zone_ua
             obs[e, i, OBS_SINCE_DETECTION + tail], obs[e, i, OBS_ESCAPE_TIME + tail] = since, escape_time
             # zone slot 0 in the attacker fields, the others in `zones`: where each zone is now, once known
             for j in range(K):
-                x_a = zones[e, j, Z_CENTRE] + zones[e, j, Z_VEL] * t  # x^a_k
-                y_a, r_effect = zones[e, j, Z_CENTRE + 1] + zones[e, j, Z_VEL + 1] * t, zones[e, j, Z_R_EFFECT]
+                x_a, y_a = _centre(zones, e, j, k[e], dt)  # x^a_k
+                r_effect = zones[e, j, Z_R_EFFECT]
                 known, x_a, y_a, r_effect = observation.attacker_seen(zone_uav[e, i, j, ZU_KNOWN] > 0, x_a, y_a, r_effect)
                 if j == 0:
                     obs[e, i, OBS_KNOWN + tail], obs[e, i, OBS_ATTACKER + tail] = known, x_a
@@ -380,16 +398,16 @@ def write_observations(e0, e1, fields, flags, counters, k, paths, zones, zone_ua
 
 
 @_compiled
-def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, max_steps,
-                params, K_gps, neighbours, out, truncated, obs):  # fmt: skip
+def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
+                max_steps, params, K_gps, neighbours, out, truncated, obs):  # fmt: skip
     """The world step for worlds ``[e0, e1)``, then their observations, a chunk of worlds at a time
     (so the observations are written while the chunk's state is still in cache). The noise: drawn
     inline from the PCG64 state ``st`` (advanced in place), or read from ``noise`` (``st`` empty)."""
     chunk = max(1, CHUNK_UAVS // fields.shape[1])
     for c0 in range(e0, e1, chunk):
         c1 = min(c0 + chunk, e1)
-        _step_worlds(c0, c1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, max_steps,
-                     params, K_gps, neighbours, out, truncated)  # fmt: skip
+        _step_worlds(c0, c1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
+                     max_steps, params, K_gps, neighbours, out, truncated)  # fmt: skip
         write_observations(c0, c1, fields, flags, counters, k, paths, zones, zone_uav, params, neighbours, obs)
 
 

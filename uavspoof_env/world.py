@@ -30,9 +30,12 @@ import numpy as np
 from uavspoof_env import kernel, normals
 from uavspoof_env.actions import kernel_ready
 from uavspoof_env.config import ScenarioConfig
+from uavspoof_env.config.settings import MAX_WAYPOINTS
 from uavspoof_env.core import bezier, consensus, detector, estimator, spoofer
 from uavspoof_env.core.estimator import axis_gain, axis_prior, axis_update_covariance
 from uavspoof_env.observation import obs_dim
+
+assert kernel.W_MAX >= MAX_WAYPOINTS, "the kernel's zones table holds fewer waypoints than a setting may give"
 
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
@@ -152,6 +155,7 @@ class World:
         self.K = c.zone_slots  # zone slots: one per spoofer, or max_spoofers
         self.zones = np.zeros((E, self.K, kernel.N_ZONE))
         self.zone_uav = np.zeros((E, N, self.K, kernel.N_ZONE_UAV))
+        self.history = np.zeros((E, N, 0, 2))  # true positions for a replaying zone (grown by set_mission)
         self.max_steps = np.zeros(E, dtype=np.int64)
         self.ctrl = np.zeros((E, N, 4, 2))
         self._noise = np.empty((E, N, 8))
@@ -267,9 +271,15 @@ class World:
             z[kernel.Z_LAW] = spoofer.BIAS_LAWS.index(sp.bias_law)
             z[kernel.Z_CAPTURE : kernel.Z_CAPTURE + 2] = sp.capture_point
             z[kernel.Z_STEALTH] = (1.0 - sp.stealth_margin) * self.threshold
+            z[kernel.Z_DELAY] = max(1, round(sp.meaconing_delay / config.dt))
             z[kernel.Z_START] = np.ceil(sp.start_time / config.dt - 1e-9)  # the first step at or after start_time
             z[kernel.Z_ON] = 1.0
+            z[kernel.Z_N_WAYPOINTS] = len(sp.attacker_waypoints)
+            z[kernel.Z_WAYPOINTS : kernel.Z_WAYPOINTS + 3 * len(sp.attacker_waypoints)] = np.ravel(sp.attacker_waypoints)
         self.zones[ids] = zones
+        replay = [int(z[kernel.Z_DELAY]) for z, sp in zip(zones, spoofers) if sp.bias_law == "meaconing"]
+        if replay and self.history.shape[2] <= max(replay):
+            self._grow_history(max(replay) + 1)
         m = self.mission
         m[ids, kernel.RHO] = config.rho
         m[ids, kernel.W_PROGRESS] = self.config.reward.progress / np.full(len(ids), config.rho)
@@ -280,6 +290,19 @@ class World:
             coefs = [self.paths[ids, :, offset + j] for j in range(4)]
             self.fields[ids, :, kernel.TARGET + axis] = bezier.horner(coefs, s)
         self._obs = None
+
+    def _grow_history(self, H: int) -> None:
+        """A ring of ``H`` true positions per UAV for the meaconing law (step ``k`` at ``k % H``),
+        keeping every world's last positions in their places (the rows before a world's start hold
+        its start, as after a reset)."""
+        old, H_old = self.history, self.history.shape[2]
+        new = np.empty((self.E, self.N, H, 2))
+        new[:] = self.fields[:, :, None, kernel.POS : kernel.POS + 2]  # where no older position is kept
+        for e in range(self.E):
+            k = int(self.k[e])
+            for back in range(min(H_old, k + 1, H)):
+                new[e, :, (k - back) % H] = old[e, :, (k - back) % H_old]
+        self.history = new
 
     # (E, N, ...) views for policies, evaluation, rendering and tests ---------------------------------
     r, v, r_hat, v_hat = _field(kernel.POS), _field(kernel.VEL), _field(kernel.POS_HAT), _field(kernel.VEL_HAT)
@@ -324,7 +347,11 @@ class World:
     def zone_centres(self) -> np.ndarray:
         """Where every zone slot's centre is now, ``(E, K, 2)`` (unused slots: 0)."""
         t = (self.k * self.config.dt)[:, None, None]
-        return self.zones[..., kernel.Z_CENTRE : kernel.Z_CENTRE + 2] + self.zones[..., kernel.Z_VEL : kernel.Z_VEL + 2] * t
+        out = self.zones[..., kernel.Z_CENTRE : kernel.Z_CENTRE + 2] + self.zones[..., kernel.Z_VEL : kernel.Z_VEL + 2] * t
+        for e, j in zip(*np.nonzero(self.zones[..., kernel.Z_N_WAYPOINTS] > 0)):  # zones on a route
+            n = int(self.zones[e, j, kernel.Z_N_WAYPOINTS])
+            out[e, j] = spoofer.route_point(self.zones[e, j], kernel.Z_CENTRE, kernel.Z_WAYPOINTS, n, t[e, 0, 0])
+        return out
 
     @property
     def zone_known(self) -> np.ndarray:
@@ -397,6 +424,7 @@ class World:
         self.flags[ids, :, kernel.GPS_TRUSTED] = True
         self.counters[ids] = -1
         self.zone_uav[ids] = 0.0
+        self.history[ids] = start[:, :, None, :]  # r_{k - tau} before the start: the start
         self.k[ids] = 0
         self.terminated[ids] = False
         if len(ids) == self.E or self._obs is None:
@@ -435,7 +463,8 @@ class World:
         self._obs = None  # so the last buffer is reused (still in cache) unless a caller holds it
         obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
         args: tuple[np.ndarray, ...] = (a, self._noise, self.fields, self.flags, self.counters, self.k, self.terminated)
-        args += (self.paths, self.mission, self.zones, self.zone_uav, self.max_steps, self.params, self.K_gps, self.neighbours)
+        args += (self.paths, self.mission, self.zones, self.zone_uav, self.history, self.max_steps, self.params, self.K_gps)
+        args += (self.neighbours,)
         args += (out, truncated, obs)
         if self._pool is None:
             if self._compiled_draw(self._noise.size):  # the kernel draws as it goes

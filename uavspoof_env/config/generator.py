@@ -9,7 +9,15 @@ from typing import Any
 
 import numpy as np
 
-from uavspoof_env.config.settings import MAX_SPOOFERS, SEED_MAX, SPEED_MAX, ScenarioConfig, check_setting, replace_settings
+from uavspoof_env.config.settings import (
+    MAX_SPOOFERS,
+    MAX_WAYPOINTS,
+    SEED_MAX,
+    SPEED_MAX,
+    ScenarioConfig,
+    check_setting,
+    replace_settings,
+)
 from uavspoof_env.config.validation import check_connected, check_graph, check_int, check_real
 from uavspoof_env.core import bezier
 from uavspoof_env.core.consensus import adjacency_matrix
@@ -91,12 +99,23 @@ def _draw_spoofer(rng: np.random.Generator, attacker: np.ndarray, ramp_probabili
     return dict(attacker=tuple(attacker.tolist()), r_effect=r_effect, bias=tuple(bias.tolist()), bias_ramp_time=ramp)
 
 
-def _draw_threat(rng: np.random.Generator, spoofer: dict[str, Any], speed_max: float, laws: tuple[str, ...]) -> None:
-    """The spoofer's motion (speed ``U(0, speed_max)``, heading ``U(0, 2 pi)``) and bias law (from
-    ``laws``, with its capture point and stealthy margin), into ``spoofer``; nothing is drawn for a
-    static offset spoofer, so those missions are unchanged by the options."""
-    velocity = (0.0, 0.0)
-    if speed_max > 0:
+def _draw_threat(
+    rng: np.random.Generator, spoofer: dict[str, Any], speed_max: float, laws: tuple[str, ...], legs: int = 0
+) -> None:
+    """The spoofer's motion (speed ``U(0, speed_max)``, heading ``U(0, 2 pi)``; with ``legs`` a
+    route of that many legs, each of ``U(10, 40)`` s at its own speed and heading) and bias law
+    (from ``laws``, with its capture point, stealthy margin and, where meaconing may be drawn, its
+    delay ``U(0.5, 5)`` s), into ``spoofer``; nothing is drawn for a static offset spoofer, so
+    those missions are unchanged by the options."""
+    velocity, route = (0.0, 0.0), []
+    if speed_max > 0 and legs > 0:
+        t, p = 0.0, np.asarray(spoofer["attacker"], dtype=float)
+        for _ in range(legs):
+            length, speed, heading = rng.uniform(10.0, 40.0), rng.uniform(0.0, speed_max), rng.uniform(0.0, 2 * np.pi)
+            t, p = t + length, p + length * speed * np.array([np.cos(heading), np.sin(heading)])
+            route.append((float(t), float(p[0]), float(p[1])))
+        spoofer["attacker_waypoints"] = tuple(route)
+    elif speed_max > 0:
         speed, heading = rng.uniform(0.0, speed_max), rng.uniform(0.0, 2 * np.pi)
         velocity = (float(speed * np.cos(heading)), float(speed * np.sin(heading)))
     law, capture, eps = "offset", _DEFAULTS.capture_point, _DEFAULTS.stealth_margin
@@ -106,6 +125,8 @@ def _draw_threat(rng: np.random.Generator, spoofer: dict[str, Any], speed_max: f
         x_a = spoofer["attacker"]
         capture = (float(x_a[0] + reach * np.cos(bearing)), float(x_a[1] + reach * np.sin(bearing)))
         eps = float(rng.uniform(0.05, 0.5))
+        if "meaconing" in laws:
+            spoofer["meaconing_delay"] = float(rng.uniform(0.5, 5.0))
     spoofer.update(attacker_velocity=velocity, bias_law=law, capture_point=capture, stealth_margin=eps)
 
 
@@ -122,6 +143,7 @@ def random_scenario(
     attacker_speed_max: float = 0.0,
     bias_laws: Any = ("offset",),
     num_spoofers: Any = 1,
+    route_legs: int = 0,
     **overrides,
 ) -> ScenarioConfig:
     """A seeded random mission: ``num_agents`` (2 to 1,000) cubic Bezier paths flown north and a
@@ -134,7 +156,8 @@ def random_scenario(
     ``num_spoofers`` (an int, or ``(low, high)`` drawn uniformly) adds further spoofers, drawn
     after everything else (so a seed's first spoofer is the one-spoofer mission's), each placed
     as the first on the path of a UAV drawn anew, with its own radius, bias, ramp, motion and law
-    drawn by the same rules; their zones may overlap. Such missions get ``max_spoofers = high``,
+    drawn by the same rules; their zones may overlap. ``route_legs > 0`` (with ``attacker_speed_max >
+    0``) puts each spoofer on a route of that many straight legs in place of a constant velocity. Such missions get ``max_spoofers = high``,
     so a batch of them shares the zone slots. Any ``ScenarioConfig`` field is an override.
 
     Every choice keeps the mission flyable by the paper's own criteria:
@@ -192,6 +215,7 @@ def random_scenario(
     if len(count) != 2 or not all(isinstance(c, (int, np.integer)) and not isinstance(c, bool) for c in count):
         raise ValueError(f"num_spoofers: expected an int or (low, high) ints, got {num_spoofers!r}")
     low, high = (check_int("num_spoofers", c, 1, MAX_SPOOFERS) for c in count)
+    route_legs = check_int("route_legs", route_legs, 0, MAX_WAYPOINTS)
     if low > high:
         raise ValueError(f"num_spoofers: low {low} above high {high}")
     laws = (bias_laws,) if isinstance(bias_laws, str) else tuple(bias_laws)
@@ -213,7 +237,7 @@ def random_scenario(
     offset = rng.uniform(-10.0, 10.0, 2)
     attacker = bezier.point(ctrl[victim], s_att) + offset
     first = _draw_spoofer(rng, attacker, ramp_probability)
-    _draw_threat(rng, first, attacker_speed_max, laws)
+    _draw_threat(rng, first, attacker_speed_max, laws, route_legs)
     extra = []
     for _ in range(int(rng.integers(low, high + 1)) - 1 if high > 1 else 0):  # drawn last: one spoofer unchanged
         victim = rng.integers(n)
@@ -222,7 +246,7 @@ def random_scenario(
             s_att = _crossing(ctrl[victim], corridor[0] + s_att * (corridor[1] - corridor[0]))
         centre = bezier.point(ctrl[victim], s_att) + rng.uniform(-10.0, 10.0, 2)
         spoofer = _draw_spoofer(rng, centre, ramp_probability)
-        _draw_threat(rng, spoofer, attacker_speed_max, laws)
+        _draw_threat(rng, spoofer, attacker_speed_max, laws, route_legs)
         extra.append(spoofer)
 
     v_max, dt = _setting(overrides, "v_max"), _setting(overrides, "dt")

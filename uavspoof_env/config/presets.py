@@ -37,13 +37,21 @@ PRESETS: dict[str, dict[str, Any]] = {
 def from_preset(scenario: Any, **overrides) -> ScenarioConfig:
     """A preset name (``"random"`` included) or a config, with keyword overrides.
 
-    ``num_agents``, ``scenario_seed``, ``ramp_probability``, ``attacker_speed_max``, ``bias_laws``, ``num_spoofers`` and ``graph`` go to the random
+    ``num_agents``, ``scenario_seed``, ``ramp_probability``, ``attacker_speed_max``, ``bias_laws``, ``num_spoofers``, ``route_legs`` and ``graph`` go to the random
     generator; for the fixed presets and a config ``num_agents`` must match their number of paths.
     """
     if isinstance(scenario, ScenarioConfig):
         cfg = scenario
     elif scenario == "random":
-        keys = ("scenario_seed", "num_agents", "ramp_probability", "attacker_speed_max", "bias_laws", "num_spoofers")
+        keys = (
+            "scenario_seed",
+            "num_agents",
+            "ramp_probability",
+            "attacker_speed_max",
+            "bias_laws",
+            "num_spoofers",
+            "route_legs",
+        )
         gen = {k: overrides.pop(k) for k in keys if k in overrides}
         if "graph" in overrides:
             gen["graph"] = overrides.pop("graph")

@@ -33,6 +33,7 @@ from uavspoof_env.config.validation import (
     Setting,
     Text,
     Tolerance,
+    Waypoints,
     check_int,
     check_real,
     show_value,
@@ -53,6 +54,7 @@ MISSION_FIELDS = (
     "control_points",
     "attacker",
     "attacker_velocity",
+    "attacker_waypoints",
     "r_effect",
     "known_zone_margin",
     "bias",
@@ -60,6 +62,7 @@ MISSION_FIELDS = (
     "bias_law",
     "capture_point",
     "stealth_margin",
+    "meaconing_delay",
     "spoofers",
     "rho",
     "max_steps",
@@ -69,14 +72,18 @@ MISSION_FIELDS = (
 SPOOFER_KEYS = (
     "attacker",
     "attacker_velocity",
+    "attacker_waypoints",
     "r_effect",
     "bias",
     "bias_ramp_time",
     "bias_law",
     "capture_point",
     "stealth_margin",
+    "meaconing_delay",
 )
 MAX_SPOOFERS = 16  # zone slots of a world at most
+MAX_WAYPOINTS = 8  # rows of attacker_waypoints at most
+MEACONING_MAX_S = 30.0  # s: the longest replay delay
 
 # --- bounds ------------------------------------------------------------------------------------------
 # Why these suffice (docs/environment.md#settings): over MAX_STEPS steps of dt <= 10 s the
@@ -101,12 +108,14 @@ class Spoofer:
 
     attacker: tuple
     attacker_velocity: tuple
+    attacker_waypoints: tuple
     r_effect: float
     bias: tuple
     bias_ramp_time: float
     bias_law: str
     capture_point: tuple
     stealth_margin: float
+    meaconing_delay: float
     start_time: float
 
     def keys(self):
@@ -149,6 +158,10 @@ class SpooferList:
                 setting = START_TIME if key == "start_time" else SETTINGS[key]
                 named = dataclasses.replace(setting, name=f"spoofers[{j}].{key}")
                 values[key] = named.check(entry.get(key, setting.default), cfg)
+            if values["attacker_waypoints"] and any(values["attacker_velocity"]):
+                raise ValueError(
+                    f"spoofers[{j}].attacker_waypoints: a route needs attacker_velocity (0, 0), got {values['attacker_velocity']}"
+                )
             out.append(Spoofer(**values))
         return tuple(out)
 
@@ -341,6 +354,15 @@ SETTINGS: dict[str, Setting] = _table(
         "m/s",
         "Velocity v^a of the zone's centre, x^a_k = x^a + v^a k dt (a UAV-borne spoofer); (0, 0): the paper's static spoofer.",
     ),
+    Setting(
+        "attacker_waypoints",
+        "rows (t, x, y)",
+        (),
+        Waypoints(LENGTH_MAX, 1e9, MAX_WAYPOINTS),
+        "s, m, m",
+        "A UAV-borne spoofer on a route: the zone's centre moves in straight lines from `attacker` (t = 0) through each "
+        "waypoint (x, y) at its time t, and stays at the last; needs attacker_velocity (0, 0).",
+    ),
     Setting("bias", "2 floats", (10.0, 10.0), Point(LENGTH_MAX), "m", "The spoofed GPS bias d."),
     Setting(
         "bias_law",
@@ -349,7 +371,8 @@ SETTINGS: dict[str, Setting] = _table(
         Choice(BIAS_LAWS),
         "",
         "`'offset'`: d_k = d (ramped by `bias_ramp_time`), the paper's; `'capture'`: every UAV reported at "
-        "`capture_point`; `'stealthy'`: the offset, held so the CUSUM stays at or below (1 - `stealth_margin`) h.",
+        "`capture_point`; `'stealthy'`: the offset, held so the CUSUM stays at or below (1 - `stealth_margin`) h; "
+        "`'meaconing'`: the UAV's own position `meaconing_delay` ago.",
     ),
     Setting(
         "capture_point",
@@ -366,6 +389,14 @@ SETTINGS: dict[str, Setting] = _table(
         Real(0.0, 1.0, "[)"),
         "",
         "eps of the stealthy law: it keeps the CUSUM S_k at or below (1 - eps) times the threshold h.",
+    ),
+    Setting(
+        "meaconing_delay",
+        "float",
+        1.0,
+        Real(0.0, MEACONING_MAX_S, "(]"),
+        "s",
+        "tau of the meaconing law, d_k = r_(k - tau) - r_k (a replayed signal); rounded to whole steps, at least one.",
     ),
     Setting(
         "spoofers",
@@ -459,12 +490,14 @@ class ScenarioConfig:
     graph: Any = _default(SETTINGS, "graph")
     attacker: tuple = _default(SETTINGS, "attacker")
     attacker_velocity: tuple = _default(SETTINGS, "attacker_velocity")
+    attacker_waypoints: tuple = _default(SETTINGS, "attacker_waypoints")
     r_effect: float = _default(SETTINGS, "r_effect")
     bias: tuple = _default(SETTINGS, "bias")
     bias_ramp_time: float = _default(SETTINGS, "bias_ramp_time")
     bias_law: str = _default(SETTINGS, "bias_law")
     capture_point: tuple = _default(SETTINGS, "capture_point")
     stealth_margin: float = _default(SETTINGS, "stealth_margin")
+    meaconing_delay: float = _default(SETTINGS, "meaconing_delay")
     spoofers: tuple = _default(SETTINGS, "spoofers")
     max_spoofers: int | None = _default(SETTINGS, "max_spoofers")
     alpha: float = _default(SETTINGS, "alpha")

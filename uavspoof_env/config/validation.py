@@ -271,6 +271,36 @@ class Point:
 
 
 @dataclass(frozen=True)
+class Waypoints:
+    """Up to ``max_points`` rows ``(t, x, y)``: times in s, strictly increasing and above 0, at most
+    ``time_bound``; coordinates within ``+-bound``. Stored as a tuple of 3-tuples."""
+
+    bound: float
+    time_bound: float
+    max_points: int
+
+    def check(self, s: Setting, v: Any, cfg: Any = None) -> tuple:
+        a = check_real_array(s.name, v, max(self.bound, self.time_bound))
+        if a.size == 0:
+            return ()
+        if a.ndim != 2 or a.shape[1] != 3 or not 1 <= len(a) <= self.max_points:
+            raise ValueError(f"{s.name}: expected up to {self.max_points} rows (t, x, y), got {show_value(v)}")
+        t = a[:, 0]
+        if t[0] <= 0 or np.any(np.diff(t) <= 0) or t[-1] > self.time_bound or np.abs(a[:, 1:]).max() > self.bound:
+            raise ValueError(
+                f"{s.name}: times must rise strictly from above 0 s to at most {self.time_bound:g} s, coordinates within "
+                f"{interval(-self.bound, self.bound)} m, got {show_value(v)}"
+            )
+        if s.name == "attacker_waypoints" and any(cfg.attacker_velocity):  # a spoofer entry checks its own
+            raise ValueError(f"{s.name}: a route needs attacker_velocity (0, 0), got {cfg.attacker_velocity}")
+        return tuple(map(tuple, a.tolist()))
+
+    @property
+    def text(self) -> str:
+        return f"up to {self.max_points} rows (t, x, y): t rising from above 0 s, each coordinate in {interval(-self.bound, self.bound)}"
+
+
+@dataclass(frozen=True)
 class Tolerance:
     """The escape-time test's tolerable error: one positive number a tested state, at most
     ``bound``; 2 for ``escape_test="position"``, 4 for ``"full"`` (checked after ``escape_test``)."""

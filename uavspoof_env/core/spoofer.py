@@ -5,7 +5,7 @@ Sec. "In the presence of GPS spoofing attack": ``d_k = [10, 10]`` while the UAV 
 bias ``d_k = d * min(1, t_in / T_ramp)`` (``t_in`` the time since the UAV entered the zone) models
 the stealthy attacker that a chi-square detector is slow to see.
 
-Two bias laws go beyond the paper (``bias_law``; docs/decisions.md#bias-laws):
+Three bias laws go beyond the paper (``bias_law``; docs/decisions.md#bias-laws):
 
 - **capture**: every UAV in the zone is reported, at full strength, at one fake point ``p``:
   ``d_k = (p - r_k) min(1, t_in / T_ramp)``, so each UAV gets its own bias (one transmitter cannot
@@ -14,7 +14,10 @@ Two bias laws go beyond the paper (``bias_law``; docs/decisions.md#bias-laws):
   step towards the offset law's reading that keeps the CUSUM at or below ``(1 - eps) h``
   (:func:`stealthy_reading`). The threat model: the attacker knows the monitor's state (its prior
   estimate, ``P^d_k`` and ``S_{k-1}``) and the UAV's true position, the worst case of
-  zero-alarm attacks on chi-square detectors.
+  zero-alarm attacks on chi-square detectors;
+- **meaconing** (a replayed signal): the reading is the UAV's own true position ``tau`` ago,
+  ``d_k = (r_{k - tau} - r_k) min(1, t_in / T_ramp)``: the capture law's formula with ``p =
+  r_{k - tau}`` (:func:`capture_bias`), the position before the episode's start taken as ``r_0``.
 
 ======  ============  ========  ====
 symbol  code          shape     unit
@@ -29,7 +32,7 @@ from __future__ import annotations
 
 from numba.extending import register_jitable
 
-BIAS_LAWS = ("offset", "capture", "stealthy")  # their codes 0, 1, 2 in the kernel's mission table
+BIAS_LAWS = ("offset", "capture", "stealthy", "meaconing")  # their codes 0-3 in the kernel's zones table
 
 
 @register_jitable
@@ -37,6 +40,21 @@ def in_zone(x, y, x_a, y_a, r_effect):
     """True where the position ``(x, y)`` is inside the effective range: ``||r - x^a|| <= r_effect``."""
     dx, dy = x - x_a, y - y_a
     return dx * dx + dy * dy <= r_effect * r_effect
+
+
+@register_jitable
+def route_point(row, start, waypoints, n, t):
+    """The centre at time ``t`` of a zone on a route: straight lines from ``x^a`` (``row[start:
+    start + 2]``, at t = 0) through the ``n`` waypoints ``(t_w, x_w, y_w)`` stored from
+    ``row[waypoints]``, held at the last one (t_w rising, the first above 0)."""
+    t0, x0, y0 = 0.0, row[start], row[start + 1]
+    for w in range(n):
+        t1, x1, y1 = row[waypoints + 3 * w], row[waypoints + 3 * w + 1], row[waypoints + 3 * w + 2]
+        if t <= t1:
+            f = (t - t0) / (t1 - t0)
+            return x0 + f * (x1 - x0), y0 + f * (y1 - y0)
+        t0, x0, y0 = t1, x1, y1
+    return x0, y0
 
 
 @register_jitable
