@@ -60,7 +60,7 @@ def visits(inside: np.ndarray, alarm: np.ndarray, k_a: np.ndarray, k_esc: np.nda
 
 def episode(task: tuple[int, int]) -> dict:
     import baselines
-    from uavspoof_env import kernel, uav_spoof_v0
+    from uavspoof_env import uav_spoof_v0
 
     count, seed = task
     kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": 0.0}
@@ -73,7 +73,7 @@ def episode(task: tuple[int, int]) -> dict:
     zone_steps = 0.0
     while env.agents:
         obs, _, _, _, infos = env.step(pol.act(obs))
-        rows["inside"].append(w.zone_uav[0, :, :, kernel.ZU_STEPS] > 0)  # (N, K)
+        rows["inside"].append(w.zone_steps[0] > 0)  # (N, K)
         rows["alarm"].append(w.alarm[0].copy())
         rows["k_a"].append(w.k_a[0].copy())
         rows["k_esc"].append(w.k_esc[0].copy())

@@ -18,6 +18,7 @@ DOCS = ROOT / "docs"
 PAGES = [ROOT / "README.md"] + sorted(DOCS.glob("*.md"))
 DECISION_ANCHORS = (  # the code cites the decisions by these; they must not move
     "spoofer-list",
+    "estimated-location",
     "gain-and-d",
     "pd-gains",
     "detector-innovation",

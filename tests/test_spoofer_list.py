@@ -9,7 +9,7 @@ import pytest
 
 import baselines
 from baselines.rollout import run_episode
-from uavspoof_env import kernel, make_scenario, uav_spoof_v0
+from uavspoof_env import make_scenario, uav_spoof_v0
 from uavspoof_env.config import ScenarioConfig, load_toml
 from uavspoof_env.observation import config_layout
 from uavspoof_env.world import World
@@ -37,7 +37,7 @@ def test_a_uav_inside_overlapping_zones_gets_the_nearest_ones_bias():
     w = _still_world([far, near])
     _hold(w, 1)
     assert w.in_zone[0, 0] and np.allclose(w.d[0, 0], (3.0, 0.0))
-    steps = w.zone_uav[0, 0, :, kernel.ZU_STEPS]
+    steps = w.zone_steps[0, 0]
     assert steps.tolist() == [0.0, 1.0, 1.0]  # each zone counts its own steps inside (slot 0: the far first spoofer)
 
 

@@ -272,10 +272,12 @@ def test_the_writer_fills_every_field_where_the_layout_says(n_agents, graph):
     w.fields[..., kernel.COORD_S] = rng.uniform(0, 1, (E, N))
     w.fields[0, 0, kernel.COORD_S] = 1.0  # the target stops at the goal
     w.flags[:] = rng.random(w.flags.shape) < 0.5
-    w.zone_uav[..., kernel.ZU_KNOWN] = rng.random(w.zone_uav.shape[:3]) < 0.5
+    w.zone_uav[:] = rng.random(w.zone_uav.shape) < 0.5  # known, no steps inside
+    w.flags[..., kernel.ATTACKER_KNOWN] = w.zone_known.any(axis=-1)  # any zone known, as the step keeps it
     w.counters[:] = rng.integers(-1, 500, w.counters.shape)
     w.counters[1, :, kernel.DETECTION_STEP] = -1
     w.k[:] = rng.integers(0, 3000, E)
+    w._zones_now(slice(None))  # the centres at those steps, as a step sets them
     obs = np.full((E, N, w.obs_dim), np.nan, dtype=np.float32)
     w._write_observations(0, E, obs)
     lay, nbrs, f32 = layout(N, w.neighbours.shape[1], 3), w.neighbours, np.float32

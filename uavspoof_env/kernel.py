@@ -17,7 +17,8 @@ State layout (agent-major, so one UAV's values share cache lines), with the offs
 - ``paths (E, N, N_PATH)``: each UAV's path (power-basis coefficients of ``g_i`` per axis, goal);
 - ``mission (E, N_MISSION)``: each world's rates and reward scale;
 - ``zones (E, K, N_ZONE)``: each world's spoofers, one zone slot each (unused slots off);
-- ``zone_uav (E, N, K, N_ZONE_UAV)``: each UAV's steps inside each zone and whether it knows it;
+- ``zone_uav (E, N, K)`` int32: each UAV's steps inside each zone and whether it knows it, packed
+  as ``2 steps + known`` (4 bytes a zone: the step streams little more than with one spoofer);
 - ``params (N_PARAMS,)``: the parameters all worlds share.
 
 Nothing here runs at import: numba compiles on the first step of a process, or loads the compiled
@@ -61,28 +62,33 @@ N_PATH = 10
 # mission: per-world rho and the progress weight w_p / rho
 RHO, W_PROGRESS = 0, 1
 N_MISSION = 2
-# zones: per world and zone slot, the attacker x^a at step 0, its velocity v^a (m/s): the zone's
-# centre at step k is x^a_k = x^a + v^a k dt (a static spoofer: v^a = 0, and x^a_k = x^a exactly;
-# docs/decisions.md#moving-spoofer), the effective and GPS-deny radii, the full bias d, the bias
-# ramp (steps), the bias law (0 offset, 1 capture, 2 stealthy, 3 meaconing: core.spoofer.BIAS_LAWS), the
-# capture point p, the stealthy law's CUSUM level (1 - eps) h, the first step it transmits,
-# whether the slot holds a spoofer (docs/decisions.md#spoofer-list), and its route: the number of
-# waypoints and up to W_MAX rows (t, x, y) (docs/decisions.md#moving-spoofer)
-Z_CENTRE, Z_VEL, Z_R_EFFECT, Z_R_DENY, Z_BIAS, Z_RAMP, Z_LAW, Z_CAPTURE, Z_STEALTH, Z_START, Z_ON = (
-    0, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14)  # fmt: skip
-Z_DELAY = 15  # the meaconing law's replay delay tau (steps, >= 1)
-Z_N_WAYPOINTS, Z_WAYPOINTS, W_MAX = 16, 17, 8
+# zones: per world and zone slot, in the order the step reads them (what each step of a world reads
+# first, then what each UAV reads, then the rest: fewer cache lines a world): the attacker x^a at
+# step 0 and its velocity v^a (m/s): the zone's centre at step k is x^a_k = x^a + v^a k dt (a
+# static spoofer: v^a = 0, and x^a_k = x^a exactly; docs/decisions.md#moving-spoofer), the number
+# of waypoints of its route, whether the slot holds a spoofer (docs/decisions.md#spoofer-list) and
+# the first step it transmits; the centre at the world's current step and whether the zone
+# transmits then (set once a step, so each UAV reads them); the effective and GPS-deny radii, the
+# full bias d, the bias ramp (steps), the bias law (0 offset, 1 capture, 2 stealthy, 3 meaconing:
+# core.spoofer.BIAS_LAWS), the capture point p, the stealthy law's CUSUM level (1 - eps) h, the
+# meaconing law's delay tau (steps, >= 1); the on-board estimate of the centre, its radius widened
+# by the estimate's uncertainty, the deny radius on it and whether there is one yet
+# (attacker_location="estimated", kept by the world); and the route, up to W_MAX rows (t, x, y)
+Z_CENTRE, Z_VEL, Z_N_WAYPOINTS, Z_ON, Z_START, Z_NOW, Z_ACTIVE = 0, 2, 4, 5, 6, 7, 9
+Z_R_EFFECT, Z_R_DENY, Z_BIAS, Z_RAMP, Z_LAW, Z_CAPTURE, Z_STEALTH, Z_DELAY = 10, 11, 12, 14, 15, 16, 18, 19
+Z_EST, Z_EST_R, Z_EST_DENY, Z_EST_OK = 20, 22, 23, 24
+Z_WAYPOINTS, W_MAX = 25, 8
 N_ZONE = Z_WAYPOINTS + 3 * W_MAX
-# zone_uav: per UAV and zone slot, the steps inside it (0 outside) and whether the UAV knows it (0/1)
-ZU_STEPS, ZU_KNOWN = 0, 1
-N_ZONE_UAV = 2
+# zone_uav: per UAV and zone slot, 2 * (the steps inside it, 0 outside) + (1 if the UAV knows it)
+KNOWN_BIT = 1
 # params: shared by all worlds; pairs are per axis (x, y)
 (DT, V_MAX, U_MAX, THRESHOLD, DELTA, ESC_THRESHOLD, ESC_FULL, DENY_KNOWN, ARRIVAL_R2, W_TRACK, W_COORD, W_EFFORT,
  W_ARRIVAL, Z_TOP, K_E, K_S, ENV_COORD, ESC_MAX) = range(18)  # fmt: skip
 Q_R, Q_V, SIGMA_G, SIGMA_I, KAPPA, Q_C = range(18, 30, 2)
 ZETA = 30  # 4 entries (position test: the first 2)
 NOISE_SCALE = 34  # 8 entries: w (4), v^G (2), v^I (2)
-N_PARAMS = 42
+LOCATE = 42  # 1: the zones' centres are estimated (the zones table's estimate columns), 0: revealed
+N_PARAMS = 43
 # out: per-UAV step outcome
 REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
@@ -150,12 +156,23 @@ def _centre(zones, e, j, kk, dt):
 
 
 @register_jitable
-def _in_known_zone(zones, zone_uav, e, i, kk, dt, px, py, radius_col):
-    """Whether the point ``(px, py)`` is inside a zone UAV ``i`` knows (radius column ``radius_col``)."""
+def _in_known_zone(zones, zone_uav, e, i, kk, dt, px, py, radius_col, locate, unplaced):
+    """Whether the point ``(px, py)`` is inside a zone UAV ``i`` knows (radius column ``radius_col``);
+    with ``locate``, where the UAV's team estimates it (``radius_col`` + the estimate's offset),
+    ``unplaced`` for a zone known but not yet placed."""
     for j in range(zones.shape[1]):
-        if zone_uav[e, i, j, ZU_KNOWN] > 0:
-            cx, cy = _centre(zones, e, j, kk, dt)
-            if spoofer.in_zone(px, py, cx, cy, zones[e, j, radius_col]):
+        if zone_uav[e, i, j] & KNOWN_BIT:
+            if locate:
+                if zones[e, j, Z_EST_OK] <= 0:
+                    if unplaced:
+                        return True
+                    continue
+                cx, cy = zones[e, j, Z_EST], zones[e, j, Z_EST + 1]
+                radius = zones[e, j, Z_EST_R] if radius_col == Z_R_EFFECT else zones[e, j, Z_EST_DENY]
+            else:
+                cx, cy = zones[e, j, Z_NOW], zones[e, j, Z_NOW + 1]
+                radius = zones[e, j, radius_col]
+            if spoofer.in_zone(px, py, cx, cy, radius):
                 return True
     return False
 
@@ -189,7 +206,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
     kappa, zeta = (params[KAPPA], params[KAPPA + 1]), (params[ZETA], params[ZETA + 1])
     sd = (params[NOISE_SCALE], params[NOISE_SCALE + 1], params[NOISE_SCALE + 2], params[NOISE_SCALE + 3],
           params[NOISE_SCALE + 4], params[NOISE_SCALE + 5], params[NOISE_SCALE + 6], params[NOISE_SCALE + 7])  # fmt: skip
-    env_coord, deny_known = params[ENV_COORD] > 0, params[DENY_KNOWN] > 0
+    env_coord, deny_known, locate = params[ENV_COORD] > 0, params[DENY_KNOWN] > 0, params[LOCATE] > 0
     k_e, k_s, z_top, arrival_r2 = params[K_E], params[K_S], params[Z_TOP], params[ARRIVAL_R2]
     w_track, w_coord, w_effort, w_arrival = params[W_TRACK], params[W_COORD], params[W_EFFORT], params[W_ARRIVAL]
     draw = st.size > 0
@@ -202,6 +219,13 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
         row = min(kk - 1, K_gps.shape[0] - 1)  # Est. 1's gain by steps since reset (the last: its fixed point)
         K_k = (K_gps[row, 0], K_gps[row, 1], K_gps[row, 2], K_gps[row, 3])
         rho, w_progress = mission[e, RHO], mission[e, W_PROGRESS]
+        for j in range(K):  # where each zone is at this step, and whether it transmits
+            if zones[e, j, Z_N_WAYPOINTS] > 0:  # on a route (a call with an array: only here, numba counts its references)
+                zones[e, j, Z_NOW], zones[e, j, Z_NOW + 1] = _centre(zones, e, j, kk, dt)
+            else:  # x^a_k = x^a + v^a k dt, inline
+                zones[e, j, Z_NOW] = zones[e, j, Z_CENTRE] + zones[e, j, Z_VEL] * (kk * dt)
+                zones[e, j, Z_NOW + 1] = zones[e, j, Z_CENTRE + 1] + zones[e, j, Z_VEL + 1] * (kk * dt)
+            zones[e, j, Z_ACTIVE] = 1.0 if zones[e, j, Z_ON] > 0 and kk >= zones[e, j, Z_START] else 0.0
         any_arrival = False
         for i in range(N):
             x = (fields[e, i, POS], fields[e, i, POS + 1], fields[e, i, VEL], fields[e, i, VEL + 1])
@@ -212,7 +236,9 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             if env_coord:
                 target_prev = (fields[e, i, TARGET], fields[e, i, TARGET + 1])
                 dis_prev = fields[e, i, DISAGREEMENT]
-                hit = known and _in_known_zone(zones, zone_uav, e, i, kk, dt, target_prev[0], target_prev[1], Z_R_EFFECT)
+                hit = known and _in_known_zone(
+                    zones, zone_uav, e, i, kk, dt, target_prev[0], target_prev[1], Z_R_EFFECT, locate, False
+                )
                 z = stages.coordination_input(target_prev, x_hat, dis_prev, alarm_prev, hit, rho, k_e, k_s)
             else:
                 z = actions.z_from_action(a[e, i, 2], z_top)
@@ -243,21 +269,21 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             # spoofers and sensors: the bias of the nearest zone that holds the UAV
             best, best_d2, steps_inside, d = -1, np.inf, 0.0, (0.0, 0.0)
             for j in range(K):
-                steps_j = 0.0
-                if zones[e, j, Z_ON] > 0 and kk >= zones[e, j, Z_START]:
-                    cx, cy = _centre(zones, e, j, kk, dt)
+                packed = zone_uav[e, i, j]
+                steps_was, steps_j = float(packed >> 1), 0.0
+                cx, cy, r_j = zones[e, j, Z_NOW], zones[e, j, Z_NOW + 1], zones[e, j, Z_R_EFFECT]
+                if zones[e, j, Z_ACTIVE] > 0 and spoofer.in_zone(x[0], x[1], cx, cy, r_j):  # the zone's law, inside only
                     bias_j, law_j = (zones[e, j, Z_BIAS], zones[e, j, Z_BIAS + 1]), int(zones[e, j, Z_LAW])
                     p_j = (zones[e, j, Z_CAPTURE], zones[e, j, Z_CAPTURE + 1])
                     if law_j == 3:  # meaconing: the capture law towards the UAV's own position tau ago
                         back = (kk - int(zones[e, j, Z_DELAY])) % H
                         law_j, p_j = 1, (history[e, i, back, 0], history[e, i, back, 1])
-                    in_j, steps_j, d_j = stages.spoof(x, (cx, cy, zones[e, j, Z_R_EFFECT]), zone_uav[e, i, j, ZU_STEPS], bias_j,
-                                                      zones[e, j, Z_RAMP], law_j, p_j)  # fmt: skip
-                    if in_j:
-                        d2 = (x[0] - cx) * (x[0] - cx) + (x[1] - cy) * (x[1] - cy)
-                        if d2 < best_d2:
-                            best, best_d2, steps_inside, d = j, d2, steps_j, d_j
-                zone_uav[e, i, j, ZU_STEPS] = steps_j
+                    _, steps_j, d_j = stages.spoof(x, (cx, cy, r_j), steps_was, bias_j, zones[e, j, Z_RAMP], law_j, p_j)
+                    d2 = (x[0] - cx) * (x[0] - cx) + (x[1] - cy) * (x[1] - cy)
+                    if d2 < best_d2:
+                        best, best_d2, steps_inside, d = j, d2, steps_j, d_j
+                if steps_j != steps_was:
+                    zone_uav[e, i, j] = (int(steps_j) << 1) | (packed & KNOWN_BIT)
             inside = best >= 0
             P = (fields[e, i, P_RR], fields[e, i, P_RR + 1], fields[e, i, P_RV], fields[e, i, P_RV + 1],
                  fields[e, i, P_VV], fields[e, i, P_VV + 1])  # fmt: skip
@@ -268,19 +294,26 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             # monitor: detector, GPS-trust gate, the resilient estimator and Est. 1
             prior, AP, d_hat, S = stages.detect(x_hat, u, y_G, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta)
             alarm = S > threshold
-            in_deny = deny_known and known and _in_known_zone(zones, zone_uav, e, i, kk, dt, x_hat[0], x_hat[1], Z_R_DENY)
+            # a zone known but not yet placed by the estimate: no GPS (the UAV cannot tell whether it is out)
+            in_deny = (
+                deny_known and known and _in_known_zone(zones, zone_uav, e, i, kk, dt, x_hat[0], x_hat[1], Z_R_DENY, locate, True)
+            )
             trusted = task.gps_trusted(alarm, known, deny_known, in_deny)
             x_hat, P = stages.estimate(prior, AP, P, d_hat, innov_I, trusted, kappa, q_r, q_v, sigma_G, sigma_I)
             x_gps = (fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1])
             x_gps = stages.estimate_gps(x_gps, u, y_G, innov_I, K_k, kappa, dt)
             # an alarm reveals the zones the UAV is inside (docs/decisions.md#attacker-knowledge)
-            known_before, known, inside_known, revealed = known, False, False, False
-            for j in range(K):
-                in_j, was_j = zone_uav[e, i, j, ZU_STEPS] > 0, zone_uav[e, i, j, ZU_KNOWN] > 0
-                known_j = task.attacker_known(was_j, alarm, in_j)
-                zone_uav[e, i, j, ZU_KNOWN] = 1.0 if known_j else 0.0
-                known, revealed = known or known_j, revealed or (known_j and not was_j)
-                inside_known = inside_known or (in_j and known_j)
+            known_before, inside_known, revealed = known, False, False
+            if alarm or known:  # (no alarm and nothing known: nothing to reveal or to count)
+                known = False
+                for j in range(K):
+                    packed = zone_uav[e, i, j]
+                    in_j, was_j = packed > 1, (packed & KNOWN_BIT) > 0
+                    known_j = task.attacker_known(was_j, alarm, in_j)
+                    if known_j and not was_j:  # (once known, it stays known: write only the change)
+                        zone_uav[e, i, j] = packed | KNOWN_BIT
+                    known, revealed = known or known_j, revealed or (known_j and not was_j)
+                    inside_known = inside_known or (in_j and known_j)
             # virtual target g_i(s_i)
             coef_x = (paths[e, i, COEF_X], paths[e, i, COEF_X + 1], paths[e, i, COEF_X + 2], paths[e, i, COEF_X + 3])
             coef_y = (paths[e, i, COEF_Y], paths[e, i, COEF_Y + 1], paths[e, i, COEF_Y + 2], paths[e, i, COEF_Y + 3])
@@ -352,7 +385,7 @@ def write_observations(e0, e1, fields, flags, counters, k, paths, zones, zone_ua
     ``OBS_*`` offsets, plus ``2 M`` after the slots) and ``K = zones.shape[1]`` zone slots."""
     N, M, K = fields.shape[1], neighbours.shape[1], zones.shape[1]
     tail = 2 * M  # shift of the fields after the neighbour slots
-    dt = params[DT]
+    dt, locate = params[DT], params[LOCATE] > 0
     for e in range(e0, e1):
         t = k[e] * dt
         for i in range(N):
@@ -385,9 +418,19 @@ def write_observations(e0, e1, fields, flags, counters, k, paths, zones, zone_ua
             obs[e, i, OBS_SINCE_DETECTION + tail], obs[e, i, OBS_ESCAPE_TIME + tail] = since, escape_time
             # zone slot 0 in the attacker fields, the others in `zones`: where each zone is now, once known
             for j in range(K):
-                x_a, y_a = _centre(zones, e, j, k[e], dt)  # x^a_k
-                r_effect = zones[e, j, Z_R_EFFECT]
-                known, x_a, y_a, r_effect = observation.attacker_seen(zone_uav[e, i, j, ZU_KNOWN] > 0, x_a, y_a, r_effect)
+                if j == 0 and not flags[e, i, ATTACKER_KNOWN]:  # no zone known (the usual case): zeros
+                    obs[e, i, OBS_KNOWN + tail], obs[e, i, OBS_ATTACKER + tail] = 0.0, 0.0
+                    obs[e, i, OBS_ATTACKER + 1 + tail], obs[e, i, OBS_R_EFFECT + tail] = 0.0, 0.0
+                    for m in range(4 * (K - 1)):
+                        obs[e, i, OBS_ZONES + tail + m] = 0.0
+                    break
+                seen, x_a, y_a, r_effect = (zone_uav[e, i, j] & KNOWN_BIT) > 0, 0.0, 0.0, 0.0
+                if seen and locate:  # where the team estimates it, once it can, the radius widened
+                    x_a, y_a, r_effect = zones[e, j, Z_EST], zones[e, j, Z_EST + 1], zones[e, j, Z_EST_R]
+                    seen = zones[e, j, Z_EST_OK] > 0
+                elif seen:  # x^a_k, set by the step (or the reset)
+                    x_a, y_a, r_effect = zones[e, j, Z_NOW], zones[e, j, Z_NOW + 1], zones[e, j, Z_R_EFFECT]
+                known, x_a, y_a, r_effect = observation.attacker_seen(seen, x_a, y_a, r_effect)
                 if j == 0:
                     obs[e, i, OBS_KNOWN + tail], obs[e, i, OBS_ATTACKER + tail] = known, x_a
                     obs[e, i, OBS_ATTACKER + 1 + tail], obs[e, i, OBS_R_EFFECT + tail] = y_a, r_effect

@@ -31,11 +31,13 @@ from uavspoof_env import kernel, normals
 from uavspoof_env.actions import kernel_ready
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.config.settings import MAX_WAYPOINTS
-from uavspoof_env.core import bezier, consensus, detector, estimator, spoofer
+from uavspoof_env.core import bezier, consensus, detector, estimator, localise, spoofer
 from uavspoof_env.core.estimator import axis_gain, axis_prior, axis_update_covariance
 from uavspoof_env.observation import obs_dim
 
 assert kernel.W_MAX >= MAX_WAYPOINTS, "the kernel's zones table holds fewer waypoints than a setting may give"
+RSS_POWER_DB = 30.0  # P_0: a spoofer's received power at 1 m (dB); the estimate does not depend on it
+RSS_STREAM = 0x525353  # the readings' generators: seeded apart from the noise stream
 
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
@@ -154,8 +156,14 @@ class World:
         self.mission = np.zeros((E, kernel.N_MISSION))
         self.K = c.zone_slots  # zone slots: one per spoofer, or max_spoofers
         self.zones = np.zeros((E, self.K, kernel.N_ZONE))
-        self.zone_uav = np.zeros((E, N, self.K, kernel.N_ZONE_UAV))
+        self.zone_uav = np.zeros((E, N, self.K), dtype=np.int32)  # 2 steps inside + known, per zone slot
         self.history = np.zeros((E, N, 0, 2))  # true positions for a replaying zone (grown by set_mission)
+        # attacker_location="estimated": each zone's running sums of signal-strength readings, and the
+        # readings' own generators (apart from the noise stream, so the other missions fly as before)
+        self.locate = c.attacker_location == "estimated"
+        self.rss = np.zeros((E, self.K, 3, 7))  # per zone: F (3 x 3), g (3), M (3 x 3) as columns
+        self.rss_rng = np.random.default_rng()
+        self.rss_rngs: list[np.random.Generator] | None = None
         self.max_steps = np.zeros(E, dtype=np.int64)
         self.ctrl = np.zeros((E, N, 4, 2))
         self._noise = np.empty((E, N, 8))
@@ -207,6 +215,7 @@ class World:
             kernel.K_E: c.k_e,
             kernel.K_S: c.k_s,
             kernel.ENV_COORD: c.coordination == "env",
+            kernel.LOCATE: c.attacker_location == "estimated",
         }
         vectors = {  # per axis (x, y); the noise's standard deviations w (4), v^G (2), v^I (2)
             kernel.Q_R: self.q_r,
@@ -277,6 +286,7 @@ class World:
             z[kernel.Z_N_WAYPOINTS] = len(sp.attacker_waypoints)
             z[kernel.Z_WAYPOINTS : kernel.Z_WAYPOINTS + 3 * len(sp.attacker_waypoints)] = np.ravel(sp.attacker_waypoints)
         self.zones[ids] = zones
+        self._zones_now(ids)
         replay = [int(z[kernel.Z_DELAY]) for z, sp in zip(zones, spoofers) if sp.bias_law == "meaconing"]
         if replay and self.history.shape[2] <= max(replay):
             self._grow_history(max(replay) + 1)
@@ -290,6 +300,42 @@ class World:
             coefs = [self.paths[ids, :, offset + j] for j in range(4)]
             self.fields[ids, :, kernel.TARGET + axis] = bezier.horner(coefs, s)
         self._obs = None
+
+    def _zones_now(self, ids) -> None:
+        """The zones' centres at each world's current step, as the kernel's step sets them."""
+        self.zones[ids, :, kernel.Z_NOW : kernel.Z_NOW + 2] = self.zone_centres[ids]
+
+    def _localise(self) -> None:
+        """attacker_location="estimated": every UAV within ``rss_range`` r_effect of a transmitting
+        spoofer reads its signal strength at its own estimate ``x_hat`` (:mod:`uavspoof_env.core.localise`);
+        the team's readings of each zone add to its sums, and the zones table gets the estimate, its
+        radius widened by twice the estimate's standard deviation, and the deny radius on that."""
+        c = self.config
+        on = (self.zones[..., kernel.Z_ON] > 0) & (self.k[:, None] >= self.zones[..., kernel.Z_START])  # (E, K)
+        d = np.linalg.norm(self.r[:, :, None, :] - self.zone_centres[:, None], axis=-1)  # (E, N, K)
+        hear = on[:, None] & (d <= c.rss_range * np.maximum(self.zones[:, None, :, kernel.Z_R_EFFECT], 1.0))
+        noise = np.empty(d.shape)
+        if self.rss_rngs is None:
+            self.rss_rng.standard_normal(out=noise)
+        else:
+            for e, gen in enumerate(self.rss_rngs):
+                gen.standard_normal(out=noise[e])
+        power = localise.received_power(d, RSS_POWER_DB, c.path_loss_exponent, c.rss_shadowing * noise)
+        d2 = np.where(hear, localise.range_squared(power, RSS_POWER_DB, c.path_loss_exponent, c.rss_shadowing), np.nan)
+        points = np.broadcast_to(self.r_hat[:, :, None, :], (*d.shape, 2))
+        F, g, M = localise.sums(np.moveaxis(points, 1, 2), np.moveaxis(d2, 1, 2), c.rss_shadowing, c.path_loss_exponent)
+        self.rss += np.concatenate([F, g[..., None], M], axis=-1)
+        worlds, slots = np.nonzero(hear.any(axis=1))
+        if len(worlds) == 0:
+            return
+        s = self.rss[worlds, slots]
+        x, Sigma, ok = localise.estimate(s[..., :3], s[..., 3], s[..., 4:])
+        z = self.zones
+        z[worlds[ok], slots[ok], kernel.Z_EST : kernel.Z_EST + 2] = x[ok]
+        r = localise.widened_radius(z[worlds, slots, kernel.Z_R_EFFECT][ok], Sigma[ok])
+        z[worlds[ok], slots[ok], kernel.Z_EST_R] = r
+        z[worlds[ok], slots[ok], kernel.Z_EST_DENY] = r + c.known_zone_margin
+        z[worlds[ok], slots[ok], kernel.Z_EST_OK] = 1.0
 
     def _grow_history(self, H: int) -> None:
         """A ring of ``H`` true positions per UAV for the meaconing law (step ``k`` at ``k % H``),
@@ -356,7 +402,12 @@ class World:
     @property
     def zone_known(self) -> np.ndarray:
         """Which zones each UAV knows, ``(E, N, K)`` bool."""
-        return self.zone_uav[..., kernel.ZU_KNOWN] > 0
+        return (self.zone_uav & kernel.KNOWN_BIT) > 0
+
+    @property
+    def zone_steps(self) -> np.ndarray:
+        """Each UAV's steps inside each zone (0 outside), ``(E, N, K)``."""
+        return self.zone_uav >> 1
 
     @property
     def P(self) -> np.ndarray:
@@ -374,9 +425,12 @@ class World:
                 raise ValueError(f"seed: expected one seed per env ({self.E}), got {len(seed)}")
             self.rngs = [np.random.default_rng(s) for s in seed]
             self.rng = self.rngs[0]
+            self.rss_rngs = [np.random.default_rng([int(s), RSS_STREAM]) for s in seed]
         else:
             self.rngs = None
             self.rng = np.random.default_rng(seed)
+            self.rss_rngs = None
+            self.rss_rng = np.random.default_rng(None if seed is None else [int(seed), RSS_STREAM])
 
     def _normals(self, out: np.ndarray, ids: np.ndarray) -> None:
         """Standard normals for the envs ``ids`` into ``out`` (``(len(ids), N, m)``), from each env's
@@ -424,8 +478,11 @@ class World:
         self.flags[ids, :, kernel.GPS_TRUSTED] = True
         self.counters[ids] = -1
         self.zone_uav[ids] = 0.0
-        self.history[ids] = start[:, :, None, :]  # r_{k - tau} before the start: the start
+        self.rss[ids] = 0.0
+        self.zones[ids, :, kernel.Z_EST_OK] = 0.0
         self.k[ids] = 0
+        self._zones_now(ids)
+        self.history[ids] = start[:, :, None, :]  # r_{k - tau} before the start: the start
         self.terminated[ids] = False
         if len(ids) == self.E or self._obs is None:
             self._obs = None  # a fresh buffer, written for every world
@@ -488,6 +545,9 @@ class World:
                 wait(jobs)
             for job in jobs:
                 job.result()
+        if self.locate:  # the step's signal-strength readings, then the observations with the new estimates
+            self._localise()
+            self._write_observations(0, E, obs)
         self._obs = obs
         result = dict(zip(kernel.OUTCOME_KEYS, out))
         result["terminated"] = self.terminated.copy()

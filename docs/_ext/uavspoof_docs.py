@@ -50,6 +50,10 @@ DECISIONS = (
     "clipped-s-and-applied-acceleration",
     "target-velocity-at-the-goal",
     "late-detections",
+    "moving-spoofer",
+    "bias-laws",
+    "spoofer-list",
+    "estimated-location",
 )
 
 

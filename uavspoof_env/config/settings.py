@@ -48,6 +48,7 @@ PAPER_CONTROL_POINTS = (  # Table 1
     ((400.0, 0.0), (450.0, 150.0), (300.0, 300.0), (210.0, 400.0)),
 )
 COORDINATION_MODES = ("policy", "env")
+LOCATION_MODES = ("revealed", "estimated")
 # what World.set_mission loads per env; every other setting is compiled for all of a world's envs
 MISSION_FIELDS = (
     "name",
@@ -271,6 +272,40 @@ SETTINGS: dict[str, Setting] = _table(
         Real(0.0, LENGTH_MAX),
         "m",
         "Added to r_effect for the monitor's known-zone test (the ESC's margin).",
+    ),
+    Setting(
+        "attacker_location",
+        "str",
+        "revealed",
+        Choice(LOCATION_MODES),
+        "",
+        "`'revealed'`: a zone's centre is known from its detection (the paper's); `'estimated'`: from the received "
+        "signal strength the team pools (docs/decisions.md#estimated-location), the radius widened by twice its std.",
+    ),
+    Setting(
+        "rss_shadowing",
+        "float",
+        4.0,
+        Real(0.0, 20.0),
+        "dB",
+        "Standard deviation of the log-normal shadowing on each signal-strength reading (estimated location).",
+    ),
+    Setting(
+        "path_loss_exponent",
+        "float",
+        2.0,
+        Real(1.0, 6.0),
+        "",
+        "n of the log-distance path loss P = P_0 - 10 n log10(d) (2: free space, Friis; estimated location).",
+    ),
+    Setting(
+        "rss_range",
+        "float",
+        8.0,
+        Real(1.0, 100.0),
+        "",
+        "UAVs within this many r_effect of a transmitting spoofer read its signal strength (estimated location): a "
+        "signal is heard far beyond the range where it captures a receiver.",
     ),
     Setting(
         "arrival_radius",
@@ -510,6 +545,10 @@ class ScenarioConfig:
     z_max: float | None = _default(SETTINGS, "z_max")
     deny_gps_in_known_zone: bool = _default(SETTINGS, "deny_gps_in_known_zone")
     known_zone_margin: float = _default(SETTINGS, "known_zone_margin")
+    attacker_location: str = _default(SETTINGS, "attacker_location")
+    rss_shadowing: float = _default(SETTINGS, "rss_shadowing")
+    path_loss_exponent: float = _default(SETTINGS, "path_loss_exponent")
+    rss_range: float = _default(SETTINGS, "rss_range")
     coordination: str = _default(SETTINGS, "coordination")
     arrival_radius: float = _default(SETTINGS, "arrival_radius")
     max_steps: int = _default(SETTINGS, "max_steps")
