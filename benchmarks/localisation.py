@@ -142,7 +142,8 @@ def main() -> None:
     ]
     foot = ["", f"`python benchmarks/localisation.py --seeds {args.seeds} --shadowing {args.shadowing:g} --workers "
             f"{args.workers}` ({wall:.0f} s), {machine}."]  # fmt: skip
-    data = {"rows": table, "ratio": ratio, "curve": curve, "episodes": eps, "wall_s": wall, "machine": machine}
+    data = {"rows": table, "ratio": ratio, "curve": curve, "episodes": eps, "wall_s": wall, "machine": machine,
+            "seeds": args.seeds, "shadowing_db": args.shadowing}  # fmt: skip
     write("localisation", data, head + lines + mid + foot)
     plot(curve)
 

@@ -127,7 +127,8 @@ def test_the_results_section_has_its_tables():
         "reference/learning/seeds.md",
         "reference/detection/detection.md",
         "reference/detection/detection.md",
-        "benchmarks/results/moving_spoofer.md",
+        "benchmarks/results/multi_spoofer.md",
+        "benchmarks/results/localisation.md",
         "benchmarks/results/throughput.md",
     ]
 

@@ -526,6 +526,63 @@ def _moving_spoofer() -> str:
     )
 
 
+def _rate(r: dict) -> str:
+    if r["escape_rate"] is None:
+        return "-"
+    return f"{r['escape_rate']:.2f} [{r['escape_rate_ci95'][0]:.2f}, {r['escape_rate_ci95'][1]:.2f}]"
+
+
+def _multi_spoofer() -> str:
+    d = _load("multi_spoofer")
+    rows = [
+        [r["spoofers"], r["missions"], r["zone_visits"], r["detected"], _rate(r), r["missions_with_late_zone_steps"],
+         f"{r['missions_all_arrived']:.2f}"]
+        for r in d["rows"]
+    ]  # fmt: skip
+    table = _table(
+        ["spoofers", "missions", "zone visits", "detected inside", "of those, out in time, no re-entry",
+         "missions with a late zone step", "missions all arrived"],
+        rows,
+    )  # fmt: skip
+    return _section(
+        "Several spoofers",
+        "multi_spoofer",
+        f"`bilevel` against 1, 2 and 3 static spoofers (docs/decisions.md#spoofer-list): {d['seeds']} random missions of "
+        "3 or 5 UAVs per count, constant biases, zones that may overlap or chain. A visit is one UAV in one zone; out "
+        "in time: out of that zone by the deadline of its detection and never back in. The one-spoofer row is the "
+        "baseline's own rate.",
+        f"python benchmarks/multi_spoofer.py --seeds {d['seeds']}",
+        d.get("machine"),
+        table,
+    )
+
+
+def _localisation() -> str:
+    d = _load("localisation")
+    rows = [[r["mode"], r["missions"], r["detected"], _rate(r), f"{r['missions_all_arrived']:.2f}"] for r in d["rows"]]
+    table = _table(["location", "missions", "detected inside", "of those, out in time, no re-entry", "missions all arrived"], rows)
+    curve = _table(
+        ["since detection (s)", "missions", "error, median [quartiles] (m)", "radius widened by, median (m)"],
+        [
+            [f"{c['since_s']:g}", c["n"], f"{c['error_median_m']:.1f} [{c['error_q25_m']:.1f}, {c['error_q75_m']:.1f}]",
+             f"{c['widening_median_m']:.1f}"]
+            for c in d["curve"]
+        ],
+    )  # fmt: skip
+    return _section(
+        "An estimated location",
+        "localisation",
+        "`bilevel` with the zone's centre revealed at detection, and estimated from the signal strength the team "
+        "pools (docs/decisions.md#estimated-location), on the same missions and seeds: the `paper` mission at r_effect "
+        "30 and 50 m and random missions of 3 or 5 UAVs.",
+        f"python benchmarks/localisation.py --seeds {d['seeds']} --shadowing {d['shadowing_db']:g}",
+        d.get("machine"),
+        table,
+        f"Escape rate, estimated over revealed: {d['ratio']:.3f}. The estimate's error against the time since the "
+        "zone's first detection:\n\n" + curve + "\n\n![localisation error](../benchmarks/results/localisation.png)",
+    )
+
+
 def _large_teams() -> str:
     d = _load("large_teams")
     m = d["meta"]
@@ -739,6 +796,8 @@ PAGES = {
         _startup,
         _esc_speed,
         _moving_spoofer,
+        _multi_spoofer,
+        _localisation,
         _large_teams,
         _train_throughput,
         _ray_scaling,
