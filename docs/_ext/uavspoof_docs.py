@@ -557,6 +557,26 @@ def _multi_spoofer() -> str:
     )
 
 
+def _spoofer_scaling() -> str:
+    d = _load("spoofer_scaling")
+    rows = [
+        [r["num_agents"], f"{r['ns_per_agent_step']['1']:.0f}", f"{r['ns_per_agent_step']['3']:.0f}",
+         f"{r['one_over_three_median_of_rounds']:.2f}x"]
+        for r in d["rows"]
+    ]  # fmt: skip
+    return _section(
+        "Several spoofers in large teams",
+        "spoofer_scaling",
+        "The world step's cost per agent-step with one spoofer and with three, random missions on the ring graph, "
+        "one world, random actions, alternating rounds in one process: the cost per agent-step still falls with the "
+        "team as with one spoofer.",
+        f"python benchmarks/spoofer_scaling.py --sizes {' '.join(str(r['num_agents']) for r in d['rows'])} --rounds "
+        f"{d['rounds']} --steps {d['steps']}",
+        d.get("machine"),
+        _table(["UAVs", "one spoofer (ns per agent-step)", "three spoofers (ns per agent-step)", "one / three (median of rounds)"], rows),
+    )
+
+
 def _localisation() -> str:
     d = _load("localisation")
     rows = [[r["mode"], r["missions"], r["detected"], _rate(r), f"{r['missions_all_arrived']:.2f}"] for r in d["rows"]]
@@ -798,6 +818,7 @@ PAGES = {
         _moving_spoofer,
         _multi_spoofer,
         _localisation,
+        _spoofer_scaling,
         _large_teams,
         _train_throughput,
         _ray_scaling,
