@@ -573,14 +573,19 @@ def _spoofer_scaling() -> str:
         f"python benchmarks/spoofer_scaling.py --sizes {' '.join(str(r['num_agents']) for r in d['rows'])} --rounds "
         f"{d['rounds']} --steps {d['steps']}",
         d.get("machine"),
-        _table(["UAVs", "one spoofer (ns per agent-step)", "three spoofers (ns per agent-step)", "one / three (median of rounds)"], rows),
+        _table(
+            ["UAVs", "one spoofer (ns per agent-step)", "three spoofers (ns per agent-step)", "one / three (median of rounds)"],
+            rows,
+        ),
     )
 
 
 def _localisation() -> str:
     d = _load("localisation")
     rows = [[r["mode"], r["missions"], r["detected"], _rate(r), f"{r['missions_all_arrived']:.2f}"] for r in d["rows"]]
-    table = _table(["location", "missions", "detected inside", "of those, out in time, no re-entry", "missions all arrived"], rows)
+    table = _table(
+        ["location", "missions", "detected inside", "of those, out in time, no re-entry", "missions all arrived"], rows
+    )
     curve = _table(
         ["since detection (s)", "missions", "error, median [quartiles] (m)", "radius widened by, median (m)"],
         [
