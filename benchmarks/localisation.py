@@ -22,7 +22,7 @@ import platform
 import time
 
 import numpy as np
-from _results import OUT, write
+from _results import OUT, escape_rate, write
 
 RADII = (30.0, 50.0)
 RANDOM_BASE = 5 * 10**9
@@ -78,8 +78,6 @@ def episode(task: tuple[str, float, int, str, float]) -> dict:
 
 
 def main() -> None:
-    from scipy.stats import binomtest
-
     from baselines.rollout import worker_pool
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -97,14 +95,12 @@ def main() -> None:
         mine = [e for e in eps if e["mode"] == mode]
         seen = [a for e in mine for a in e["attacked"] if a["k_a"] >= 0]
         ok = sum(a["escaped_in_time"] and not a["reentered"] for a in seen)
-        ci = binomtest(ok, len(seen)).proportion_ci(method="wilson") if seen else None
+        rate, cell = escape_rate(ok, len(seen))
         arrived = float(np.mean([e["arrived"] for e in mine]))
-        rates[mode] = ok / len(seen) if seen else float("nan")
-        table.append({"mode": mode, "missions": len(mine), "detected": len(seen), "escaped_in_time": ok,
-                      "escape_rate": rates[mode], "escape_rate_ci95": [ci.low, ci.high] if ci else None,
+        rates[mode] = float("nan") if rate["escape_rate"] is None else rate["escape_rate"]
+        table.append({"mode": mode, "missions": len(mine), "detected": len(seen), "escaped_in_time": ok, **rate,
                       "missions_all_arrived": arrived})  # fmt: skip
-        rate = f"{ok / len(seen):.2f} [{ci.low:.2f}, {ci.high:.2f}]" if seen else "-"
-        lines.append(f"| {mode} | {len(mine)} | {len(seen)} | {rate} | {arrived:.2f} |")
+        lines.append(f"| {mode} | {len(mine)} | {len(seen)} | {cell} | {arrived:.2f} |")
     ratio = rates["estimated"] / rates["revealed"]
     curve = []
     for since in SINCE_S:

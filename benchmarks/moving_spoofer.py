@@ -24,7 +24,7 @@ import platform
 import time
 
 import numpy as np
-from _results import OUT, write
+from _results import OUT, escape_rate, write
 
 FRACTIONS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0, 1.25)
 RADII = (30.0, 50.0)
@@ -61,8 +61,6 @@ def episode(task: tuple[str, float, float, int]) -> dict:
 
 
 def main() -> None:
-    from scipy.stats import binomtest
-
     from baselines.rollout import worker_pool
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -80,7 +78,7 @@ def main() -> None:
         seen = [a for a in att if a["k_a"] >= 0]
         n = detected = len(seen)
         ok = sum(a["escaped_in_time"] and not a["reentered"] for a in seen)
-        ci = binomtest(ok, n).proportion_ci(method="wilson") if n else None
+        rate, cell = escape_rate(ok, n)
         arrived = np.mean([e["arrived"] for e in eps if e["fraction"] == f])
         table.append(
             {
@@ -88,13 +86,11 @@ def main() -> None:
                 "attacked_uavs": len(att),
                 "detected": detected,
                 "escaped_in_time": ok,
-                "escape_rate": ok / n if n else None,
-                "escape_rate_ci95": [ci.low, ci.high] if ci else None,
+                **rate,
                 "missions_all_arrived": float(arrived),
             }
         )
-        rate = f"{ok / n:.2f} [{ci.low:.2f}, {ci.high:.2f}]" if n else "-"
-        rows.append(f"| {f:g} | {f * 5.0:.2f} | {len(att)} | {detected} | {rate} | {arrived:.2f} |")
+        rows.append(f"| {f:g} | {f * 5.0:.2f} | {len(att)} | {detected} | {cell} | {arrived:.2f} |")
     wall = time.perf_counter() - t0
     head = [
         f"`bilevel` against a moving spoofer: the `paper` mission (r_effect {', '.join(f'{r:g}' for r in RADII)} m, "

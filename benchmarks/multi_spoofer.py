@@ -21,7 +21,7 @@ import platform
 import time
 
 import numpy as np
-from _results import write
+from _results import escape_rate, write
 
 COUNTS = (1, 2, 3)
 RANDOM_BASE = 4 * 10**9
@@ -96,8 +96,6 @@ def episode(task: tuple[int, int]) -> dict:
 
 
 def main() -> None:
-    from scipy.stats import binomtest
-
     from baselines.rollout import worker_pool
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -114,7 +112,7 @@ def main() -> None:
         vis = [v for e in mine for v in e["visits"]]
         seen = [v for v in vis if v["detected"]]
         ok = sum(v["escaped_in_time"] for v in seen)
-        ci = binomtest(ok, len(seen)).proportion_ci(method="wilson") if seen else None
+        rate, cell = escape_rate(ok, len(seen))
         late = sum(e["late_zone_steps"] > 0 for e in mine)
         arrived = float(np.mean([e["arrived"] for e in mine]))
         table.append(
@@ -124,14 +122,12 @@ def main() -> None:
                 "zone_visits": len(vis),
                 "detected": len(seen),
                 "escaped_in_time": ok,
-                "escape_rate": ok / len(seen) if seen else None,
-                "escape_rate_ci95": [ci.low, ci.high] if ci else None,
+                **rate,
                 "missions_with_late_zone_steps": late,
                 "missions_all_arrived": arrived,
             }
         )
-        rate = f"{ok / len(seen):.2f} [{ci.low:.2f}, {ci.high:.2f}]" if seen else "-"
-        lines.append(f"| {c} | {len(mine)} | {len(vis)} | {len(seen)} | {rate} | {late} | {arrived:.2f} |")
+        lines.append(f"| {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late} | {arrived:.2f} |")
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     head = [
