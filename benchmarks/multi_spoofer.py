@@ -9,8 +9,13 @@ visits, how many are detected, the share of the detected ones escaped in time (W
 interval), the missions with a step inside a known zone after a deadline, and the missions where
 every UAV arrives. The one-spoofer row is the baseline's own rate, which the others are compared with.
 
+``--margins`` flies the same missions with other ESC margins (the radius beyond ``r_effect`` where
+the escape program's potential acts; 10 m is the baseline's, docs/decisions.md#esc-weights): the
+late exits of the baseline's own rate are estimates that drifted further than 10 m in the GPS-denied
+escape, which a wider margin covers at the cost of a longer detour.
+
 Writes ``results/multi_spoofer.json`` and ``results/multi_spoofer.md``.
-``python benchmarks/multi_spoofer.py [--seeds 40] [--workers 2]``
+``python benchmarks/multi_spoofer.py [--seeds 40] [--workers 2] [--margins 10 20]``
 """
 
 from __future__ import annotations
@@ -58,14 +63,15 @@ def visits(inside: np.ndarray, alarm: np.ndarray, k_a: np.ndarray, k_esc: np.nda
     return out
 
 
-def episode(task: tuple[int, int]) -> dict:
+def episode(task: tuple[int, int] | tuple[int, int, float]) -> dict:
     import baselines
+    from baselines.esc import ESCWeights
     from uavspoof_env import uav_spoof_v0
 
-    count, seed = task
+    count, seed, margin = task if len(task) == 3 else (*task, ESCWeights().margin)
     kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": 0.0}
     env = uav_spoof_v0.parallel_env(scenario="random", num_spoofers=count, **kw)
-    pol = baselines.make_policy("bilevel", env)
+    pol = baselines.make_policy("bilevel", env, weights=ESCWeights(margin=margin))
     obs, _ = env.reset(seed=seed)
     pol.reset(seed)
     w = env.world
@@ -89,6 +95,7 @@ def episode(task: tuple[int, int]) -> dict:
     return {
         "spoofers": count,
         "seed": seed,
+        "esc_margin_m": margin,
         "visits": found,
         "late_zone_steps": zone_steps,
         "arrived": bool(w.terminated[0]),
@@ -101,14 +108,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=40, help="random missions per spoofer count (default 40)")
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    ap.add_argument("--margins", type=float, nargs="+", default=[10.0, 20.0], help="ESC margins, m (default 10 20)")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    tasks = [(c, s) for c in COUNTS for s in range(args.seeds)]
+    tasks = [(c, s, m) for m in args.margins for c in COUNTS for s in range(args.seeds)]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
     table, lines = [], []
-    for c in COUNTS:
-        mine = [e for e in eps if e["spoofers"] == c]
+    for m, c in [(m, c) for m in args.margins for c in COUNTS]:
+        mine = [e for e in eps if e["spoofers"] == c and e["esc_margin_m"] == m]
         vis = [v for e in mine for v in e["visits"]]
         seen = [v for v in vis if v["detected"]]
         ok = sum(v["escaped_in_time"] for v in seen)
@@ -117,6 +125,7 @@ def main() -> None:
         arrived = float(np.mean([e["arrived"] for e in mine]))
         table.append(
             {
+                "esc_margin_m": m,
                 "spoofers": c,
                 "missions": len(mine),
                 "zone_visits": len(vis),
@@ -127,21 +136,27 @@ def main() -> None:
                 "missions_all_arrived": arrived,
             }
         )
-        lines.append(f"| {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late} | {arrived:.2f} |")
+        lines.append(f"| {m:g} | {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late} | {arrived:.2f} |")
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     head = [
         f"`bilevel` against 1-3 static spoofers: {args.seeds} random missions per count (3 or 5 UAVs, constant "
-        "biases). A visit is one UAV in one zone; escaped in time: out of that zone by the deadline of its "
-        "detection and never back in (Wilson 95 % interval over the detected visits).",
+        "biases), the same missions for every ESC margin (10 m: the baseline's). A visit is one UAV in one zone; "
+        "escaped in time: out of that zone by the deadline of its detection and never back in (Wilson 95 % "
+        "interval over the detected visits).",
         "",
-        "| spoofers | missions | zone visits | detected inside | of those, escaped in time, no re-entry | missions with a late zone step | missions all arrived |",
-        "|---|---|---|---|---|---|---|",
+        "| ESC margin (m) | spoofers | missions | zone visits | detected inside | of those, escaped in time, no re-entry | missions with a late zone step | missions all arrived |",
+        "|---|---|---|---|---|---|---|---|",
     ]
-    foot = ["", f"`python benchmarks/multi_spoofer.py --seeds {args.seeds} --workers {args.workers}` ({wall:.0f} s), {machine}."]
+    margins = " ".join(f"{m:g}" for m in args.margins)
+    foot = [
+        "",
+        f"`python benchmarks/multi_spoofer.py --seeds {args.seeds} --workers {args.workers} --margins {margins}` "
+        f"({wall:.0f} s), {machine}.",
+    ]
     write(
         "multi_spoofer",
-        {"rows": table, "episodes": eps, "wall_s": wall, "seeds": args.seeds, "machine": machine},
+        {"rows": table, "episodes": eps, "wall_s": wall, "seeds": args.seeds, "margins": args.margins, "machine": machine},
         head + lines + foot,
     )
 
