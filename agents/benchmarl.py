@@ -70,7 +70,7 @@ class LearningTorchEnv(EnvBase):
         setup: str = "end_to_end",
     ):
         from agents.envs import training_sampler
-        from agents.residual import BASED, BaselinePool, check_setup
+        from agents.residual import BASED, SHIELD, BaselinePool, check_setup
 
         # a correction over the bi-level baseline, as the SB3 residual rows
         base = BaselinePool if check_setup(setup) in BASED else None
@@ -87,7 +87,7 @@ class LearningTorchEnv(EnvBase):
             num_agents=num_agents,
             coordination=coordination,
             base=base,
-            shield=setup == "shielded",
+            shield=SHIELD.get(setup, False),
         )
         E, N, F, A = n_worlds, self.batch.n_agents, self.batch.obs_dim, self.batch.action_dim
         self.agent_names = list(self.batch.agent_names)
@@ -327,7 +327,7 @@ def train(
     setup: str = "end_to_end",
 ) -> Path:
     """Train ``algo`` for ``frames`` world-decisions (every UAV of one world deciding once is one
-    frame) and write the run folder (module docstring). ``setup="residual"`` (or ``"shielded"``) learns a correction
+    frame) and write the run folder (module docstring). ``setup="residual"`` (``"shielded"``, ``"engaged"``) learns a correction
     over the bi-level baseline (:class:`agents.residual.BaselinePool`), starting with a standard
     deviation of 0.2 instead of 0.35 so that the first rollouts fly close to the baseline."""
     from benchmarl.experiment import Experiment

@@ -53,10 +53,11 @@ def add_train(sub: Any) -> None:
     )
     p.add_argument(
         "--setup",
-        choices=("end_to_end", "residual", "shielded"),
+        choices=("end_to_end", "residual", "shielded", "engaged"),
         default="end_to_end",
         help="end_to_end: the policy flies the UAVs; residual: it corrects the bi-level baseline's acceleration; "
-        "shielded: the same, only where the baseline's safety level is clear (SB3 and BenchMARL)",
+        "shielded: the same, only where the baseline's safety level is clear; engaged: only where it is engaged "
+        "(SB3 and BenchMARL)",
     )
     p.add_argument("--timesteps", type=int, default=200_000, help="agent-steps of training (decisions of every UAV)")
     p.add_argument("--decision-interval", type=int, default=5, help="control periods per decision")
@@ -64,7 +65,7 @@ def add_train(sub: Any) -> None:
         "--coordination",
         choices=("policy", "env"),
         default="policy",
-        help="who sets the coordination input z: policy, the learner; env, the paper's law Eq. (5) (not with --setup residual or shielded)",
+        help="who sets the coordination input z: policy, the learner; env, the paper's law Eq. (5) (not with a residual set-up)",
     )
     p.add_argument("--cost-budget", type=float, default=10.0, help="episodic cost per UAV that ppo-lagrangian aims under")
     p.add_argument("--seed", type=int, default=0, help="training seed")

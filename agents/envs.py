@@ -84,9 +84,10 @@ def make_training_env(
 ) -> LearningVecEnv:
     """The learning interface on random training missions; ``setup="residual"`` flies a
     correction over the bi-level baseline (:class:`agents.residual.BaselinePool`), ``"shielded"``
-    the same correction only where the baseline's safety level is clear;
+    the same correction only where the baseline's safety level is clear, ``"engaged"`` only where
+    it is engaged;
     ``coordination="env"`` leaves ``z`` to the paper's law Eq. (5) (end to end only)."""
-    from agents.residual import BASED, BaselinePool, check_setup
+    from agents.residual import BASED, SHIELD, BaselinePool, check_setup
 
     base = BaselinePool if check_setup(setup) in BASED else None
     return LearningVecEnv(
@@ -97,7 +98,7 @@ def make_training_env(
         decision_interval=decision_interval,
         reward=reward,
         base=base,
-        shield=setup == "shielded",
+        shield=SHIELD.get(setup, False),
         scenario_seed=seed,
         num_agents=num_agents,
         coordination=coordination,

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.residual import BASED, SETUPS
+from agents.residual import BASED, SETUPS, SHIELD
 from uavspoof_env.actions import z_to_action
 from uavspoof_env.features import features
 from uavspoof_env.learning_batch import base_features, coordination_action, residual_action
@@ -32,13 +32,14 @@ Predict = Callable[[np.ndarray], np.ndarray]  # features (N, F) float32 -> actio
 class LearnedPolicy(Policy):
     """A trained model flying every UAV (parameter sharing); ``predict`` maps the features of
     every UAV to their (deterministic) actions. ``settings`` is the run's ``settings.json``
-    (``setup``: ``end_to_end``, ``residual`` or ``shielded``; ``decision_interval``)."""
+    (``setup``: ``end_to_end``, ``residual``, ``shielded`` or ``engaged``; ``decision_interval``)."""
 
     def __init__(self, predict: Predict, settings: dict, env=None, path: str = ""):
         self.predict, self.settings, self.path = predict, settings, path
         self.name = Path(path).name or f"{settings['algo']}_{settings['setup']}"
         self.residual = settings["setup"] in BASED
-        self.shielded = settings["setup"] == "shielded"  # no correction where the baseline's safety level is engaged
+        # shielded: no correction where the baseline's safety level is engaged; engaged: only there
+        self.shield = SHIELD.get(settings["setup"])
         self.decision_interval = int(settings.get("decision_interval", 1))
         # "env": the model outputs the acceleration only; the paper's law Eq. (5) sets z
         self.coordination = settings.get("coordination", "policy")
@@ -87,7 +88,8 @@ class LearnedPolicy(Policy):
             self._held = np.clip(np.asarray(self.predict(x.astype(np.float32)), dtype=float), -1.0, 1.0)
         self._k += 1
         if base is not None:
-            return residual_action(base, self._held, self.base.guard if self.shielded else None)
+            alone = None if self.shield is None else (self.base.guard if self.shield == "clear" else ~self.base.guard)
+            return residual_action(base, self._held, alone)
         if self.coordination == "env":  # the model's acceleration; z by Eq. (5) where the env wants it from the policy
             if self._consensus is None:
                 return self._held[:, :2].copy()

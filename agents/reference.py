@@ -14,8 +14,8 @@ Then:
 - ``OUT/seeds.md`` and ``seeds.json``: per row and suite, the headline success of each seed, their
   interquartile mean with a bootstrap interval over seeds, and the probability that a seed of
   the row beats ``bilevel`` on a mission (the probability of improvement, ties counted half);
-- ``OUT/aim.md`` and ``aim.json``: the headline row's aim of the config's ``[aim]``, stated
-  before its evaluation, tested seed by seed (:mod:`agents.aim`).
+- ``OUT/aim.md`` and ``aim.json``: each aim of the config's ``[[aim]]`` tables (a row's claim,
+  stated before its evaluation), in order, tested seed by seed (:mod:`agents.aim`).
 
 Each step writes its results as it finishes; a rerun skips what is done.
 """
@@ -46,12 +46,20 @@ def load_rows(path: str | Path = CONFIG) -> dict[str, dict[str, Any]]:
     return rows
 
 
-def load_aim(path: str | Path = CONFIG) -> dict[str, Any] | None:
-    """The config's ``[aim]`` (checked against its rows), or ``None`` if it states none."""
+def load_aims(path: str | Path = CONFIG) -> list[dict[str, Any]]:
+    """The config's aims, in order (``[[aim]]`` tables, or one ``[aim]``), each checked against its
+    rows; ``[]`` if it states none."""
     from agents.aim import check_config
 
-    aim = tomllib.loads(Path(path).read_text()).get("aim")
-    return None if aim is None else check_config(aim, load_rows(path))
+    aims = tomllib.loads(Path(path).read_text()).get("aim", [])
+    rows = load_rows(path)
+    return [check_config(aim, rows) for aim in ([aims] if isinstance(aims, dict) else aims)]
+
+
+def load_aim(path: str | Path = CONFIG) -> dict[str, Any] | None:
+    """The config's latest aim (the headline row's), or ``None`` if it states none."""
+    aims = load_aims(path)
+    return aims[-1] if aims else None
 
 
 def run_folder(out: Path, name: str, seed: int) -> Path:
@@ -264,7 +272,7 @@ def main(args) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = load_rows(args.config)
-    aim = load_aim(args.config)
+    aims = load_aims(args.config)
     if args.row:
         unknown = set(args.row) - set(rows)
         if unknown:
@@ -279,12 +287,15 @@ def main(args) -> int:
         suites = {"heldout": args.episodes, "hard": args.hard_episodes, "paper": args.paper_episodes}
         evaluate_all(out, rows, suites, args.workers)
         seeds_table(out, rows, list(suites))
-        if aim is not None and aim["row"] in rows:
+        verdicts = [aim for aim in aims if aim["row"] in rows]
+        if verdicts:
             from agents.aim import check, markdown
 
-            verdict = check(aim, out, rows[aim["row"]]["seeds"])
-            (out / "aim.json").write_text(json.dumps(verdict, indent=1))
-            (out / "aim.md").write_text(markdown(verdict))
-            print(markdown(verdict))
-    print(f"wrote {out}/ (learning_curves.png, curves.json, heldout/, hard/, paper/, seeds.md, aim.md)")
+            verdicts = [check(aim, out, rows[aim["row"]]["seeds"]) for aim in verdicts]
+            (out / "aim.json").write_text(json.dumps(verdicts, indent=1))
+            (out / "aim.md").write_text("\n".join(markdown(v) for v in verdicts))
+            print((out / "aim.md").read_text())
+    written = "learning_curves.png, curves.json" + ("" if args.skip_evaluation else ", heldout/, hard/, paper/, seeds.md")
+    written += ", aim.md" if not args.skip_evaluation and any(aim["row"] in rows for aim in aims) else ""
+    print(f"wrote {out}/ ({written})")
     return 0

@@ -2,7 +2,9 @@
 
 The set-ups a learner trains (docs/learned-policies.md#learners-and-set-ups): ``end_to_end``; ``residual``, a
 bounded correction of the baseline's acceleration; ``shielded``, the same correction added only
-where the baseline's safety level is clear (``baselines.bilevel.BiLevel.guard``).
+where the baseline's safety level is clear (``baselines.bilevel.BiLevel.guard``); ``engaged``, added
+only where it is engaged (the learner changes the escape and the walk round a known zone, and
+nothing else).
 """
 
 from __future__ import annotations
@@ -12,8 +14,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-SETUPS = ("end_to_end", "residual", "shielded")
-BASED = ("residual", "shielded")  # the set-ups that fly the baseline
+SETUPS = ("end_to_end", "residual", "shielded", "engaged")
+BASED = ("residual", "shielded", "engaged")  # the set-ups that fly the baseline
+SHIELD = {"shielded": "clear", "engaged": "engaged"}  # LearningBatch(shield=...) of each set-up that has one
 
 
 def check_setup(setup: str) -> str:

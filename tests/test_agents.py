@@ -64,7 +64,7 @@ def test_residual_env_appends_the_baseline_action():
     assert infos[0]["control_periods"] == 5
 
 
-@pytest.mark.parametrize("setup", ["end_to_end", "residual", "shielded"])
+@pytest.mark.parametrize("setup", ["end_to_end", "residual", "shielded", "engaged"])
 def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tmp_path, setup):
     """On the paper interface a learned policy decides every decision_interval control periods and
     maps its action as the learning interface does: the flight equals the learning interface's
@@ -72,14 +72,16 @@ def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tm
     from uavspoof_env.learning_batch import LearningBatch
 
     train("ppo", setup, 300, 0, tmp_path / setup, n_worlds=1, checkpoint_every=10_000, progress_bar=False)
-    from agents.residual import BaselinePool
+    from agents.residual import SHIELD, BaselinePool
     from uavspoof_env.learning_batch import learning_config
 
     env = uav_spoof_v0.parallel_env(scenario=learning_config("paper", {"r_effect": 50.0}))
     pol = load_policy(tmp_path / setup, env)
     assert pol.decision_interval == 5
-    based = setup in ("residual", "shielded")
-    batch = LearningBatch(1, env.config, decision_interval=5, base=BaselinePool if based else None, shield=setup == "shielded")
+    based = setup in ("residual", "shielded", "engaged")
+    batch = LearningBatch(
+        1, env.config, decision_interval=5, base=BaselinePool if based else None, shield=SHIELD.get(setup, False)
+    )
     feats = batch.reset(seed=4)
     obs, _ = env.reset(seed=4)
     pol.reset(4)
@@ -121,6 +123,34 @@ def test_the_shield_leaves_the_baseline_alone_where_its_safety_level_is_engaged(
         if not env.agents:
             break
     assert first_alarm is not None and guarded > 0 and clear > guarded
+
+
+@pytest.mark.parametrize("shield", ["clear", "engaged"])
+def test_a_shielded_batch_corrects_only_where_its_mode_says(shield):
+    """Over a paper flight with a maximal correction, LearningBatch applies bilevel's own action
+    wherever the shield holds the correction off (safety level engaged for "clear", clear for
+    "engaged") and the corrected one elsewhere; both kinds of step occur."""
+    from agents.residual import BaselinePool
+    from baselines.bilevel import BiLevel
+    from uavspoof_env.learning_batch import LearningBatch, residual_action
+
+    batch = LearningBatch(1, "paper", decision_interval=1, base=BaselinePool, shield=shield, r_effect=50.0, max_steps=1300)
+    batch.reset(seed=0)
+    push = np.ones((1, 3, 2))
+    alone_steps = corrected_steps = 0
+    for _ in range(1300):
+        engaged = batch.base.guard().reshape(1, 3)
+        base = batch._base_action.copy()
+        alone = engaged if shield == "clear" else ~engaged
+        assert np.array_equal(batch._guard(), alone)
+        expected = residual_action(base, push, alone)
+        assert np.array_equal(batch._paper_actions(push, batch._raw, True), expected)
+        alone_steps, corrected_steps = alone_steps + alone.sum(), corrected_steps + (~alone).sum()
+        res = batch.step(push.reshape(3, 2))
+        if np.any(res["terminated"]) or np.any(res["truncated"]):
+            break
+    assert alone_steps > 0 and corrected_steps > 0
+    assert isinstance(batch.base.policies[0], BiLevel)
 
 
 def test_features_fixed_size_and_finite():

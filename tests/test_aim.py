@@ -5,7 +5,7 @@ import json
 import pytest
 
 from agents.aim import check, check_config, holds, markdown
-from agents.reference import CONFIG, load_aim, load_rows, run_folder
+from agents.reference import CONFIG, load_aim, load_aims, load_rows, run_folder
 
 ROWS = {"r": {"seeds": [0, 1, 2]}}
 AIM = {
@@ -20,9 +20,23 @@ AIM = {
 
 
 def test_the_shipped_config_states_an_aim_for_a_row_with_five_seeds():
-    aim = load_aim(CONFIG)
-    assert aim is not None and len(load_rows(CONFIG)[aim["row"]]["seeds"]) >= 5
-    assert {b["metric"] for b in aim["bounds"]} >= {"headline_success", "arrival_spread_s", "zone_cost_steps"}
+    aims = load_aims(CONFIG)
+    assert aims and load_aim(CONFIG) == aims[-1]  # the last one is the headline row's
+    for aim in aims:
+        assert len(load_rows(CONFIG)[aim["row"]]["seeds"]) >= 5
+        assert {b["metric"] for b in aim["bounds"]} >= {"headline_success", "arrival_spread_s", "zone_cost_steps"}
+
+
+def test_a_config_may_state_one_aim_as_a_table_or_none(tmp_path):
+    rows = '[rows.r]\nalgo = "ppo"\nsetup = "residual"\ntimesteps = 10\nseeds = [0, 1, 2]\n'
+    table = '[aim]\nrow = "r"\nsuites = ["heldout"]\nseeds_needed = 2\nbounds = []\n'
+    (tmp_path / "one.toml").write_text(rows + table)
+    (tmp_path / "none.toml").write_text(rows)
+    assert [a["row"] for a in load_aims(tmp_path / "one.toml")] == ["r"]
+    assert load_aims(tmp_path / "none.toml") == [] and load_aim(tmp_path / "none.toml") is None
+    (tmp_path / "bad.toml").write_text(rows + table.replace('"r"', '"q"'))
+    with pytest.raises(ValueError, match="aim.row"):
+        load_aims(tmp_path / "bad.toml")
 
 
 @pytest.mark.parametrize(

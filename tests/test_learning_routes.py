@@ -190,6 +190,10 @@ def test_a_shield_needs_a_base_that_says_where_its_safety_level_is_engaged():
 
     with pytest.raises(ValueError, match="shield"):
         LearningBatch(1, "paper", base=NoGuard(), shield=True)
+    with pytest.raises(ValueError, match="shield"):
+        LearningBatch(1, "paper", base=NoGuard(), shield="engaged")
+    with pytest.raises(ValueError, match="shield: must be one of"):
+        LearningBatch(1, "paper", shield="sometimes")
 
 
 def test_gymnasium_vector_env():

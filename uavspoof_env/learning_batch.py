@@ -21,9 +21,11 @@ Two action forms:
   project's residual set-up flies the bi-level baseline there): ``[a_x,
   a_y]``, a correction added to the base policy's acceleration at every control period
   (:func:`residual_action`); the base policy's coordination input is kept. The base action at the
-  decision is appended to the features. With ``shield=True`` the base policy also reports, after
-  each act, where its safety level is engaged (``guard() -> (n_worlds * N,)`` bool), and the
-  correction is not added there: the base flies those UAVs alone.
+  decision is appended to the features. With ``shield=True`` (or ``"clear"``) the base policy also
+  reports, after each act, where its safety level is engaged (``guard() -> (n_worlds * N,)``
+  bool), and the correction is not added there: the base flies those UAVs alone. With
+  ``shield="engaged"`` it is the other way round: the correction is added only there, and the
+  base flies alone wherever its safety level is clear.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from uavspoof_env.features import DIM, features
 
 FEATURE_BOUND = 10.0  # features() clips to [-FEATURE_BOUND, FEATURE_BOUND]
 Z_TOP_RHOS = 4.0  # the world's z_top, in units of its config's rho: headroom for missions of a larger rho
+SHIELDS = (False, True, "clear", "engaged")  # LearningBatch(shield=...): True is "clear"
 RESIDUAL_SCALE = 0.3  # the residual correction is at most 30 % of the action range
 
 
@@ -135,7 +138,7 @@ class LearningBatch:
         num_threads: int = 1,
         *,
         autoreset: bool = True,
-        shield: bool = False,
+        shield: bool | str = False,
         **overrides: Any,
     ):
         from uavspoof_env.learning import LearningReward
@@ -169,7 +172,11 @@ class LearningBatch:
         if base is not None and (isinstance(base, type) or not hasattr(base, "act")):
             base = base(self)
         self.base: Any = base
-        self.shield = bool(shield)
+        if shield not in SHIELDS:
+            raise ValueError(f"shield: must be one of {SHIELDS}, got {shield!r}")
+        # where the correction goes: everywhere (None), where the base's safety level is clear, or engaged
+        self.shield_mode: str | None = None if shield is False else "clear" if shield is True else str(shield)
+        self.shield = self.shield_mode is not None
         if self.shield and not callable(getattr(base, "guard", None)):
             raise ValueError("shield: needs a base policy with guard() (where its safety level is engaged), got " + repr(base))
         self.action_dim = 2 if self.residual or self.config.coordination == "env" else 3
@@ -212,10 +219,12 @@ class LearningBatch:
         return self._features(self._raw).reshape(self.num_envs, -1)
 
     def _guard(self) -> np.ndarray | None:
-        """Where the base policy's safety level was engaged at its last act ``(E, N)``; ``None`` unshielded."""
+        """Where the base policy flies alone after its last act ``(E, N)``: where its safety level is
+        engaged (``shield="clear"``) or clear (``"engaged"``); ``None`` unshielded."""
         if not self.shield:
             return None
-        return np.asarray(self.base.guard(), dtype=bool).reshape(self.n_worlds, self.n_agents)
+        engaged = np.asarray(self.base.guard(), dtype=bool).reshape(self.n_worlds, self.n_agents)
+        return ~engaged if self.shield_mode == "engaged" else engaged
 
     # stepping --------------------------------------------------------------------------------------
     def _paper_actions(self, a: np.ndarray, raw: np.ndarray, first: bool) -> np.ndarray:
