@@ -283,19 +283,20 @@ def main(args) -> int:
         for name, row, s in tqdm(jobs, desc="reference runs", unit="run"):
             train_one(name, row, s, out)
     learning_curves(out, rows)
+    written = "learning_curves.png, curves.json"
     if not args.skip_evaluation:
         suites = {"heldout": args.episodes, "hard": args.hard_episodes, "paper": args.paper_episodes}
         evaluate_all(out, rows, suites, args.workers)
         seeds_table(out, rows, list(suites))
-        verdicts = [aim for aim in aims if aim["row"] in rows]
-        if verdicts:
+        tested = [aim for aim in aims if aim["row"] in rows]
+        if tested:
             from agents.aim import check, markdown
 
-            verdicts = [check(aim, out, rows[aim["row"]]["seeds"]) for aim in verdicts]
+            verdicts = [check(aim, out, rows[aim["row"]]["seeds"]) for aim in tested]
+            text = "\n".join(markdown(v) for v in verdicts)
             (out / "aim.json").write_text(json.dumps(verdicts, indent=1))
-            (out / "aim.md").write_text("\n".join(markdown(v) for v in verdicts))
-            print((out / "aim.md").read_text())
-    written = "learning_curves.png, curves.json" + ("" if args.skip_evaluation else ", heldout/, hard/, paper/, seeds.md")
-    written += ", aim.md" if not args.skip_evaluation and any(aim["row"] in rows for aim in aims) else ""
+            (out / "aim.md").write_text(text)
+            print(text)
+        written += ", heldout/, hard/, paper/, seeds.md" + (", aim.md" if tested else "")
     print(f"wrote {out}/ ({written})")
     return 0

@@ -35,11 +35,11 @@ from pathlib import Path
 
 import numpy as np
 
+from agents.train import DECISION_INTERVAL  # control periods per decision, as the reference rows train
 from baselines.bilevel import BiLevel
 from baselines.esc import ESCWeights
 from uavspoof_env.learning_batch import residual_action
 
-DECISION_INTERVAL = 5  # control periods per decision, the learning interface's default
 EPSILONS = (0.01, 0.05, 0.2)
 SUITES = (("heldout", 100), ("hard", 50))
 METRICS = (

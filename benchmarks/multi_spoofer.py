@@ -21,6 +21,7 @@ Writes ``results/multi_spoofer.json`` and ``results/multi_spoofer.md``.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import platform
 import time
@@ -63,12 +64,12 @@ def visits(inside: np.ndarray, alarm: np.ndarray, k_a: np.ndarray, k_esc: np.nda
     return out
 
 
-def episode(task: tuple[int, int] | tuple[int, int, float]) -> dict:
+def episode(task: tuple[int, int, float]) -> dict:
     import baselines
     from baselines.esc import ESCWeights
     from uavspoof_env import uav_spoof_v0
 
-    count, seed, margin = task if len(task) == 3 else (*task, ESCWeights().margin)
+    count, seed, margin = task
     kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": 0.0}
     env = uav_spoof_v0.parallel_env(scenario="random", num_spoofers=count, **kw)
     pol = baselines.make_policy("bilevel", env, weights=ESCWeights(margin=margin))
@@ -115,7 +116,7 @@ def main() -> None:
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
     table, lines = [], []
-    for m, c in [(m, c) for m in args.margins for c in COUNTS]:
+    for m, c in itertools.product(args.margins, COUNTS):
         mine = [e for e in eps if e["spoofers"] == c and e["esc_margin_m"] == m]
         vis = [v for e in mine for v in e["visits"]]
         seen = [v for v in vis if v["detected"]]
