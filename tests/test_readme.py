@@ -135,9 +135,15 @@ def test_the_results_section_has_its_tables():
 
 @pytest.mark.parametrize("source,table", _result_tables(), ids=lambda v: v if isinstance(v, str) else "")
 def test_readme_result_table_is_the_committed_one(source, table):
-    """Every line of the README's table (header and rows) is a line of the committed result file:
-    numbers copied, not retyped, and the latest run's."""
-    lines = set((ROOT / source).read_text().splitlines())
+    """Every line of the README's table (header and rows) is a line of the committed result file,
+    each a line of its own and in the file's order (a table may leave rows out, never repeat or
+    reorder them): numbers copied, not retyped, and the latest run's."""
+    lines = (ROOT / source).read_text().splitlines()
     missing = [row for row in table if row not in lines]
     assert not missing, f"rows not in {source} (rerun or copy again): {missing}"
+    at = -1
+    for row in table:  # the next line of the file that is this row, after the previous row's
+        nxt = next((n for n in range(at + 1, len(lines)) if lines[n] == row), None)
+        assert nxt is not None, f"{source}: row repeated or out of the file's order (copy again): {row}"
+        at = nxt
     assert len(table) >= 4
