@@ -23,7 +23,7 @@ import numpy as np
 from agents.residual import BASED, SETUPS, SHIELD
 from uavspoof_env.actions import z_to_action
 from uavspoof_env.features import features
-from uavspoof_env.learning_batch import base_features, coordination_action, residual_action
+from uavspoof_env.learning_batch import base_alone, base_features, coordination_action, residual_action
 from uavspoof_env.policy import Policy
 
 Predict = Callable[[np.ndarray], np.ndarray]  # features (N, F) float32 -> actions (N, A)
@@ -88,8 +88,7 @@ class LearnedPolicy(Policy):
             self._held = np.clip(np.asarray(self.predict(x.astype(np.float32)), dtype=float), -1.0, 1.0)
         self._k += 1
         if base is not None:
-            alone = None if self.shield is None else (self.base.guard if self.shield == "clear" else ~self.base.guard)
-            return residual_action(base, self._held, alone)
+            return residual_action(base, self._held, base_alone(self.base.guard, self.shield))
         if self.coordination == "env":  # the model's acceleration; z by Eq. (5) where the env wants it from the policy
             if self._consensus is None:
                 return self._held[:, :2].copy()

@@ -50,7 +50,7 @@ from baselines.esc import EscapeController, ESCWeights
 from baselines.pd import pd_law
 from baselines.rollback import RollbackMonitor
 from baselines.scripted import CoordinatedPD
-from uavspoof_env.core import bezier, consensus, model, spoofer
+from uavspoof_env.core import bezier, model, spoofer
 
 LOOKAHEAD_S = 4.0  # s: how far ahead the robust controller meets a moving zone
 GUARD_MARGIN = 20.0  # m beyond the avoidance radius where the safety level still counts as engaged
@@ -241,22 +241,16 @@ class BiLevel(CoordinatedPD):
         self.rollback.record(obs[:, sl], self._u)
         return acts
 
-    def coordination(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
-        """Eq. (5); with zones near one another, a target inside the circle that holds them counts
-        as attacked too (the UAV walks round that circle, so its target must move on through it)."""
+    def attacked(self, obs: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Eq. (5)'s indicator; with zones near one another, a target inside the circle that holds
+        them counts as attacked too (the UAV walks round that circle, so its target must move on
+        through it)."""
+        attacked = super().attacked(obs, g)
         if self._round is None:
-            return super().coordination(obs, x_hat)
-        c = self.config
-        g = self.field(obs, "target")
-        known, x_a, r_eff = self.zones(obs)
+            return attacked
         centre, radius = self._round
-        attacked = (
-            (self.field(obs, "alarm")[:, 0] > 0.5)
-            | consensus.attacked_indicator(False, known, g[:, :1], g[:, 1:], x_a[..., 0], x_a[..., 1], r_eff).any(axis=1)
-            | (known.any(axis=1) & spoofer.in_zone(g[:, 0], g[:, 1], centre[:, 0], centre[:, 1], radius))
-        )
-        err = np.linalg.norm(g - x_hat[:, :2], axis=-1)
-        return consensus.coordination_input(err, self.field(obs, "disagreement")[:, 0], attacked, c.rho, c.k_e, c.k_s)
+        known = self.zones(obs)[0]
+        return attacked | (known.any(axis=1) & spoofer.in_zone(g[:, 0], g[:, 1], centre[:, 0], centre[:, 1], radius))
 
     def control(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
         c = self.config
@@ -312,10 +306,10 @@ class BiLevel(CoordinatedPD):
         direction whose flight behind the velocity governor first reaches ``D > R``, re-chosen every
         step. Deep inside and heading for the centre, the ESC's coasting start leads it straight
         through the centre (2 steps late in a late-detection mission); turning off sideways is out
-        10 steps sooner. ``x_a (M, 2)`` and ``R (M,)`` for several zones: out of every one."""
-        if np.ndim(x_a) == 2:
-            return self._dash_all(x_hat, x_a, np.asarray(R), n_dir, max_steps)
+        10 steps sooner. One zone ``x_a (2,)``, ``R`` (moving at ``v_a``), or several static zones
+        ``x_a (M, 2)``, ``R (M,)``: out of every one."""
         c = self.config
+        x_a, R = np.atleast_2d(x_a), np.atleast_1d(R)
         th = np.linspace(0.0, 2 * np.pi, n_dir, endpoint=False)
         u_dir = c.u_max * np.stack([np.cos(th), np.sin(th)], 1)
         x = np.tile(x_hat, (n_dir, 1))
@@ -324,22 +318,6 @@ class BiLevel(CoordinatedPD):
             x = x @ self.A.T + u @ self.B.T
             if v_a is not None and v_a.any():  # the zone moves on while the UAV dashes
                 x_a = x_a + v_a * c.dt
-            out = np.linalg.norm(x[:, :2] - x_a, axis=1) > R
-            if out.any():
-                return u_dir[np.argmax(out)]
-        away = x_hat[:2] - x_a
-        return c.u_max * away / max(np.linalg.norm(away), 1e-6)
-
-    def _dash_all(self, x_hat: np.ndarray, x_a: np.ndarray, R: np.ndarray, n_dir: int, max_steps: int) -> np.ndarray:
-        """:meth:`_dash` out of several static zones ``(x_a, R)``: the first direction whose flight
-        is outside every one."""
-        c = self.config
-        th = np.linspace(0.0, 2 * np.pi, n_dir, endpoint=False)
-        u_dir = c.u_max * np.stack([np.cos(th), np.sin(th)], 1)
-        x = np.tile(x_hat, (n_dir, 1))
-        for _ in range(max_steps):
-            u = model.velocity_governor_rows(x[:, 2:], u_dir, c.dt, c.v_max, c.u_max)
-            x = x @ self.A.T + u @ self.B.T
             out = (np.linalg.norm(x[:, None, :2] - x_a[None], axis=2) > R).all(axis=1)
             if out.any():
                 return u_dir[np.argmax(out)]
@@ -364,9 +342,6 @@ class BiLevel(CoordinatedPD):
         goal = np.pad(goal, ((0, 0), (0, N - n_move)), mode="edge")
         j = np.arange(N + 1)
         mask = (j >= steps_left).astype(float)  # deadline k_a + k_esc fixed in absolute time
-        v_a = self._centre_velocity[i]
-        if v_a.any():  # a moving zone: avoid where it will be at the deadline
-            x_a = x_a + v_a * (max(steps_left, 0) * c.dt)
         res = esc.solve(x_hat, goal, mask, x_a, r_eff)
         self.solves += 1
         self.fallbacks += res.fallback

@@ -36,13 +36,16 @@ class CoordinatedPD(Policy):
         c = self.config
         g = self.field(obs, "target")
         err = np.linalg.norm(g - x_hat[:, :2], axis=-1)
-        attacked = np.zeros(len(obs), dtype=bool)
-        if self.use_attack_term:  # the indicator over every zone the UAV knows
-            known, x_a, r_eff = self.zones(obs)
-            attacked = consensus.attacked_indicator(
-                self.field(obs, "alarm")[:, :1] > 0.5, known, g[:, :1], g[:, 1:], x_a[..., 0], x_a[..., 1], r_eff
-            ).any(axis=1)
+        attacked = self.attacked(obs, g) if self.use_attack_term else np.zeros(len(obs), dtype=bool)
         return consensus.coordination_input(err, self.field(obs, "disagreement")[:, 0], attacked, c.rho, c.k_e, c.k_s)
+
+    def attacked(self, obs: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Eq. (5)'s indicator ``1_attacked`` per UAV: the alarm, or a zone the UAV knows holds its
+        target ``g``."""
+        known, x_a, r_eff = self.zones(obs)
+        return consensus.attacked_indicator(
+            self.field(obs, "alarm")[:, :1] > 0.5, known, g[:, :1], g[:, 1:], x_a[..., 0], x_a[..., 1], r_eff
+        ).any(axis=1)
 
     def reference(self, obs: np.ndarray, x_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self.field(obs, "target"), self.field(obs, "target_velocity")

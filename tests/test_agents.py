@@ -25,6 +25,17 @@ def test_training_smoke(tmp_path, algo, capsys):
     assert "no episode finished" in said and "reference.toml" in said
 
 
+def test_training_smoke_ppo_lagrangian(tmp_path):
+    """The safe learner's route as its reference row runs it (residual over bilevel), short: its
+    settings name the cost budget, and its log carries the multiplier beside the episodic cost."""
+    out = tmp_path / "lag"
+    path = train("ppo-lagrangian", "residual", 400, 0, out, n_worlds=2, checkpoint_every=10_000, progress_bar=False)
+    settings = json.loads((out / "settings.json").read_text())
+    assert path.exists() and settings["algo"] == "ppo-lagrangian" and settings["cost_budget"] > 0
+    header = next((out / "logs").rglob("progress.csv")).read_text().splitlines()[0].split(",")
+    assert "lagrangian/lambda" in header
+
+
 def test_resume_continues_from_the_checkpoint(tmp_path):
     out = tmp_path / "run"
     train("ppo", "end_to_end", 600, 0, out, n_worlds=1, checkpoint_every=300, progress_bar=False)

@@ -160,3 +160,12 @@ def test_bad_settings_are_refused_by_name():
         env.step({"uav_0": [0, 0, 0], "uav_1": [np.nan, 0, 0], "uav_2": [0, 0, 0]})
     with pytest.raises(KeyError, match="uav_9"):
         env.observation_space("uav_9")
+
+
+def test_base_alone_is_where_the_shield_holds_the_correction_off():
+    from uavspoof_env.learning_batch import base_alone
+
+    engaged = np.array([[True, False, False], [False, True, True]])
+    assert base_alone(engaged, None) is None  # unshielded: the correction everywhere
+    np.testing.assert_array_equal(base_alone(engaged, "clear"), engaged)  # shielded: the base alone where engaged
+    np.testing.assert_array_equal(base_alone(engaged, "engaged"), ~engaged)  # engaged: the base alone where clear

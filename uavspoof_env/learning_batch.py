@@ -96,6 +96,16 @@ def residual_action(base: np.ndarray, correction: np.ndarray, guard: np.ndarray 
     return out
 
 
+def base_alone(engaged: np.ndarray, shield: str | None) -> np.ndarray | None:
+    """Where the base policy flies alone, from where its safety level is ``engaged``: there with
+    ``shield="clear"`` (the correction only where it is clear), everywhere else with ``"engaged"``;
+    ``None`` (the correction everywhere) without a shield. The ``guard`` of :func:`residual_action`."""
+    if shield is None:
+        return None
+    engaged = np.asarray(engaged, dtype=bool)
+    return ~engaged if shield == "engaged" else engaged
+
+
 def errors(world) -> tuple[np.ndarray, np.ndarray]:
     """``(tracking error ||g - r||, disagreement)`` of every UAV ``(E, N)``, float64 (true state)."""
     g, r = world.g, world.r
@@ -223,8 +233,7 @@ class LearningBatch:
         engaged (``shield="clear"``) or clear (``"engaged"``); ``None`` unshielded."""
         if not self.shield:
             return None
-        engaged = np.asarray(self.base.guard(), dtype=bool).reshape(self.n_worlds, self.n_agents)
-        return ~engaged if self.shield_mode == "engaged" else engaged
+        return base_alone(np.reshape(self.base.guard(), (self.n_worlds, self.n_agents)), self.shield_mode)
 
     # stepping --------------------------------------------------------------------------------------
     def _paper_actions(self, a: np.ndarray, raw: np.ndarray, first: bool) -> np.ndarray:
