@@ -9,6 +9,15 @@ visits, how many are detected, the share of the detected ones escaped in time (W
 interval), the missions with a step inside a known zone after a deadline, and the missions where
 every UAV arrives. The one-spoofer row is the baseline's own rate, which the others are compared with.
 
+Each detected visit that fails is a late exit (out after the deadline, or never) or a re-entry (out
+in time, then back in). And each detected visit is set against a dash that knows the truth: from
+the UAV's true state at the detection, full acceleration ``u_max`` in a fixed direction behind the
+velocity governor, no noise, the best of 144 directions (:func:`dash_steps`). A visit the dash
+cannot leave by the deadline is counted as *beyond a dash*: there the deadline, set by the
+estimate's covariance (short when a UAV meets a second zone on an estimate already degraded by the
+first), leaves less time than the kinematics need. The dash is not a proof that no controller could
+make it (a turning command can beat a fixed direction), so those visits stay in the rate too.
+
 ``--margins`` flies the same missions with other ESC margins (the radius beyond ``r_effect`` where
 the escape program's potential acts; 10 m is the baseline's, docs/decisions.md#esc-weights): the
 late exits of the baseline's own rate are estimates that drifted further than 10 m in the GPS-denied
@@ -50,13 +59,16 @@ def visits(inside: np.ndarray, alarm: np.ndarray, k_a: np.ndarray, k_esc: np.nda
         row = enter + int(seen[0]) if seen.size else -1
         deadline = int(k_a[row] + k_esc[row]) if row >= 0 else -1
         again = exit_row >= 0 and bool(inside[exit_row:].any())
+        out_in_time = row >= 0 and exit_row >= 0 and exit_row + 1 <= deadline
         out.append(
             {
                 "enter_step": enter + 1,
                 "detected": row >= 0,
+                "detection_step": row + 1 if row >= 0 else -1,
                 "deadline_step": deadline,
                 "exit_step": exit_row + 1 if exit_row >= 0 else -1,
-                "escaped_in_time": bool(row >= 0 and exit_row >= 0 and exit_row + 1 <= deadline and not again),
+                "escaped_in_time": bool(out_in_time and not again),
+                "failure": None if row < 0 or (out_in_time and not again) else "re-entry" if out_in_time else "late exit",
             }
         )
         if row >= 0:  # a detected visit ends the record of this zone: a later entry is its re-entry
@@ -64,10 +76,29 @@ def visits(inside: np.ndarray, alarm: np.ndarray, k_a: np.ndarray, k_esc: np.nda
     return out
 
 
+def dash_steps(x: np.ndarray, centre: np.ndarray, r: float, config, n_dir: int = 144, max_steps: int = 600) -> int:
+    """The fewest steps a dash with the truth known takes out of the zone ``(centre, r)`` from the
+    true state ``x = (r^x, r^y, v^x, v^y)``: full acceleration ``u_max`` in a fixed direction,
+    behind the velocity governor, the plant of Eq. (1a) without noise, the best of ``n_dir``
+    directions (``max_steps`` if none is out by then)."""
+    from uavspoof_env.core import model
+
+    m = model.system_matrices(config.dt)
+    th = np.linspace(0.0, 2 * np.pi, n_dir, endpoint=False)
+    u_dir = config.u_max * np.stack([np.cos(th), np.sin(th)], 1)
+    X = np.tile(np.asarray(x, dtype=float), (n_dir, 1))
+    for k in range(1, max_steps + 1):
+        u = model.velocity_governor_rows(X[:, 2:], u_dir, config.dt, config.v_max, config.u_max)
+        X = X @ m["A"].T + u @ m["B"].T
+        if (np.linalg.norm(X[:, :2] - centre, axis=1) > r).any():
+            return k
+    return max_steps
+
+
 def episode(task: tuple[int, int, float]) -> dict:
     import baselines
     from baselines.esc import ESCWeights
-    from uavspoof_env import uav_spoof_v0
+    from uavspoof_env import kernel, uav_spoof_v0
 
     count, seed, margin = task
     kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": 0.0}
@@ -76,7 +107,7 @@ def episode(task: tuple[int, int, float]) -> dict:
     obs, _ = env.reset(seed=seed)
     pol.reset(seed)
     w = env.world
-    rows: dict[str, list] = {"inside": [], "alarm": [], "k_a": [], "k_esc": []}
+    rows: dict[str, list] = {"inside": [], "alarm": [], "k_a": [], "k_esc": [], "x": [], "error": []}
     zone_steps = 0.0
     while env.agents:
         obs, _, _, _, infos = env.step(pol.act(obs))
@@ -84,15 +115,23 @@ def episode(task: tuple[int, int, float]) -> dict:
         rows["alarm"].append(w.alarm[0].copy())
         rows["k_a"].append(w.k_a[0].copy())
         rows["k_esc"].append(w.k_esc[0].copy())
+        rows["x"].append(w.x[0].copy())
+        rows["error"].append(np.linalg.norm(w.x[0, :, :2] - w.x_hat[0, :, :2], axis=1))
         zone_steps += sum(i["cost_zone"] for i in infos.values())
     inside, alarm = np.array(rows["inside"]), np.array(rows["alarm"])
     k_a, k_esc = np.array(rows["k_a"]), np.array(rows["k_esc"])
-    found = [
-        {"uav": i, "zone": j, **v}
-        for i in range(w.N)
-        for j in range(w.K)
-        for v in visits(inside[:, i, j], alarm[:, i], k_a[:, i], k_esc[:, i])
-    ]
+    x, error = np.array(rows["x"]), np.array(rows["error"])
+    found = []
+    for i, j in itertools.product(range(w.N), range(w.K)):  # (static zones: where each one is at the end)
+        centre, r = w.zones[0, j, kernel.Z_NOW : kernel.Z_NOW + 2], float(w.zones[0, j, kernel.Z_R_EFFECT])
+        for v in visits(inside[:, i, j], alarm[:, i], k_a[:, i], k_esc[:, i]):
+            if v["detected"]:
+                row, last = v["detection_step"] - 1, min(v["deadline_step"], len(error)) - 1
+                v["steps_left"] = v["deadline_step"] - v["detection_step"]
+                v["dash_steps"] = dash_steps(x[row, i], centre, r, env.config)
+                v["error_at_detection_m"] = float(error[row, i])
+                v["error_at_deadline_m"] = float(error[last, i])
+            found.append({"uav": i, "zone": j, **v})
     return {
         "spoofers": count,
         "seed": seed,
@@ -122,6 +161,10 @@ def main() -> None:
         seen = [v for v in vis if v["detected"]]
         ok = sum(v["escaped_in_time"] for v in seen)
         rate, cell = escape_rate(ok, len(seen))
+        reach = [v for v in seen if v["dash_steps"] <= v["steps_left"]]  # a dash with the truth known is out in time
+        rate_reach, cell_reach = escape_rate(sum(v["escaped_in_time"] for v in reach), len(reach))
+        late_exits = sum(v["failure"] == "late exit" for v in seen)
+        reentries = sum(v["failure"] == "re-entry" for v in seen)
         late = sum(e["late_zone_steps"] > 0 for e in mine)
         arrived = float(np.mean([e["arrived"] for e in mine]))
         table.append(
@@ -133,21 +176,33 @@ def main() -> None:
                 "detected": len(seen),
                 "escaped_in_time": ok,
                 **rate,
+                "late_exits": late_exits,
+                "reentries": reentries,
+                "beyond_a_dash": len(seen) - len(reach),
+                "escape_rate_within_a_dash": rate_reach["escape_rate"],
+                "escape_rate_within_a_dash_ci95": rate_reach["escape_rate_ci95"],
                 "missions_with_late_zone_steps": late,
                 "missions_all_arrived": arrived,
             }
         )
-        lines.append(f"| {m:g} | {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late} | {arrived:.2f} |")
+        lines.append(
+            f"| {m:g} | {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late_exits} | {reentries} "
+            f"| {len(seen) - len(reach)} | {cell_reach} | {late} | {arrived:.2f} |"
+        )
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     head = [
         f"`bilevel` against 1-3 static spoofers: {args.seeds} random missions per count (3 or 5 UAVs, constant "
         "biases), the same missions for every ESC margin (10 m: the baseline's). A visit is one UAV in one zone; "
         "escaped in time: out of that zone by the deadline of its detection and never back in (Wilson 95 % "
-        "interval over the detected visits).",
+        "interval over the detected visits); a failed visit is a late exit (out after the deadline, or never) or a "
+        "re-entry (out in time, then back in). Beyond a dash: detected visits that a dash knowing the truth (from the "
+        "true state at detection, full acceleration in the best fixed direction, no noise) cannot leave by the deadline.",
         "",
-        "| ESC margin (m) | spoofers | missions | zone visits | detected inside | of those, escaped in time, no re-entry | missions with a late zone step | missions all arrived |",
-        "|---|---|---|---|---|---|---|---|",
+        "| ESC margin (m) | spoofers | missions | zone visits | detected inside | of those, escaped in time, no re-entry "
+        "| late exits | re-entries | beyond a dash | escaped in time, of those within a dash | missions with a late zone "
+        "step | missions all arrived |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     margins = " ".join(f"{m:g}" for m in args.margins)
     foot = [

@@ -535,12 +535,15 @@ def _rate(r: dict) -> str:
 def _multi_spoofer() -> str:
     d = _load("multi_spoofer")
     rows = [
-        [r["spoofers"], r["missions"], r["zone_visits"], r["detected"], _rate(r), r["missions_with_late_zone_steps"],
-         f"{r['missions_all_arrived']:.2f}"]
+        [f"{r['esc_margin_m']:g}", r["spoofers"], r["missions"], r["zone_visits"], r["detected"], _rate(r),
+         r["late_exits"], r["reentries"], r["beyond_a_dash"],
+         _rate({"escape_rate": r["escape_rate_within_a_dash"], "escape_rate_ci95": r["escape_rate_within_a_dash_ci95"]}),
+         r["missions_with_late_zone_steps"], f"{r['missions_all_arrived']:.2f}"]
         for r in d["rows"]
     ]  # fmt: skip
     table = _table(
-        ["spoofers", "missions", "zone visits", "detected inside", "of those, out in time, no re-entry",
+        ["ESC margin (m)", "spoofers", "missions", "zone visits", "detected inside", "of those, out in time, no re-entry",
+         "late exits", "re-entries", "beyond a dash", "out in time, of those within a dash",
          "missions with a late zone step", "missions all arrived"],
         rows,
     )  # fmt: skip
@@ -550,8 +553,9 @@ def _multi_spoofer() -> str:
         f"`bilevel` against 1, 2 and 3 static spoofers (docs/decisions.md#spoofer-list): {d['seeds']} random missions of "
         "3 or 5 UAVs per count, constant biases, zones that may overlap or chain. A visit is one UAV in one zone; out "
         "in time: out of that zone by the deadline of its detection and never back in. The one-spoofer row is the "
-        "baseline's own rate.",
-        f"python benchmarks/multi_spoofer.py --seeds {d['seeds']}",
+        "baseline's own rate. Beyond a dash: detected visits that a dash knowing the truth (full acceleration from "
+        "the true state at the detection, the best fixed direction, no noise) cannot leave by the deadline.",
+        f"python benchmarks/multi_spoofer.py --seeds {d['seeds']} --margins {' '.join(f'{m:g}' for m in d['margins'])}",
         d.get("machine"),
         table,
     )
@@ -833,7 +837,9 @@ PAGES = {
 
 
 def training_times_fragment() -> str:
-    """The budgets and wall times of the reference learning runs, from each run's ``settings.json``."""
+    """The budgets and wall times of the reference learning runs, from each run's ``settings.json``
+    (RLlib's runs: the last row of their ``logs/progress.csv``, which RLlib's loop writes)."""
+    import csv
     import json
 
     rows = []
@@ -846,6 +852,12 @@ def training_times_fragment() -> str:
         rows.append(
             [settings.parent.parent.name, settings.parent.name[5:], f"{steps:,}", f"{wall / 60:.1f}", f"{steps / wall:,.0f}"]
         )
+    for progress in sorted((ROOT / "reference" / "learning_rllib").glob("*/seed_*/logs/progress.csv")):
+        with progress.open() as f:
+            last = list(csv.DictReader(f))[-1]
+        steps, wall = int(float(last["agent_steps"])), float(last["time_s"])
+        run = progress.parent.parent
+        rows.append([run.parent.name, run.name[5:], f"{steps:,}", f"{wall / 60:.1f}", f"{steps / wall:,.0f}"])
     if not rows:
         raise ExtensionError(
             "docs/_ext/uavspoof_docs.py: reference/learning/ holds no finished run (settings.json with a wall time)"
