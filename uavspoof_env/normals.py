@@ -82,9 +82,9 @@ def _layer(hi, lo, inc_hi, inc_lo):
     idx = r & _U64(0xFF)
     r >>= _U64(8)
     rabs = (r >> _U64(1)) & _U64(0x000FFFFFFFFFFFFF)
-    x = np.float64(rabs) * wi_double[idx]
-    if r & _U64(1):
-        x = -x
+    # the sign bit as a factor of +-1, not a branch: a coin flip the branch predictor misses half the
+    # time, 8 times a UAV a step (x * -1.0 is -x exactly, so the numbers are numpy's)
+    x = np.float64(rabs) * wi_double[idx] * (1.0 - 2.0 * np.float64(r & _U64(1)))
     return x, rabs < ki_double[idx], idx, rabs, hi, lo
 
 
