@@ -60,6 +60,7 @@ def visits(inside: np.ndarray, alarm: np.ndarray, k_a: np.ndarray, k_esc: np.nda
         deadline = int(k_a[row] + k_esc[row]) if row >= 0 else -1
         again = exit_row >= 0 and bool(inside[exit_row:].any())
         out_in_time = row >= 0 and exit_row >= 0 and exit_row + 1 <= deadline
+        escaped = out_in_time and not again
         out.append(
             {
                 "enter_step": enter + 1,
@@ -67,8 +68,8 @@ def visits(inside: np.ndarray, alarm: np.ndarray, k_a: np.ndarray, k_esc: np.nda
                 "detection_step": row + 1 if row >= 0 else -1,
                 "deadline_step": deadline,
                 "exit_step": exit_row + 1 if exit_row >= 0 else -1,
-                "escaped_in_time": bool(out_in_time and not again),
-                "failure": None if row < 0 or (out_in_time and not again) else "re-entry" if out_in_time else "late exit",
+                "escaped_in_time": bool(escaped),
+                "failure": None if row < 0 or escaped else "re-entry" if out_in_time else "late exit",
             }
         )
         if row >= 0:  # a detected visit ends the record of this zone: a later entry is its re-entry
