@@ -33,6 +33,17 @@ zones), the UAV dashes out of all of them at once (the fastest exit from their u
 the ESC, whose program holds one zone), and its robust controller walks round the smallest circle
 that holds them. A zone not yet known cannot be avoided.
 
+The held escape (``escape="held"``; ``"auto"``, the default, holds it exactly when the world has
+several zone slots, docs/decisions.md#spoofer-list): every escape is the dash, out of each zone
+near the UAV by the ESC margin plus twice the estimate's largest position standard deviation, and
+it stays on until the estimate is out, whether or not the alarm has cleared; the robust controller
+closes on no known zone faster than it could stop at half ``u_max`` before its ``r_effect + margin``
+(:func:`baselines.avoid.keep_out`); its walk round keeps the side it took, so a target straight
+across the circle does not hold it where it is; and a target inside the circle the UAV walks round
+counts as attacked in Eq. (5), so it moves on instead of waiting for a UAV that cannot reach it. ``escape="paper"`` keeps the paper's handover: the robust controller takes
+over when the alarm clears. With one zone ``"auto"`` is the paper's, so every one-spoofer flight
+is as before.
+
 After every act, ``BiLevel.guard`` marks the UAVs whose safety level is engaged: the alarm is
 up, the UAV escapes or flies on a rolled-back estimate, or a known zone lies within its avoidance
 radius plus ``GUARD_MARGIN``. A shielded residual (docs/learned-policies.md#learners-and-set-ups) adds its
@@ -45,7 +56,7 @@ from typing import Any
 
 import numpy as np
 
-from baselines.avoid import avoid_reference
+from baselines.avoid import avoid_reference, keep_out
 from baselines.esc import EscapeController, ESCWeights
 from baselines.pd import pd_law
 from baselines.rollback import RollbackMonitor
@@ -54,6 +65,7 @@ from uavspoof_env.core import bezier, model, spoofer
 
 LOOKAHEAD_S = 4.0  # s: how far ahead the robust controller meets a moving zone
 GUARD_MARGIN = 20.0  # m beyond the avoidance radius where the safety level still counts as engaged
+ESCAPES = ("auto", "paper", "held")
 
 
 def enclosing_circle(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -> tuple[np.ndarray, float]:
@@ -65,6 +77,14 @@ def enclosing_circle(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -> tu
         return c2, r2
     R = (d + r1 + r2) / 2.0
     return c1 + (c2 - c1) / d * (R - r1), R
+
+
+def position_std(P: np.ndarray) -> np.ndarray:
+    """The largest standard deviation of the position estimate, from the observation's ``P``
+    field ``(N, 10)`` (upper triangle of ``P_k``, row-major): the root of the larger eigenvalue of
+    its position block ``[[P00, P01], [P01, P11]]``."""
+    a, b, c = P[:, 0], P[:, 1], P[:, 4]
+    return np.sqrt((a + c) / 2.0 + np.sqrt(((a - c) / 2.0) ** 2 + b**2))
 
 
 class BiLevel(CoordinatedPD):
@@ -80,9 +100,14 @@ class BiLevel(CoordinatedPD):
         stages: int = 40,
         solver_options: dict | None = None,
         avoid_margin: float = 20.0,
+        escape: str = "auto",
         **kw,
     ):
         super().__init__(env, **kw)
+        if escape not in ESCAPES:
+            raise ValueError(f"escape: {escape!r} is not one of {ESCAPES}")
+        self.escape = escape
+        self.hold = self._holds(self.config)
         c = self.config
         m = model.system_matrices(c.dt)
         self.A, self.B = m["A"], m["B"]
@@ -97,6 +122,7 @@ class BiLevel(CoordinatedPD):
         self.guard = np.zeros(len(self.agents), dtype=bool)  # safety level engaged at the last act
         self.rollback = RollbackMonitor(len(self.agents), c, self.A, self.B)
         self._latched = np.zeros(len(self.agents), dtype=bool)  # ESC kept on after a rollback
+        self._turn = np.zeros(len(self.agents), dtype=int)  # held escape: the side each UAV walks round
         # the known zone's centre of the last step and its velocity, from what the UAV is told: a
         # moving spoofer is met where it will be at the deadline (0 for the paper's static one)
         n, K = len(self.agents), self.config.zone_slots
@@ -121,6 +147,7 @@ class BiLevel(CoordinatedPD):
         if config.num_agents != len(self.agents):
             raise ValueError(f"num_agents: policy flies {len(self.agents)} UAVs, mission has {config.num_agents}")
         self.config = config
+        self.hold = self._holds(config)
         self.adjacency = config.adjacency
         self.ctrl_points = np.asarray(config.control_points)
         self.rollback = RollbackMonitor(len(self.agents), config, self.A, self.B)
@@ -132,6 +159,7 @@ class BiLevel(CoordinatedPD):
         self.guard[:] = False
         self.rollback.reset()
         self._latched[:] = False
+        self._turn[:] = 0
         self._centre[:] = np.nan
         self._centre_velocity[:] = 0.0
         self.solve_times, self.failures, self.fallbacks, self.solves = [], 0, 0, 0
@@ -142,6 +170,7 @@ class BiLevel(CoordinatedPD):
             "escaping": self._escaping.copy(),
             "guard": self.guard.copy(),
             "latched": self._latched.copy(),
+            "turn": self._turn.copy(),
             "rollback": self.rollback.get_state(),
             "centre": self._centre.copy(),
             "centre_velocity": self._centre_velocity.copy(),
@@ -153,6 +182,7 @@ class BiLevel(CoordinatedPD):
         self._escaping[:] = state["escaping"]
         self.guard[:] = state.get("guard", False)
         self._latched[:] = state["latched"]
+        self._turn[:] = state.get("turn", 0)
         self.rollback.set_state(state["rollback"])
         self._centre[:] = np.reshape(state["centre"], self._centre.shape) if "centre" in state else np.nan
         self._centre_velocity[:] = state.get("centre_velocity", 0.0)
@@ -170,6 +200,10 @@ class BiLevel(CoordinatedPD):
             "esc_solve_ms_max": float(t.max()) if t.size else None,
             "esc_solve_ms": np.round(t, 3).tolist(),
         }
+
+    def _holds(self, config) -> bool:
+        """Whether this mission flies the held escape (see the module's docstring)."""
+        return self.escape == "held" or (self.escape == "auto" and config.zone_slots > 1)
 
     def _controller(self, i: int, horizon: int) -> EscapeController:
         """UAV ``i``'s ESC; one built for ``stages`` serves every horizon ``N >= stages``."""
@@ -244,11 +278,17 @@ class BiLevel(CoordinatedPD):
     def attacked(self, obs: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Eq. (5)'s indicator; with zones near one another, a target inside the circle that holds
         them counts as attacked too (the UAV walks round that circle, so its target must move on
-        through it)."""
+        through it); with the held escape, a target inside the circle the UAV walks round (that
+        circle or the one zone, widened by ``avoid_margin``)."""
         attacked = super().attacked(obs, g)
-        if self._round is None:
+        if self._round is None and not self.hold:
             return attacked
-        centre, radius = self._round
+        if self._round is None:
+            centre, radius = self.field(obs, "attacker"), self.field(obs, "r_effect")[:, 0]
+        else:
+            centre, radius = self._round
+        if self.hold:  # the circle the UAV walks round: a target inside it cannot be reached
+            radius = radius + self.avoid_margin
         known = self.zones(obs)[0]
         return attacked | (known.any(axis=1) & spoofer.in_zone(g[:, 0], g[:, 1], centre[:, 0], centre[:, 1], radius))
 
@@ -263,8 +303,13 @@ class BiLevel(CoordinatedPD):
         ahead = self._centre_velocity * LOOKAHEAD_S
         x_round, r_round = (x_a, r_eff) if self._round is None else self._round
         R_avoid = r_round + self.avoid_margin + np.linalg.norm(ahead, axis=1)
-        ref, ref_vel = avoid_reference(x_hat[:, :2], g, g_dot, x_round + ahead, R_avoid, known)
+        turn = self._turn if self.hold else None
+        ref, ref_vel = avoid_reference(x_hat[:, :2], g, g_dot, x_round + ahead, R_avoid, known, turn=turn)
         u = pd_law(ref, ref_vel, x_hat[:, :2], x_hat[:, 2:], self.k_p, self.k_d, c.u_max)
+        if self.hold:  # never closes on a known zone faster than it could stop outside its margin
+            zone_known, centres, radii = self.zones(obs)
+            outside = np.linalg.norm(x_hat[:, None, :2] - centres, axis=2) >= radii
+            u = keep_out(x_hat, u, centres, radii + self.weights.margin, zone_known & outside, c.dt, c.u_max)
         # ESC while the alarm is up and the UAV may still be inside; once its estimate is out by
         # the ESC margin the robust controller takes over (the alarm may persist on a drifted estimate)
         D_hat = np.linalg.norm(x_hat[:, :2] - x_a, axis=1)
@@ -273,6 +318,8 @@ class BiLevel(CoordinatedPD):
             inside = np.array([(np.linalg.norm(x_hat[i, :2] - cx, axis=1) < cr + self.weights.margin).any()
                                for i, (cx, cr) in enumerate(self._cluster)])  # fmt: skip
         self._latched &= inside  # released at the first exit
+        if self.hold:  # held until the estimate is out, whether or not the alarm clears
+            self._latched |= alarm & known & inside
         escape = (alarm | self._latched) & known & inside
         for i in np.flatnonzero(self._escaping & ~escape).tolist():
             if i in self._esc:
@@ -280,12 +327,14 @@ class BiLevel(CoordinatedPD):
         self._escaping = escape
         near = np.linalg.norm(x_hat[:, :2] - x_round, axis=1) < R_avoid + GUARD_MARGIN
         self.guard = alarm | escape | self.rollback.active | (known & near)
+        # the held dash keeps clear of each zone by the estimate's spread too: GPS is denied on the way out
+        spread = 2.0 * position_std(self.field(obs, "P")) if self.hold else np.zeros(len(obs))
         for i in np.flatnonzero(escape).tolist():
             if self._cluster is not None and len(self._cluster[i][1]) > 1:  # zones near one another: out of them all
                 cx, cr = self._cluster[i]
-                u[i] = self._dash(x_hat[i], cx, cr + self.weights.margin)
+                u[i] = self._dash(x_hat[i], cx, cr + self.weights.margin + spread[i])
             elif self._latched[i] or self._centre_velocity[i].any():  # a moving zone: the fastest way out of where it goes
-                u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin, self._centre_velocity[i])
+                u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin + spread[i], self._centre_velocity[i])
             else:
                 u[i] = self._escape(i, obs[i], x_hat[i], x_a[i], r_eff[i])
         self._u = u

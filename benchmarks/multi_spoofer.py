@@ -18,13 +18,15 @@ estimate's covariance (short when a UAV meets a second zone on an estimate alrea
 first), leaves less time than the kinematics need. The dash is not a proof that no controller could
 make it (a turning command can beat a fixed direction), so those visits stay in the rate too.
 
+``--escapes`` names the escape rules flown (``BiLevel(escape=...)``, docs/decisions.md#spoofer-list):
+``auto``, the baseline's, flies the paper's escape with one spoofer and the held escape with
+several; ``held`` flies the held escape with one spoofer too, and ``paper`` the paper's handover
+with several (the rows where a rule is ``auto``'s are not flown twice).
 ``--margins`` flies the same missions with other ESC margins (the radius beyond ``r_effect`` where
-the escape program's potential acts; 10 m is the baseline's, docs/decisions.md#esc-weights): the
-late exits of the baseline's own rate are estimates that drifted further than 10 m in the GPS-denied
-escape, which a wider margin covers at the cost of a longer detour.
+the escape program's potential acts; 10 m is the baseline's, docs/decisions.md#esc-weights).
 
 Writes ``results/multi_spoofer.json`` and ``results/multi_spoofer.md``.
-``python benchmarks/multi_spoofer.py [--seeds 40] [--workers 2] [--margins 10 20]``
+``python benchmarks/multi_spoofer.py [--seeds 100] [--workers 2] [--margins 10] [--escapes auto held paper]``
 """
 
 from __future__ import annotations
@@ -96,15 +98,15 @@ def dash_steps(x: np.ndarray, centre: np.ndarray, r: float, config, n_dir: int =
     return max_steps
 
 
-def episode(task: tuple[int, int, float]) -> dict:
+def episode(task: tuple[int, int, float, str]) -> dict:
     import baselines
     from baselines.esc import ESCWeights
     from uavspoof_env import kernel, uav_spoof_v0
 
-    count, seed, margin = task
+    count, seed, margin, escape = task
     kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": 0.0}
     env = uav_spoof_v0.parallel_env(scenario="random", num_spoofers=count, **kw)
-    pol = baselines.make_policy("bilevel", env, weights=ESCWeights(margin=margin))
+    pol = baselines.make_policy("bilevel", env, weights=ESCWeights(margin=margin), escape=escape)
     obs, _ = env.reset(seed=seed)
     pol.reset(seed)
     w = env.world
@@ -137,6 +139,7 @@ def episode(task: tuple[int, int, float]) -> dict:
         "spoofers": count,
         "seed": seed,
         "esc_margin_m": margin,
+        "escape": escape,
         "visits": found,
         "late_zone_steps": zone_steps,
         "arrived": bool(w.terminated[0]),
@@ -147,17 +150,26 @@ def main() -> None:
     from baselines.rollout import worker_pool
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--seeds", type=int, default=40, help="random missions per spoofer count (default 40)")
+    ap.add_argument("--seeds", type=int, default=100, help="random missions per spoofer count (default 100)")
     ap.add_argument("--workers", type=int, default=2, help="processes (default 2)")
-    ap.add_argument("--margins", type=float, nargs="+", default=[10.0, 20.0], help="ESC margins, m (default 10 20)")
+    ap.add_argument("--margins", type=float, nargs="+", default=[10.0], help="ESC margins, m (default 10)")
+    ap.add_argument(
+        "--escapes",
+        nargs="+",
+        default=["auto", "held", "paper"],
+        choices=["auto", "held", "paper"],
+        help="escape rules (default auto held paper)",
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
-    tasks = [(c, s, m) for m in args.margins for c in COUNTS for s in range(args.seeds)]
+    same = {("held", c) for c in COUNTS if c > 1} | {("paper", 1)}  # the rows where the rule is auto's
+    cases = [(m, e, c) for m in args.margins for e in args.escapes for c in COUNTS if (e, c) not in same]
+    tasks = [(c, s, m, e) for m, e, c in cases for s in range(args.seeds)]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
     table, lines = [], []
-    for m, c in itertools.product(args.margins, COUNTS):
-        mine = [e for e in eps if e["spoofers"] == c and e["esc_margin_m"] == m]
+    for m, esc, c in cases:
+        mine = [e for e in eps if e["spoofers"] == c and e["esc_margin_m"] == m and e["escape"] == esc]
         vis = [v for e in mine for v in e["visits"]]
         seen = [v for v in vis if v["detected"]]
         ok = sum(v["escaped_in_time"] for v in seen)
@@ -171,6 +183,7 @@ def main() -> None:
         table.append(
             {
                 "esc_margin_m": m,
+                "escape": esc,
                 "spoofers": c,
                 "missions": len(mine),
                 "zone_visits": len(vis),
@@ -187,33 +200,43 @@ def main() -> None:
             }
         )
         lines.append(
-            f"| {m:g} | {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late_exits} | {reentries} "
+            f"| {m:g} | {esc} | {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late_exits} | {reentries} "
             f"| {len(seen) - len(reach)} | {cell_reach} | {late} | {arrived:.2f} |"
         )
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     head = [
         f"`bilevel` against 1-3 static spoofers: {args.seeds} random missions per count (3 or 5 UAVs, constant "
-        "biases), the same missions for every ESC margin (10 m: the baseline's). A visit is one UAV in one zone; "
+        "biases), the same missions for every escape rule and ESC margin (`auto` and 10 m: the baseline's; `held`: "
+        "the held escape with one spoofer too; with several `auto` is the held escape). A visit is one UAV in one zone; "
         "escaped in time: out of that zone by the deadline of its detection and never back in (Wilson 95 % "
         "interval over the detected visits); a failed visit is a late exit (out after the deadline, or never) or a "
         "re-entry (out in time, then back in). Beyond a dash: detected visits that a dash knowing the truth (from the "
         "true state at detection, full acceleration in the best fixed direction, no noise) cannot leave by the deadline.",
         "",
-        "| ESC margin (m) | spoofers | missions | zone visits | detected inside | of those, escaped in time, no re-entry "
+        "| ESC margin (m) | escape | spoofers | missions | zone visits | detected inside | of those, escaped in time, no re-entry "
         "| late exits | re-entries | beyond a dash | escaped in time, of those within a dash | missions with a late zone "
         "step | missions all arrived |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     margins = " ".join(f"{m:g}" for m in args.margins)
+    escapes = " ".join(args.escapes)
     foot = [
         "",
-        f"`python benchmarks/multi_spoofer.py --seeds {args.seeds} --workers {args.workers} --margins {margins}` "
-        f"({wall:.0f} s), {machine}.",
+        f"`python benchmarks/multi_spoofer.py --seeds {args.seeds} --workers {args.workers} --margins {margins} "
+        f"--escapes {escapes}` ({wall:.0f} s), {machine}.",
     ]
     write(
         "multi_spoofer",
-        {"rows": table, "episodes": eps, "wall_s": wall, "seeds": args.seeds, "margins": args.margins, "machine": machine},
+        {
+            "rows": table,
+            "episodes": eps,
+            "wall_s": wall,
+            "seeds": args.seeds,
+            "margins": args.margins,
+            "escapes": args.escapes,
+            "machine": machine,
+        },
         head + lines + foot,
     )
 

@@ -441,3 +441,61 @@ def test_bilevel_builds_its_escape_program_when_it_is_made(monkeypatch):
     monkeypatch.setattr(esc, "_Program", lambda *a, **k: built.append(a))
     res = run_episode(env, pol, seed=0)
     assert res["policy_stats"]["esc_solves"] > 0 and not built
+
+
+def test_keep_out_stops_a_uav_flying_at_a_circle_outside_it():
+    """The braking barrier against the plant of Eq. (1a) without noise: UAVs anywhere outside the
+    circle, flying at it at any speed they could still stop from, pushed at it by full acceleration,
+    never enter it; the commands stay within u_max."""
+    from baselines.avoid import keep_out
+    from uavspoof_env.core import model
+
+    rng = np.random.default_rng(7)
+    dt, u_max, radius, n = 0.1, 2.0, 40.0, 200
+    m = model.system_matrices(dt)
+    h = rng.uniform(0.0, 60.0, n)
+    bearing = rng.uniform(0, 2 * np.pi, n)
+    out = np.stack([np.cos(bearing), np.sin(bearing)], 1)
+    speed = rng.uniform(0.0, 1.0, n) * np.sqrt(2 * 0.5 * u_max * h)  # inward, within what can stop
+    tangent = rng.normal(0.0, 2.0, (n, 1)) * np.stack([-out[:, 1], out[:, 0]], 1)
+    x = np.hstack([(radius + h)[:, None] * out, -speed[:, None] * out + tangent])
+    centres, radii, active = np.zeros((n, 1, 2)), np.full((n, 1), radius), np.ones((n, 1), bool)
+    closest = np.full(n, np.inf)
+    for _ in range(600):
+        u = keep_out(x, -u_max * out, centres, radii, active, dt, u_max)
+        assert (np.linalg.norm(u, axis=1) <= u_max + 1e-9).all()
+        x = x @ m["A"].T + u @ m["B"].T
+        closest = np.minimum(closest, np.linalg.norm(x[:, :2], axis=1))
+    assert closest.min() > radius - 0.2  # the first-order bound leaves at most one step's overshoot
+
+
+def test_keep_out_leaves_uavs_moving_away_or_with_the_circle_inactive_alone():
+    from baselines.avoid import keep_out
+
+    x = np.array([[50.0, 0.0, 3.0, 0.0], [50.0, 0.0, 0.0, 4.0], [45.0, 0.0, -5.0, 0.0]])
+    u = np.array([[0.5, 0.0], [0.0, -1.0], [-2.0, 0.0]])
+    active = np.array([[True], [True], [False]])
+    out = keep_out(x, u, np.zeros((3, 1, 2)), np.full((3, 1), 40.0), active, 0.1, 2.0)
+    np.testing.assert_array_equal(out, u)
+    # the same third row with the circle active is turned round
+    fixed = keep_out(x[2:], u[2:], np.zeros((1, 1, 2)), np.full((1, 1), 40.0), np.ones((1, 1), bool), 0.1, 2.0)
+    assert fixed[0, 0] > u[2, 0]
+
+
+def test_a_walk_round_keeps_its_side_across_the_circle():
+    """A target straight across the circle: the shortest side flips with every small step, the
+    kept side does not, so the reference keeps moving the UAV round one way."""
+    center, R = np.zeros((1, 2)), np.array([50.0])
+    g, g_dot = np.array([[0.0, 60.0]]), np.zeros((1, 2))
+    turn = np.zeros(1, dtype=int)
+    sides = []
+    for x in (0.1, -0.1, 0.1, -0.1):
+        ref, _ = avoid_reference(np.array([[x, -60.0]]), g, g_dot, center, R, np.array([True]), turn=turn)
+        sides.append(np.sign(ref[0, 0]))
+    assert len(set(sides)) == 1 and turn[0] != 0
+    shortest = [
+        np.sign(avoid_reference(np.array([[x, -60.0]]), g, g_dot, center, R, np.array([True]))[0][0, 0]) for x in (0.1, -0.1)
+    ]
+    assert shortest[0] != shortest[1]
+    avoid_reference(np.array([[60.0, 0.0]]), np.array([[120.0, 0.0]]), g_dot, center, R, np.array([True]), turn=turn)
+    assert turn[0] == 0  # the line clears: the side is forgotten

@@ -78,7 +78,8 @@ def test_a_spoofer_that_never_transmits_changes_nothing_but_the_observation_widt
     runs = []
     for extra in ((), ({"attacker": (1e5, 1e5), "start_time": 1e8},)):
         env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=50.0, spoofers=extra, max_steps=1200)
-        runs.append(run_episode(env, baselines.make_policy("bilevel", env), 0, trace=True))
+        # the same escape rule in both worlds ("auto" holds the escape where there are two zone slots)
+        runs.append(run_episode(env, baselines.make_policy("bilevel", env, escape="paper"), 0, trace=True))
     a, b = runs
     for key in ("steps", "arrival_step", "cost_zone_steps", "cost_estimation_steps"):
         assert a[key] == b[key], key
@@ -180,3 +181,44 @@ def test_the_enclosing_circle_holds_both_circles_and_touches_each():
         assert min(gaps) <= 1e-9  # and is no larger than it must be (touches the outer one)
     c, R = enclosing_circle(np.zeros(2), 10.0, np.array([1.0, 0.0]), 2.0)  # one inside the other
     assert R == 10.0 and np.array_equal(c, np.zeros(2))
+
+
+def test_position_std_is_the_root_of_the_larger_eigenvalue():
+    from baselines.bilevel import position_std
+
+    rng = np.random.default_rng(3)
+    L = rng.normal(size=(50, 4, 4))
+    P = L @ L.transpose(0, 2, 1)
+    upper = np.stack([P[:, i, j] for i in range(4) for j in range(i, 4)], 1)
+    expected = np.sqrt(np.linalg.eigvalsh(P[:, :2, :2])[:, -1])
+    np.testing.assert_allclose(position_std(upper), expected, rtol=1e-12)
+
+
+def test_an_unknown_escape_rule_is_refused_naming_it():
+    env = uav_spoof_v0.parallel_env(scenario="paper")
+    with pytest.raises(ValueError, match="escape: 'fast'"):
+        baselines.make_policy("bilevel", env, escape="fast")
+
+
+def test_with_one_spoofer_auto_is_the_papers_escape_and_held_differs():
+    env = uav_spoof_v0.parallel_env(scenario="paper")
+    keys = ("steps", "arrival_step", "cost_zone_steps", "control_effort")
+    runs = {e: run_episode(env, baselines.make_policy("bilevel", env, escape=e), 1) for e in ("auto", "paper", "held")}
+    assert all(runs["auto"][k] == runs["paper"][k] for k in keys)
+    assert runs["held"]["control_effort"] != runs["paper"]["control_effort"]
+    assert runs["held"]["terminated"] and sum(runs["held"]["cost_zone_steps"]) == 0
+
+
+@pytest.mark.parametrize("count,seed", [(2, 32), (3, 9), (3, 32)])
+def test_held_escape_leaves_every_zone_by_its_deadline_where_the_papers_handover_does_not(count, seed):
+    """Random missions (seeds of ``benchmarks/multi_spoofer.py``) where the paper's handover
+    leaves zones late and re-enters them: with several zones the default, the held escape, leaves
+    no step inside a known zone after a deadline, and every UAV arrives."""
+    kw = {"scenario_seed": 4 * 10**9 + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": 0.0}
+    env = uav_spoof_v0.parallel_env(scenario="random", num_spoofers=count, **kw)
+    paper = run_episode(env, baselines.make_policy("bilevel", env, escape="paper"), seed)
+    policy = baselines.make_policy("bilevel", env)
+    assert policy.hold
+    held = run_episode(env, policy, seed)
+    assert sum(paper["cost_zone_steps"]) > 0
+    assert held["terminated"] and sum(held["cost_zone_steps"]) == 0
