@@ -25,6 +25,10 @@ with several (the rows where a rule is ``auto``'s are not flown twice).
 ``--margins`` flies the same missions with other ESC margins (the radius beyond ``r_effect`` where
 the escape program's potential acts; 10 m is the baseline's, docs/decisions.md#esc-weights).
 
+``--ramp-probability 1`` gives every spoofer a bias ramped in over 5-20 s (the generator's draw):
+late detections, where the filter has absorbed part of the bias before the alarm, written to
+``results/multi_spoofer_ramps.*``.
+
 Writes ``results/multi_spoofer.json`` and ``results/multi_spoofer.md``.
 ``python benchmarks/multi_spoofer.py [--seeds 100] [--workers 2] [--margins 10] [--escapes auto held paper]``
 """
@@ -98,13 +102,13 @@ def dash_steps(x: np.ndarray, centre: np.ndarray, r: float, config, n_dir: int =
     return max_steps
 
 
-def episode(task: tuple[int, int, float, str]) -> dict:
+def episode(task: tuple[int, int, float, str, float]) -> dict:
     import baselines
     from baselines.esc import ESCWeights
     from uavspoof_env import kernel, uav_spoof_v0
 
-    count, seed, margin, escape = task
-    kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": 0.0}
+    count, seed, margin, escape, ramps = task
+    kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": ramps}
     env = uav_spoof_v0.parallel_env(scenario="random", num_spoofers=count, **kw)
     pol = baselines.make_policy("bilevel", env, weights=ESCWeights(margin=margin), escape=escape)
     obs, _ = env.reset(seed=seed)
@@ -160,11 +164,14 @@ def main() -> None:
         choices=["auto", "held", "paper"],
         help="escape rules (default auto held paper)",
     )
+    ap.add_argument(
+        "--ramp-probability", type=float, default=0.0, help="share of spoofers with a ramped bias (default 0: constant)"
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
     same = {("held", c) for c in COUNTS if c > 1} | {("paper", 1)}  # the rows where the rule is auto's
     cases = [(m, e, c) for m in args.margins for e in args.escapes for c in COUNTS if (e, c) not in same]
-    tasks = [(c, s, m, e) for m, e, c in cases for s in range(args.seeds)]
+    tasks = [(c, s, m, e, args.ramp_probability) for m, e, c in cases for s in range(args.seeds)]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
     table, lines = [], []
@@ -205,9 +212,9 @@ def main() -> None:
         )
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+    bias = "constant biases" if not args.ramp_probability else f"a ramped bias in {args.ramp_probability:.0%} of spoofers"
     head = [
-        f"`bilevel` against 1-3 static spoofers: {args.seeds} random missions per count (3 or 5 UAVs, constant "
-        "biases), the same missions for every escape rule and ESC margin (`auto` and 10 m: the baseline's; `held`: "
+        f"`bilevel` against 1-3 static spoofers: {args.seeds} random missions per count (3 or 5 UAVs, {bias}), the same missions for every escape rule and ESC margin (`auto` and 10 m: the baseline's; `held`: "
         "the held escape with one spoofer too; with several `auto` is the held escape). A visit is one UAV in one zone; "
         "escaped in time: out of that zone by the deadline of its detection and never back in (Wilson 95 % "
         "interval over the detected visits); a failed visit is a late exit (out after the deadline, or never) or a "
@@ -221,13 +228,14 @@ def main() -> None:
     ]
     margins = " ".join(f"{m:g}" for m in args.margins)
     escapes = " ".join(args.escapes)
+    ramps = f" --ramp-probability {args.ramp_probability:g}" if args.ramp_probability else ""
     foot = [
         "",
         f"`python benchmarks/multi_spoofer.py --seeds {args.seeds} --workers {args.workers} --margins {margins} "
-        f"--escapes {escapes}` ({wall:.0f} s), {machine}.",
+        f"--escapes {escapes}{ramps}` ({wall:.0f} s), {machine}.",
     ]
     write(
-        "multi_spoofer",
+        "multi_spoofer_ramps" if args.ramp_probability else "multi_spoofer",
         {
             "rows": table,
             "episodes": eps,
@@ -235,6 +243,7 @@ def main() -> None:
             "seeds": args.seeds,
             "margins": args.margins,
             "escapes": args.escapes,
+            "ramp_probability": args.ramp_probability,
             "machine": machine,
         },
         head + lines + foot,

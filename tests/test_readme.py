@@ -128,6 +128,7 @@ def test_the_results_section_has_its_tables():
         "reference/detection/detection.md",
         "reference/detection/detection.md",
         "benchmarks/results/multi_spoofer.md",
+        "benchmarks/results/multi_spoofer_ramps.md",
         "benchmarks/results/localisation.md",
         "benchmarks/results/throughput.md",
     ]
