@@ -27,7 +27,8 @@ the escape program's potential acts; 10 m is the baseline's, docs/decisions.md#e
 
 ``--ramp-probability 1`` gives every spoofer a bias ramped in over 5-20 s (the generator's draw):
 late detections, where the filter has absorbed part of the bias before the alarm, written to
-``results/multi_spoofer_ramps.*``.
+``results/multi_spoofer_ramps.*``; ``--attacker-speed-max V`` moves every spoofer at ``U(0, V)``
+m/s in a heading of its own, written to ``results/multi_spoofer_moving.*``.
 
 Writes ``results/multi_spoofer.json`` and ``results/multi_spoofer.md``.
 ``python benchmarks/multi_spoofer.py [--seeds 100] [--workers 2] [--margins 10] [--escapes auto held paper]``
@@ -102,13 +103,15 @@ def dash_steps(x: np.ndarray, centre: np.ndarray, r: float, config, n_dir: int =
     return max_steps
 
 
-def episode(task: tuple[int, int, float, str, float]) -> dict:
+def episode(task: tuple[int, int, float, str, float, float]) -> dict:
     import baselines
     from baselines.esc import ESCWeights
     from uavspoof_env import kernel, uav_spoof_v0
 
-    count, seed, margin, escape, ramps = task
+    count, seed, margin, escape, ramps, speed = task
     kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": ramps}
+    if speed:
+        kw["attacker_speed_max"] = speed
     env = uav_spoof_v0.parallel_env(scenario="random", num_spoofers=count, **kw)
     pol = baselines.make_policy("bilevel", env, weights=ESCWeights(margin=margin), escape=escape)
     obs, _ = env.reset(seed=seed)
@@ -135,7 +138,8 @@ def episode(task: tuple[int, int, float, str, float]) -> dict:
             if v["detected"]:
                 row, last = v["detection_step"] - 1, min(v["deadline_step"], len(error)) - 1
                 v["steps_left"] = v["deadline_step"] - v["detection_step"]
-                v["dash_steps"] = dash_steps(x[row, i], centre, r, env.config)
+                # (a moving zone's dash is not this one's: left out, every visit counted within reach)
+                v["dash_steps"] = 0 if speed else dash_steps(x[row, i], centre, r, env.config)
                 v["error_at_detection_m"] = float(error[row, i])
                 v["error_at_deadline_m"] = float(error[last, i])
             found.append({"uav": i, "zone": j, **v})
@@ -167,11 +171,15 @@ def main() -> None:
     ap.add_argument(
         "--ramp-probability", type=float, default=0.0, help="share of spoofers with a ramped bias (default 0: constant)"
     )
+    ap.add_argument(
+        "--attacker-speed-max", type=float, default=0.0, help="each spoofer's speed drawn U(0, this), m/s (default 0: static)"
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
     same = {("held", c) for c in COUNTS if c > 1} | {("paper", 1)}  # the rows where the rule is auto's
     cases = [(m, e, c) for m in args.margins for e in args.escapes for c in COUNTS if (e, c) not in same]
-    tasks = [(c, s, m, e, args.ramp_probability) for m, e, c in cases for s in range(args.seeds)]
+    family = (args.ramp_probability, args.attacker_speed_max)
+    tasks = [(c, s, m, e, *family) for m, e, c in cases for s in range(args.seeds)]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
     table, lines = [], []
@@ -208,13 +216,15 @@ def main() -> None:
         )
         lines.append(
             f"| {m:g} | {esc} | {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late_exits} | {reentries} "
-            f"| {len(seen) - len(reach)} | {cell_reach} | {late} | {arrived:.2f} |"
+            f"| {'-' if args.attacker_speed_max else len(seen) - len(reach)} | {cell_reach} | {late} | {arrived:.2f} |"
         )
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
     bias = "constant biases" if not args.ramp_probability else f"a ramped bias in {args.ramp_probability:.0%} of spoofers"
+    if args.attacker_speed_max:
+        bias += f", each spoofer moving at U(0, {args.attacker_speed_max:g}) m/s"
     head = [
-        f"`bilevel` against 1-3 static spoofers: {args.seeds} random missions per count (3 or 5 UAVs, {bias}), the same missions for every escape rule and ESC margin (`auto` and 10 m: the baseline's; `held`: "
+        f"`bilevel` against 1-3 {'moving' if args.attacker_speed_max else 'static'} spoofers: {args.seeds} random missions per count (3 or 5 UAVs, {bias}), the same missions for every escape rule and ESC margin (`auto` and 10 m: the baseline's; `held`: "
         "the held escape with one spoofer too; with several `auto` is the held escape). A visit is one UAV in one zone; "
         "escaped in time: out of that zone by the deadline of its detection and never back in (Wilson 95 % "
         "interval over the detected visits); a failed visit is a late exit (out after the deadline, or never) or a "
@@ -229,13 +239,14 @@ def main() -> None:
     margins = " ".join(f"{m:g}" for m in args.margins)
     escapes = " ".join(args.escapes)
     ramps = f" --ramp-probability {args.ramp_probability:g}" if args.ramp_probability else ""
+    ramps += f" --attacker-speed-max {args.attacker_speed_max:g}" if args.attacker_speed_max else ""
     foot = [
         "",
         f"`python benchmarks/multi_spoofer.py --seeds {args.seeds} --workers {args.workers} --margins {margins} "
         f"--escapes {escapes}{ramps}` ({wall:.0f} s), {machine}.",
     ]
     write(
-        "multi_spoofer_ramps" if args.ramp_probability else "multi_spoofer",
+        "multi_spoofer" + ("_ramps" if args.ramp_probability else "") + ("_moving" if args.attacker_speed_max else ""),
         {
             "rows": table,
             "episodes": eps,
@@ -244,6 +255,7 @@ def main() -> None:
             "margins": args.margins,
             "escapes": args.escapes,
             "ramp_probability": args.ramp_probability,
+            "attacker_speed_max_m_s": args.attacker_speed_max,
             "machine": machine,
         },
         head + lines + foot,

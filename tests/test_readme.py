@@ -129,6 +129,7 @@ def test_the_results_section_has_its_tables():
         "reference/detection/detection.md",
         "benchmarks/results/multi_spoofer.md",
         "benchmarks/results/multi_spoofer_ramps.md",
+        "benchmarks/results/multi_spoofer_moving.md",
         "benchmarks/results/localisation.md",
         "benchmarks/results/throughput.md",
     ]
