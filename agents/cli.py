@@ -68,6 +68,18 @@ def add_train(sub: Any) -> None:
         help="who sets the coordination input z: policy, the learner; env, the paper's law Eq. (5) (not with a residual set-up)",
     )
     p.add_argument("--cost-budget", type=float, default=10.0, help="episodic cost per UAV that ppo-lagrangian aims under")
+    p.add_argument(
+        "--reward",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a weight of the learning reward, e.g. w_zone=10 (repeatable; SB3; default: the task's)",
+    )
+    p.add_argument(
+        "--log-std-init",
+        type=float,
+        default=None,
+        help="initial log standard deviation of the PPO policy (SB3; default -1.5 over the baseline, -1 end to end)",
+    )
     p.add_argument("--seed", type=int, default=0, help="training seed")
     p.add_argument("--out", required=True, help="run folder (model.zip, settings.json, logs, checkpoints)")
     p.add_argument("--n-worlds", type=int, default=16, help="worlds in the training vector env")

@@ -86,6 +86,9 @@ def command(name: str, row: dict, seed: int, out: Path) -> str:
         parts.append(f"--n-worlds {row['n_worlds']}")
     if row.get("coordination", "policy") != "policy":
         parts.append(f"--coordination {row['coordination']}")
+    parts += [f"--reward {k}={v:g}" for k, v in row.get("reward", {}).items()]
+    if "log_std_init" in row:
+        parts.append(f"--log-std-init {row['log_std_init']:g}")
     return " ".join([*parts, f"--seed {seed}", f"--out {run_folder(out, name, seed)}"])
 
 
@@ -124,6 +127,8 @@ def train_one(name: str, row: dict, seed: int, out: Path) -> Path:
             n_worlds=row.get("n_worlds", 16),
             resume=resume,
             coordination=row.get("coordination", "policy"),
+            reward=row.get("reward"),
+            log_std_init=row.get("log_std_init"),
         )
     return folder
 

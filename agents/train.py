@@ -38,13 +38,31 @@ def _algo(name: str):
     return SAC if name == "sac" else PPO
 
 
-def _reward(setup: str) -> dict:
-    """The learning reward's weights, where they differ from the default task's (none today)."""
-    return {}
+def parse_reward(items: list[str] | None) -> dict[str, float]:
+    """``["w_zone=10", ...]`` (``--reward``) as weights of
+    :class:`~uavspoof_env.learning.LearningReward`, checked there."""
+    from uavspoof_env.learning import LearningReward
+
+    weights: dict[str, float] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or key not in vars(LearningReward()):
+            raise ValueError(
+                f"reward: each item must be KEY=VALUE with KEY one of {sorted(vars(LearningReward()))}, got {item!r}"
+            )
+        try:
+            weights[key] = float(value)
+        except ValueError:
+            raise ValueError(f"reward: {key} must be a number, got {value!r}") from None
+    LearningReward(**weights)  # names the field of a weight out of range
+    return weights
 
 
-def _hyper(algo: str, seed: int, setup: str = "end_to_end") -> dict:
+def _hyper(algo: str, seed: int, setup: str = "end_to_end", log_std_init: float | None = None) -> dict:
     if algo in ("ppo", "ppo-lagrangian"):
+        if log_std_init is None:
+            # the residual starts at the baseline (SB3's action head starts near 0) with little noise
+            log_std_init = -1.5 if setup in BASED else -1.0
         return dict(
             n_steps=256,
             batch_size=2048,
@@ -55,8 +73,7 @@ def _hyper(algo: str, seed: int, setup: str = "end_to_end") -> dict:
             clip_range=0.2,
             ent_coef=0.0,
             max_grad_norm=0.5,
-            # the residual starts at the baseline (SB3's action head starts near 0) with little noise
-            policy_kwargs=dict(net_arch=[64, 64], log_std_init=-1.5 if setup in BASED else -1.0),
+            policy_kwargs=dict(net_arch=[64, 64], log_std_init=log_std_init),
             seed=seed,
             verbose=0,
         )
@@ -291,10 +308,15 @@ def train(
     cost_budget: float = COST_BUDGET,
     decision_interval: int = DECISION_INTERVAL,
     coordination: str = "policy",
+    reward: dict[str, float] | None = None,
+    log_std_init: float | None = None,
 ) -> Path:
     """Train (or, with ``resume``, continue from the newest readable checkpoint: the result is the
     uninterrupted run's, bit for bit) and save ``out/model.zip``. ``timesteps`` counts decisions
-    of every UAV (agent-steps of the learning interface)."""
+    of every UAV (agent-steps of the learning interface); ``reward`` overrides weights of the
+    learning reward (:class:`~uavspoof_env.learning.LearningReward`), ``log_std_init`` the PPO
+    policy's initial log standard deviation (default -1.5 for a set-up over the baseline, -1
+    end to end)."""
     import torch
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
@@ -306,6 +328,10 @@ def train(
     if algo not in ALGOS:
         raise ValueError(f"algo: must be one of {ALGOS}, got {algo!r}")
     check_setup(setup)
+    reward = dict(reward or {})
+    LearningReward(**reward)  # a bad weight fails here, before any folder is written
+    if log_std_init is not None and (algo == "sac" or not -10.0 <= log_std_init <= 2.0):
+        raise ValueError(f"log_std_init: a number in [-10, 2] for ppo and ppo-lagrangian, got {log_std_init!r} for {algo}")
     torch.set_num_threads(1)
     out = Path(out)
     if not resume and checkpoints(out):
@@ -324,9 +350,9 @@ def train(
         "interface": "uav_spoof_v1",
         "decision_interval": decision_interval,
         "coordination": coordination,
-        "reward": _reward(setup),
+        "reward": reward,
         "cost_budget": cost_budget if algo == "ppo-lagrangian" else None,
-        "hyperparameters": _hyper(algo, seed, setup),
+        "hyperparameters": _hyper(algo, seed, setup, log_std_init),
         "machine": platform.platform(),
         "python": platform.python_version(),
         "torch": torch.__version__,
@@ -336,6 +362,9 @@ def train(
         saved = json.loads(settings_path.read_text())
         if (saved["algo"], saved["setup"]) != (algo, setup):
             raise ValueError(f"resume: {out} holds a {saved['algo']}/{saved['setup']} run, not {algo}/{setup}")
+        for key in ("reward", "hyperparameters"):  # a resumed run must go on as it started
+            if saved.get(key, settings[key]) != json.loads(json.dumps(settings[key])):
+                raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
         for key in ("seed", "n_worlds"):  # they shape the env whose state the checkpoints hold
             if saved.get(key, settings[key]) != settings[key]:
                 raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
@@ -349,7 +378,7 @@ def train(
         n_worlds,
         seed,
         decision_interval=decision_interval,
-        reward=LearningReward(**_reward(setup)),
+        reward=LearningReward(**reward),
         coordination=coordination,
     )
     multiplier = (
@@ -362,7 +391,7 @@ def train(
     cls = _algo(algo)
     model, done = _resume(cls, out, env) if resume else (None, 0)
     if model is None:
-        model = cls("MlpPolicy", env, **_hyper(algo, seed, setup))
+        model = cls("MlpPolicy", env, **_hyper(algo, seed, setup, log_std_init))
     trim_logs(out, done)
     model.set_logger(configure(str(out / "logs" / f"run_{done}"), ["csv", "tensorboard"]))
     settings_path.write_text(json.dumps(settings, indent=2))
@@ -448,6 +477,8 @@ def main(args) -> int:
         cost_budget=args.cost_budget,
         decision_interval=args.decision_interval,
         coordination=args.coordination,
+        reward=parse_reward(args.reward),
+        log_std_init=args.log_std_init,
     )
     print(f"saved {args.out}/model.zip")
     return 0

@@ -36,6 +36,49 @@ def test_training_smoke_ppo_lagrangian(tmp_path):
     assert "lagrangian/lambda" in header
 
 
+def test_reward_weights_and_initial_noise_reach_the_learner(tmp_path):
+    """``--reward`` and ``--log-std-init`` (a row's ``reward`` and ``log_std_init``): written to the
+    settings, set on the policy, and a resume with other ones refused."""
+    from agents.train import parse_reward
+
+    out = tmp_path / "run"
+    weights = parse_reward(["w_zone=10", "arrival_bonus=50"])
+    assert weights == {"w_zone": 10.0, "arrival_bonus": 50.0}
+    train("ppo", "engaged", 300, 0, out, n_worlds=1, checkpoint_every=100, progress_bar=False, reward=weights, log_std_init=-3.0)
+    settings = json.loads((out / "settings.json").read_text())
+    assert settings["reward"] == weights and settings["hyperparameters"]["policy_kwargs"]["log_std_init"] == -3.0
+    from stable_baselines3 import PPO
+
+    model = PPO.load(out / "model.zip")
+    assert np.allclose(model.policy.log_std.detach().numpy(), -3.0, atol=0.05)  # a few updates move it little
+    with pytest.raises(ValueError, match="resume: .* reward="):
+        train(
+            "ppo", "engaged", 600, 0, out, n_worlds=1, resume=True, progress_bar=False, reward={"w_zone": 5.0}, log_std_init=-3.0
+        )
+
+
+@pytest.mark.parametrize(
+    "items, message",
+    [
+        (["w_zone"], "KEY=VALUE with KEY one of"),
+        (["w_speed=1"], "got 'w_speed=1'"),
+        (["w_zone=ten"], "w_zone must be a number, got 'ten'"),
+        (["w_zone=-1"], "LearningReward.w_zone: must be a finite number >= 0, got -1.0"),
+    ],
+)
+def test_a_bad_reward_weight_is_refused_naming_it(items, message):
+    from agents.train import parse_reward
+
+    with pytest.raises(ValueError, match=message):
+        parse_reward(items)
+
+
+def test_a_bad_initial_noise_is_refused_before_any_folder(tmp_path):
+    with pytest.raises(ValueError, match="log_std_init: .* got 5.0 for ppo"):
+        train("ppo", "engaged", 300, 0, tmp_path / "x", n_worlds=1, progress_bar=False, log_std_init=5.0)
+    assert not (tmp_path / "x").exists()
+
+
 def test_resume_continues_from_the_checkpoint(tmp_path):
     out = tmp_path / "run"
     train("ppo", "end_to_end", 600, 0, out, n_worlds=1, checkpoint_every=300, progress_bar=False)

@@ -21,6 +21,21 @@ def test_the_shipped_config_has_every_row_with_enough_seeds():
     )
 
 
+def test_a_row_with_reward_weights_and_initial_noise_has_them_in_its_command():
+    row = {
+        "algo": "ppo",
+        "setup": "engaged",
+        "timesteps": 500_000,
+        "seeds": [0],
+        "reward": {"w_zone": 10.0},
+        "log_std_init": -2.5,
+    }
+    assert (
+        reference.command("x", row, 2, reference.Path("out"))
+        == "uavspoof train --algo ppo --setup engaged --timesteps 500000 --reward w_zone=10 --log-std-init -2.5 --seed 2 --out out/x/seed_2"
+    )
+
+
 def test_a_config_without_a_field_is_refused(tmp_path):
     (tmp_path / "c.toml").write_text('[rows.x]\nalgo = "ppo"\nsetup = "end_to_end"\nseeds = [0]\n')
     with pytest.raises(ValueError, match="rows.x: missing 'timesteps'"):
