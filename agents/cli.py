@@ -83,6 +83,7 @@ def add_train(sub: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="training seed")
     p.add_argument("--out", required=True, help="run folder (model.zip, settings.json, logs, checkpoints)")
     p.add_argument("--n-worlds", type=int, default=16, help="worlds in the training vector env")
+    p.add_argument("--num-agents", type=int, default=3, help="UAVs per training mission, 2 to 6 (SB3)")
     p.add_argument("--checkpoint-every", type=int, default=50_000, help="agent-steps between checkpoints")
     p.add_argument(
         "--resume",

@@ -89,6 +89,8 @@ def command(name: str, row: dict, seed: int, out: Path) -> str:
     parts += [f"--reward {k}={v:g}" for k, v in row.get("reward", {}).items()]
     if "log_std_init" in row:
         parts.append(f"--log-std-init {row['log_std_init']:g}")
+    if "num_agents" in row:
+        parts.append(f"--num-agents {row['num_agents']}")
     return " ".join([*parts, f"--seed {seed}", f"--out {run_folder(out, name, seed)}"])
 
 
@@ -129,6 +131,7 @@ def train_one(name: str, row: dict, seed: int, out: Path) -> Path:
             coordination=row.get("coordination", "policy"),
             reward=row.get("reward"),
             log_std_init=row.get("log_std_init"),
+            num_agents=row.get("num_agents", 3),
         )
     return folder
 

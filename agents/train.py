@@ -310,13 +310,15 @@ def train(
     coordination: str = "policy",
     reward: dict[str, float] | None = None,
     log_std_init: float | None = None,
+    num_agents: int = 3,
 ) -> Path:
     """Train (or, with ``resume``, continue from the newest readable checkpoint: the result is the
     uninterrupted run's, bit for bit) and save ``out/model.zip``. ``timesteps`` counts decisions
     of every UAV (agent-steps of the learning interface); ``reward`` overrides weights of the
     learning reward (:class:`~uavspoof_env.learning.LearningReward`), ``log_std_init`` the PPO
     policy's initial log standard deviation (default -1.5 for a set-up over the baseline, -1
-    end to end)."""
+    end to end), ``num_agents`` the team size of the training missions (the features, and so the
+    model, do not depend on it)."""
     import torch
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
@@ -332,6 +334,8 @@ def train(
     LearningReward(**reward)  # a bad weight fails here, before any folder is written
     if log_std_init is not None and (algo == "sac" or not -10.0 <= log_std_init <= 2.0):
         raise ValueError(f"log_std_init: a number in [-10, 2] for ppo and ppo-lagrangian, got {log_std_init!r} for {algo}")
+    if isinstance(num_agents, bool) or not isinstance(num_agents, int) or not 2 <= num_agents <= 6:
+        raise ValueError(f"num_agents: the training missions' team size, an integer in [2, 6], got {num_agents!r}")
     torch.set_num_threads(1)
     out = Path(out)
     if not resume and checkpoints(out):
@@ -346,7 +350,7 @@ def train(
         "seed": seed,
         "n_worlds": n_worlds,
         "checkpoint_every": checkpoint_every,
-        "num_agents": 3,
+        "num_agents": num_agents,
         "interface": "uav_spoof_v1",
         "decision_interval": decision_interval,
         "coordination": coordination,
@@ -365,7 +369,7 @@ def train(
         for key in ("reward", "hyperparameters"):  # a resumed run must go on as it started
             if saved.get(key, settings[key]) != json.loads(json.dumps(settings[key])):
                 raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
-        for key in ("seed", "n_worlds"):  # they shape the env whose state the checkpoints hold
+        for key in ("seed", "n_worlds", "num_agents"):  # they shape the env whose state the checkpoints hold
             if saved.get(key, settings[key]) != settings[key]:
                 raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
         settings["wall_s"] = saved.get("wall_s", 0.0)
@@ -377,6 +381,7 @@ def train(
         setup,
         n_worlds,
         seed,
+        num_agents=num_agents,
         decision_interval=decision_interval,
         reward=LearningReward(**reward),
         coordination=coordination,
@@ -479,6 +484,7 @@ def main(args) -> int:
         coordination=args.coordination,
         reward=parse_reward(args.reward),
         log_std_init=args.log_std_init,
+        num_agents=args.num_agents,
     )
     print(f"saved {args.out}/model.zip")
     return 0

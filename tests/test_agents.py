@@ -73,10 +73,25 @@ def test_a_bad_reward_weight_is_refused_naming_it(items, message):
         parse_reward(items)
 
 
-def test_a_bad_initial_noise_is_refused_before_any_folder(tmp_path):
+def test_a_bad_initial_noise_or_team_size_is_refused_before_any_folder(tmp_path):
     with pytest.raises(ValueError, match="log_std_init: .* got 5.0 for ppo"):
         train("ppo", "engaged", 300, 0, tmp_path / "x", n_worlds=1, progress_bar=False, log_std_init=5.0)
+    with pytest.raises(ValueError, match="num_agents: .* got 7"):
+        train("ppo", "engaged", 300, 0, tmp_path / "x", n_worlds=1, progress_bar=False, num_agents=7)
     assert not (tmp_path / "x").exists()
+
+
+def test_training_missions_of_another_team_size_give_a_model_for_any_team(tmp_path):
+    """``num_agents`` sets the training missions' team; the model's inputs do not depend on it, so
+    a model trained on teams of 5 flies a team of 3."""
+    out = tmp_path / "five"
+    train("ppo", "end_to_end", 400, 0, out, n_worlds=1, progress_bar=False, num_agents=5)
+    assert json.loads((out / "settings.json").read_text())["num_agents"] == 5
+    env = uav_spoof_v0.parallel_env(scenario="paper", max_steps=20)
+    policy = load_policy(out, env)
+    obs, _ = env.reset(seed=0)
+    actions = policy.act(obs)
+    assert set(actions) == set(env.agents) and all(env.action_space(a).contains(actions[a]) for a in env.agents)
 
 
 def test_resume_continues_from_the_checkpoint(tmp_path):
