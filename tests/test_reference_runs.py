@@ -36,6 +36,18 @@ def test_a_row_with_reward_weights_and_initial_noise_has_them_in_its_command():
     )
 
 
+def test_the_docs_give_each_rows_command_as_it_runs():
+    """The commands table of docs/learned-policies.md is what ``uavspoof reference-runs`` runs."""
+    import re
+
+    text = (reference.CONFIG.parents[2] / "docs" / "learned-policies.md").read_text()
+    shown = dict(re.findall(r"^\| `(\w+)`[^|]*\| `(uavspoof train [^`]+)` \|", text, flags=re.M))
+    for config in (reference.CONFIG, reference.CONFIG.parent / "reference_rllib.toml"):
+        for name, row in reference.load_rows(config).items():
+            out = reference.Path("reference/learning_rllib" if "rllib" in config.name else "reference/learning")
+            assert shown.get(name) == reference.command(name, row, "S", out), name
+
+
 def test_a_config_without_a_field_is_refused(tmp_path):
     (tmp_path / "c.toml").write_text('[rows.x]\nalgo = "ppo"\nsetup = "end_to_end"\nseeds = [0]\n')
     with pytest.raises(ValueError, match="rows.x: missing 'timesteps'"):
@@ -73,3 +85,20 @@ def test_the_hard_tier_flies_missions_no_other_suite_or_training_draws():
     assert {suite_episode("hard", i)["overrides"]["num_agents"] for i in range(4)} == {5, 6}
     with pytest.raises(ValueError, match="suite"):
         suite_episode("nope", 0)
+
+
+def test_the_validation_missions_are_in_no_suite_and_no_training():
+    """The missions a row is tuned on (``agents/configs/validation/``) lie beyond every suite's and
+    the training missions' scenario seeds, and are the kinds they say they are."""
+    from agents.envs import TRAIN_SEEDS
+    from agents.evaluate import suite_missions
+
+    folder = reference.CONFIG.parent / "validation"
+    held, hard = (suite_missions(str(folder / f"{name}.toml")) for name in ("heldout", "hard"))
+    assert len(held) == 60 and len(hard) == 40
+    suites = {suite_episode(s, i)["overrides"].get("scenario_seed") for s in ("heldout", "hard") for i in range(10**4)}
+    for missions in (held, hard):
+        seeds = [m["overrides"]["scenario_seed"] for m in missions]
+        assert len(set(seeds)) == len(seeds) and not set(seeds) & suites and min(seeds) > max(HARD_BASE + 10**6, TRAIN_SEEDS[1])
+    assert {m["overrides"]["num_agents"] for m in held} == {3, 5} and {m["overrides"]["num_agents"] for m in hard} == {5, 6}
+    assert all(m["overrides"]["ramp_probability"] == 1.0 for m in hard)
