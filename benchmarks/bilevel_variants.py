@@ -12,9 +12,12 @@ when a policy differs from the baseline by almost nothing, and by a wider escape
 - ``margin_20``: ``bilevel`` with the escape controller's potential acting 20 m beyond
   ``r_effect`` instead of 10 m (docs/decisions.md#esc-weights), the margin that gets every
   one-spoofer visit of ``benchmarks/multi_spoofer.py`` out in time.
+- ``held``: ``BiLevel(escape="held")``, the escape ``bilevel`` flies with several zones (a dash
+  held until the estimate is out; docs/decisions.md#spoofer-list) used with the suites' one zone
+  too.
 
 ``python benchmarks/bilevel_variants.py [--workers 2]`` (from the repository root) flies
-``bilevel`` and the four variants on the first 100 missions of ``heldout`` and 50 of ``hard`` with
+``bilevel`` and the five variants on the first 100 missions of ``heldout`` and 50 of ``hard`` with
 ``uavspoof evaluate`` (the episodes under ``--out``, default ``runs/bilevel_variants``; finished
 ones are reused) and writes ``results/bilevel_variants.json`` and ``.md``: per suite and variant the
 paired difference against ``bilevel`` (mean and 95 % bootstrap interval). One variant by hand:
@@ -93,7 +96,11 @@ def margin_20(env):
     return BiLevel(env, weights=ESCWeights(margin=20.0))
 
 
-VARIANTS = ("eps_0_01", "eps_0_05", "eps_0_2", "margin_20")
+def held(env):
+    return BiLevel(env, escape="held")
+
+
+VARIANTS = ("eps_0_01", "eps_0_05", "eps_0_2", "margin_20", "held")
 
 
 def _cell(entry: dict | None, fmt: str) -> str:
@@ -130,7 +137,7 @@ def main() -> None:
         "Variants of `bilevel` against `bilevel` on the same missions (100 of `heldout`, 50 of `hard`): paired "
         "difference, variant minus `bilevel`, mean [95 % bootstrap interval]. `eps_*`: a random shielded "
         "correction of that standard deviation (the floor of a shielded residual); `margin_20`: the escape "
-        "controller's margin at 20 m instead of 10 m.",
+        "controller's margin at 20 m instead of 10 m; `held`: the held escape of several zones with the one zone.",
         "",
         "| suite | variant | " + " | ".join(label for _, label, _ in METRICS) + " |",
         "|---|---|" + "---|" * len(METRICS),
