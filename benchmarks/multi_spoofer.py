@@ -191,6 +191,8 @@ def main() -> None:
         rate, cell = escape_rate(ok, len(seen))
         reach = [v for v in seen if v["dash_steps"] <= v["steps_left"]]  # a dash with the truth known is out in time
         rate_reach, cell_reach = escape_rate(sum(v["escaped_in_time"] for v in reach), len(reach))
+        if args.attacker_speed_max:  # no dash is computed against a moving zone: neither count is defined
+            rate_reach, cell_reach = {"escape_rate": None, "escape_rate_ci95": None}, "-"
         late_exits = sum(v["failure"] == "late exit" for v in seen)
         reentries = sum(v["failure"] == "re-entry" for v in seen)
         late = sum(e["late_zone_steps"] > 0 for e in mine)
@@ -207,7 +209,7 @@ def main() -> None:
                 **rate,
                 "late_exits": late_exits,
                 "reentries": reentries,
-                "beyond_a_dash": len(seen) - len(reach),
+                "beyond_a_dash": None if args.attacker_speed_max else len(seen) - len(reach),
                 "escape_rate_within_a_dash": rate_reach["escape_rate"],
                 "escape_rate_within_a_dash_ci95": rate_reach["escape_rate_ci95"],
                 "missions_with_late_zone_steps": late,
@@ -229,7 +231,8 @@ def main() -> None:
         "escaped in time: out of that zone by the deadline of its detection and never back in (Wilson 95 % "
         "interval over the detected visits); a failed visit is a late exit (out after the deadline, or never) or a "
         "re-entry (out in time, then back in). Beyond a dash: detected visits that a dash knowing the truth (from the "
-        "true state at detection, full acceleration in the best fixed direction, no noise) cannot leave by the deadline.",
+        "true state at detection, full acceleration in the best fixed direction, no noise) cannot leave by the deadline"
+        + (" (not computed against moving zones: both dash columns are '-')." if args.attacker_speed_max else "."),
         "",
         "| ESC margin (m) | escape | spoofers | missions | zone visits | detected inside | of those, escaped in time, no re-entry "
         "| late exits | re-entries | beyond a dash | escaped in time, of those within a dash | missions with a late zone "

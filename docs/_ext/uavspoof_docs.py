@@ -535,14 +535,14 @@ def _rate(r: dict) -> str:
 def _multi_spoofer() -> str:
     d = _load("multi_spoofer")
     rows = [
-        [f"{r['esc_margin_m']:g}", r["spoofers"], r["missions"], r["zone_visits"], r["detected"], _rate(r),
+        [f"{r['esc_margin_m']:g}", r.get("escape", "auto"), r["spoofers"], r["missions"], r["zone_visits"], r["detected"], _rate(r),
          r["late_exits"], r["reentries"], r["beyond_a_dash"],
          _rate({"escape_rate": r["escape_rate_within_a_dash"], "escape_rate_ci95": r["escape_rate_within_a_dash_ci95"]}),
          r["missions_with_late_zone_steps"], f"{r['missions_all_arrived']:.2f}"]
         for r in d["rows"]
     ]  # fmt: skip
     table = _table(
-        ["ESC margin (m)", "spoofers", "missions", "zone visits", "detected inside", "of those, out in time, no re-entry",
+        ["ESC margin (m)", "escape", "spoofers", "missions", "zone visits", "detected inside", "of those, out in time, no re-entry",
          "late exits", "re-entries", "beyond a dash", "out in time, of those within a dash",
          "missions with a late zone step", "missions all arrived"],
         rows,
