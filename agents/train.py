@@ -43,13 +43,12 @@ def parse_reward(items: list[str] | None) -> dict[str, float]:
     :class:`~uavspoof_env.learning.LearningReward`, checked there."""
     from uavspoof_env.learning import LearningReward
 
+    fields = sorted(vars(LearningReward()))
     weights: dict[str, float] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
-        if not sep or key not in vars(LearningReward()):
-            raise ValueError(
-                f"reward: each item must be KEY=VALUE with KEY one of {sorted(vars(LearningReward()))}, got {item!r}"
-            )
+        if not sep or key not in fields:
+            raise ValueError(f"reward: each item must be KEY=VALUE with KEY one of {fields}, got {item!r}")
         try:
             weights[key] = float(value)
         except ValueError:
@@ -366,11 +365,9 @@ def train(
         saved = json.loads(settings_path.read_text())
         if (saved["algo"], saved["setup"]) != (algo, setup):
             raise ValueError(f"resume: {out} holds a {saved['algo']}/{saved['setup']} run, not {algo}/{setup}")
-        for key in ("reward", "hyperparameters"):  # a resumed run must go on as it started
+        # the env whose state the checkpoints hold, and what the run learns from: a resumed run goes on as it started
+        for key in ("seed", "n_worlds", "num_agents", "reward", "hyperparameters"):
             if saved.get(key, settings[key]) != json.loads(json.dumps(settings[key])):
-                raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
-        for key in ("seed", "n_worlds", "num_agents"):  # they shape the env whose state the checkpoints hold
-            if saved.get(key, settings[key]) != settings[key]:
                 raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
         settings["wall_s"] = saved.get("wall_s", 0.0)
     # the learning reward is bounded but its returns reach a few hundred over 400 decisions:
