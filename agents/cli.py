@@ -84,6 +84,22 @@ def add_train(sub: Any) -> None:
     p.add_argument("--out", required=True, help="run folder (model.zip, settings.json, logs, checkpoints)")
     p.add_argument("--n-worlds", type=int, default=16, help="worlds in the training vector env")
     p.add_argument("--num-agents", type=int, default=3, help="UAVs per training mission, 2 to 6 (SB3)")
+    p.add_argument(
+        "--paired",
+        action="store_true",
+        help="reward the gain over the baseline alone on the same mission and noise (PPO over the baseline)",
+    )
+    p.add_argument(
+        "--corrected-only",
+        action="store_true",
+        help="with --paired: PPO's policy gradient from the decisions where the correction acted only",
+    )
+    p.add_argument(
+        "--ramp-probability",
+        type=float,
+        default=None,
+        help="with --paired: the share of training missions whose bias ramps in (default 0.3)",
+    )
     p.add_argument("--checkpoint-every", type=int, default=50_000, help="agent-steps between checkpoints")
     p.add_argument(
         "--resume",

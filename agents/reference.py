@@ -91,6 +91,12 @@ def command(name: str, row: dict, seed: int, out: Path) -> str:
         parts.append(f"--log-std-init {row['log_std_init']:g}")
     if "num_agents" in row:
         parts.append(f"--num-agents {row['num_agents']}")
+    if row.get("paired"):
+        parts.append("--paired")
+    if row.get("corrected_only"):
+        parts.append("--corrected-only")
+    if "ramp_probability" in row:
+        parts.append(f"--ramp-probability {row['ramp_probability']:g}")
     return " ".join([*parts, f"--seed {seed}", f"--out {run_folder(out, name, seed)}"])
 
 
@@ -132,6 +138,9 @@ def train_one(name: str, row: dict, seed: int, out: Path) -> Path:
             reward=row.get("reward"),
             log_std_init=row.get("log_std_init"),
             num_agents=row.get("num_agents", 3),
+            paired=row.get("paired", False),
+            ramp_probability=row.get("ramp_probability"),
+            corrected_only=row.get("corrected_only", False),
         )
     return folder
 

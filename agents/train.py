@@ -16,6 +16,7 @@ at the end.
 
 from __future__ import annotations
 
+import copy
 import io
 import json
 import os
@@ -135,6 +136,7 @@ def save_checkpoint(model, out: Path) -> Path:
     import torch
 
     from agents.envs import training_env_state
+    from agents.paired import paired_layer
 
     steps = model.num_timesteps
     folder = Path(out) / "checkpoints"
@@ -150,6 +152,9 @@ def save_checkpoint(model, out: Path) -> Path:
         },
         "replay_buffer": None,
     }
+    paired = paired_layer(model.get_env())
+    if paired is not None:
+        state["paired"] = paired.get_state()
     if getattr(model, "replay_buffer", None) is not None:
         buf = io.BytesIO()
         model.save_replay_buffer(buf)
@@ -169,6 +174,7 @@ def _load_checkpoint(cls, zip_path: Path, env):
     import torch
 
     from agents.envs import set_training_env_state
+    from agents.paired import paired_layer
 
     state_path = _state_path(zip_path)
     state = pickle.loads(state_path.read_bytes()) if state_path.exists() else None
@@ -182,6 +188,9 @@ def _load_checkpoint(cls, zip_path: Path, env):
         return model
     # after cls.load, which re-seeds every generator and the env from the run's seed
     set_training_env_state(env, state["env"])
+    paired = paired_layer(env)
+    if paired is not None:
+        paired.set_state(state["paired"])
     random.setstate(state["rng"]["random"])
     np.random.set_state(state["rng"]["numpy"])
     torch.set_rng_state(state["rng"]["torch"])
@@ -310,6 +319,9 @@ def train(
     reward: dict[str, float] | None = None,
     log_std_init: float | None = None,
     num_agents: int = 3,
+    paired: bool = False,
+    ramp_probability: float | None = None,
+    corrected_only: bool = False,
 ) -> Path:
     """Train (or, with ``resume``, continue from the newest readable checkpoint: the result is the
     uninterrupted run's, bit for bit) and save ``out/model.zip``. ``timesteps`` counts decisions
@@ -317,14 +329,21 @@ def train(
     learning reward (:class:`~uavspoof_env.learning.LearningReward`), ``log_std_init`` the PPO
     policy's initial log standard deviation (default -1.5 for a set-up over the baseline, -1
     end to end), ``num_agents`` the team size of the training missions (the features, and so the
-    model, do not depend on it)."""
+    model, do not depend on it). ``paired`` pays the learner its reward less the baseline's on the
+    same mission (:class:`agents.paired.PairedVecEnv`; a set-up over the baseline), whose training
+    missions ramp their bias in with probability ``ramp_probability`` (default 0.3, as the other
+    set-ups' missions); ``corrected_only`` (with ``paired``) takes PPO's policy gradient from the
+    decisions where the correction acted only (:func:`agents.paired.corrected_only_callback`)."""
     import torch
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from agents.envs import make_training_env
     from agents.lagrangian import LagrangeMultiplier, LagrangianCallback, LagrangianVecEnv
+    from agents.paired import PairedVecEnv, corrected_only_callback
+    from agents.residual import BASED
     from uavspoof_env.learning import LearningReward
+    from uavspoof_env.learning_vector import LearningVecEnv
 
     if algo not in ALGOS:
         raise ValueError(f"algo: must be one of {ALGOS}, got {algo!r}")
@@ -335,7 +354,18 @@ def train(
         raise ValueError(f"log_std_init: a number in [-10, 2] for ppo and ppo-lagrangian, got {log_std_init!r} for {algo}")
     if isinstance(num_agents, bool) or not isinstance(num_agents, int) or not 2 <= num_agents <= 6:
         raise ValueError(f"num_agents: the training missions' team size, an integer in [2, 6], got {num_agents!r}")
+    if paired and (setup not in BASED or algo not in ("ppo", "ppo-lagrangian")):
+        raise ValueError(f"paired: PPO over the baseline (setup one of {BASED}), got algo {algo!r}, setup {setup!r}")
+    if corrected_only and not paired:
+        raise ValueError("corrected_only: needs the paired env, which reports where the correction acted; pass paired as well")
+    if ramp_probability is not None and not paired:
+        raise ValueError("ramp_probability: only the paired env draws its own missions; pass paired as well")
+    if ramp_probability is not None and not 0.0 <= ramp_probability <= 1.0:
+        raise ValueError(f"ramp_probability: a probability in [0, 1], got {ramp_probability!r}")
     torch.set_num_threads(1)
+    hyper = _hyper(algo, seed, setup, log_std_init)
+    if corrected_only:  # the callback normalises the advantages of the decisions it keeps
+        hyper["normalize_advantage"] = False
     out = Path(out)
     if not resume and checkpoints(out):
         raise ValueError(
@@ -354,8 +384,11 @@ def train(
         "decision_interval": decision_interval,
         "coordination": coordination,
         "reward": reward,
+        "paired": paired,
+        "ramp_probability": ramp_probability,
+        "corrected_only": corrected_only,
         "cost_budget": cost_budget if algo == "ppo-lagrangian" else None,
-        "hyperparameters": _hyper(algo, seed, setup, log_std_init),
+        "hyperparameters": hyper,
         "machine": platform.platform(),
         "python": platform.python_version(),
         "torch": torch.__version__,
@@ -366,7 +399,16 @@ def train(
         if (saved["algo"], saved["setup"]) != (algo, setup):
             raise ValueError(f"resume: {out} holds a {saved['algo']}/{saved['setup']} run, not {algo}/{setup}")
         # the env whose state the checkpoints hold, and what the run learns from: a resumed run goes on as it started
-        for key in ("seed", "n_worlds", "num_agents", "reward", "hyperparameters"):
+        for key in (
+            "seed",
+            "n_worlds",
+            "num_agents",
+            "reward",
+            "paired",
+            "ramp_probability",
+            "corrected_only",
+            "hyperparameters",
+        ):
             if saved.get(key, settings[key]) != json.loads(json.dumps(settings[key])):
                 raise ValueError(f"resume: {out} holds a run with {key}={saved[key]!r}, not {settings[key]!r}")
         settings["wall_s"] = saved.get("wall_s", 0.0)
@@ -374,15 +416,27 @@ def train(
     # normalise them for the value function (VecMonitor, inside, logs the raw returns); plain PPO
     # has a multiplier fixed at 0 (the shaped reward is then the reward, exactly), so every run
     # logs its episodic cost the same way
-    base = make_training_env(
-        setup,
-        n_worlds,
-        seed,
-        num_agents=num_agents,
-        decision_interval=decision_interval,
-        reward=LearningReward(**reward),
-        coordination=coordination,
-    )
+    base: LearningVecEnv
+    if paired:
+        base = PairedVecEnv(
+            setup,
+            n_worlds,
+            seed,
+            num_agents=num_agents,
+            decision_interval=decision_interval,
+            reward=LearningReward(**reward),
+            ramp_probability=0.3 if ramp_probability is None else ramp_probability,
+        )
+    else:
+        base = make_training_env(
+            setup,
+            n_worlds,
+            seed,
+            num_agents=num_agents,
+            decision_interval=decision_interval,
+            reward=LearningReward(**reward),
+            coordination=coordination,
+        )
     multiplier = (
         LagrangeMultiplier(budget=cost_budget, ki=0.01)
         if algo == "ppo-lagrangian"
@@ -393,7 +447,7 @@ def train(
     cls = _algo(algo)
     model, done = _resume(cls, out, env) if resume else (None, 0)
     if model is None:
-        model = cls("MlpPolicy", env, **_hyper(algo, seed, setup, log_std_init))
+        model = cls("MlpPolicy", env, **copy.deepcopy(hyper))  # SB3 adds keys to policy_kwargs
     trim_logs(out, done)
     model.set_logger(configure(str(out / "logs" / f"run_{done}"), ["csv", "tensorboard"]))
     settings_path.write_text(json.dumps(settings, indent=2))
@@ -403,6 +457,8 @@ def train(
         if remaining != timesteps - done:
             print(f"training {remaining:,} agent-steps: {timesteps - done:,} rounded up to whole rollouts")
         callbacks = [LagrangianCallback(lagrangian), *_callbacks(checkpoint_every, out, remaining, progress_bar)]
+        if corrected_only:
+            callbacks.insert(0, corrected_only_callback())
         model.learn(remaining, callback=callbacks, reset_num_timesteps=done == 0)
     settings["trained_steps"] = model.num_timesteps
     settings["wall_s"] = settings.get("wall_s", 0.0) + time.perf_counter() - t0
@@ -482,6 +538,9 @@ def main(args) -> int:
         reward=parse_reward(args.reward),
         log_std_init=args.log_std_init,
         num_agents=args.num_agents,
+        paired=args.paired,
+        ramp_probability=args.ramp_probability,
+        corrected_only=args.corrected_only,
     )
     print(f"saved {args.out}/model.zip")
     return 0

@@ -46,6 +46,7 @@ NOT_EPISODE_CODE = (
     "agents/report.py",  # the tables made from the episodes
     "agents/stats.py",
     "agents/train.py",  # a learned policy is keyed by its model file
+    "agents/paired.py",  # a training env; no evaluation flies it
 )
 LIBRARIES = ("numpy", "scipy", "numba", "casadi")  # their versions can change the floating point too
 # what every episode record of baselines.rollout holds, and what each command adds: a reused record
