@@ -138,8 +138,8 @@ def episode(task: tuple[int, int, float, str, float, float]) -> dict:
             if v["detected"]:
                 row, last = v["detection_step"] - 1, min(v["deadline_step"], len(error)) - 1
                 v["steps_left"] = v["deadline_step"] - v["detection_step"]
-                # (a moving zone's dash is not this one's: left out, every visit counted within reach)
-                v["dash_steps"] = 0 if speed else dash_steps(x[row, i], centre, r, env.config)
+                # none against a moving zone: the dash is computed for a zone that stays where it is
+                v["dash_steps"] = None if speed else dash_steps(x[row, i], centre, r, env.config)
                 v["error_at_detection_m"] = float(error[row, i])
                 v["error_at_deadline_m"] = float(error[last, i])
             found.append({"uav": i, "zone": j, **v})
@@ -189,10 +189,13 @@ def main() -> None:
         seen = [v for v in vis if v["detected"]]
         ok = sum(v["escaped_in_time"] for v in seen)
         rate, cell = escape_rate(ok, len(seen))
-        reach = [v for v in seen if v["dash_steps"] <= v["steps_left"]]  # a dash with the truth known is out in time
-        rate_reach, cell_reach = escape_rate(sum(v["escaped_in_time"] for v in reach), len(reach))
-        if args.attacker_speed_max:  # no dash is computed against a moving zone: neither count is defined
-            rate_reach, cell_reach = {"escape_rate": None, "escape_rate_ci95": None}, "-"
+        dashed = all(v["dash_steps"] is not None for v in seen)  # (not against moving zones)
+        reach = [v for v in seen if dashed and v["dash_steps"] <= v["steps_left"]]  # a dash with the truth known is out in time
+        rate_reach, cell_reach = (
+            escape_rate(sum(v["escaped_in_time"] for v in reach), len(reach))
+            if dashed
+            else ({"escape_rate": None, "escape_rate_ci95": None}, "-")
+        )
         late_exits = sum(v["failure"] == "late exit" for v in seen)
         reentries = sum(v["failure"] == "re-entry" for v in seen)
         late = sum(e["late_zone_steps"] > 0 for e in mine)
@@ -209,7 +212,7 @@ def main() -> None:
                 **rate,
                 "late_exits": late_exits,
                 "reentries": reentries,
-                "beyond_a_dash": None if args.attacker_speed_max else len(seen) - len(reach),
+                "beyond_a_dash": len(seen) - len(reach) if dashed else None,
                 "escape_rate_within_a_dash": rate_reach["escape_rate"],
                 "escape_rate_within_a_dash_ci95": rate_reach["escape_rate_ci95"],
                 "missions_with_late_zone_steps": late,
