@@ -35,11 +35,11 @@ from uavspoof_env.world import RSS_STREAM
 class PairedVecEnv(LearningVecEnv):
     """The learning interface over the baseline (``setup`` one of the set-ups that fly it) on random
     training missions of ``num_agents`` UAVs whose bias ramps in with probability
-    ``ramp_probability``; rewards are paired differences against the baseline alone (module
-    docstring). ``info["baseline_reward"]`` holds what was taken off, ``info["corrected"]``
-    whether the correction acted at the decision's first control period (with the engaged
-    set-up, where the baseline's safety level is engaged). Its missions and noise come from
-    ``seed``."""
+    ``ramp_probability`` (default: the random generator's, as for every set-up); rewards are
+    paired differences against the baseline alone (module docstring). ``info["baseline_reward"]``
+    holds what was taken off, ``info["corrected"]`` whether the correction acted at the
+    decision's first control period (with the engaged set-up, where the baseline's safety level is
+    engaged). Its missions and noise come from ``seed``."""
 
     def __init__(
         self,
@@ -49,13 +49,14 @@ class PairedVecEnv(LearningVecEnv):
         num_agents: int = 3,
         decision_interval: int = 5,
         reward: LearningReward | None = None,
-        ramp_probability: float = 0.3,
+        ramp_probability: float | None = None,
     ):
         if check_setup(setup) not in BASED:
             raise ValueError(f"setup: the paired reward needs a set-up over the baseline, one of {BASED}, got {setup!r}")
-        if not 0.0 <= ramp_probability <= 1.0:
+        if ramp_probability is not None and not 0.0 <= ramp_probability <= 1.0:
             raise ValueError(f"ramp_probability: a probability in [0, 1], got {ramp_probability!r}")
-        self.ramp_probability = float(ramp_probability)
+        # the random generator's own share unless one is given (that of every set-up's missions)
+        self._mission_options: dict[str, Any] = {} if ramp_probability is None else {"ramp_probability": float(ramp_probability)}
         self._pending: list[Any] = []  # the missions the next reset_worlds starts, in order
         self._draws = np.random.default_rng(seed)
         options: dict[str, Any] = dict(
@@ -102,9 +103,7 @@ class PairedVecEnv(LearningVecEnv):
         """New missions in the worlds ``ids``; the features of every world."""
         draws = []
         for e in ids.tolist():
-            mission = random_scenario(
-                int(self._draws.integers(*TRAIN_SEEDS)), num_agents=self.n_agents, ramp_probability=self.ramp_probability
-            )
+            mission = random_scenario(int(self._draws.integers(*TRAIN_SEEDS)), num_agents=self.n_agents, **self._mission_options)
             noise = int(self._draws.integers(2**63))
             self._reseed(self.world, e, noise)
             self.noise_seeds[e] = noise

@@ -331,9 +331,10 @@ def train(
     end to end), ``num_agents`` the team size of the training missions (the features, and so the
     model, do not depend on it). ``paired`` pays the learner its reward less the baseline's on the
     same mission (:class:`agents.paired.PairedVecEnv`; a set-up over the baseline), whose training
-    missions ramp their bias in with probability ``ramp_probability`` (default 0.3, as the other
-    set-ups' missions); ``corrected_only`` (with ``paired``) takes PPO's policy gradient from the
-    decisions where the correction acted only (:func:`agents.paired.corrected_only_callback`)."""
+    missions ramp their bias in with probability ``ramp_probability`` (default: the random
+    generator's 0.3, as the other set-ups' missions); ``corrected_only`` (with ``paired``) takes
+    PPO's policy gradient from the decisions where the correction acted only
+    (:func:`agents.paired.corrected_only_callback`)."""
     import torch
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
@@ -416,27 +417,12 @@ def train(
     # normalise them for the value function (VecMonitor, inside, logs the raw returns); plain PPO
     # has a multiplier fixed at 0 (the shaped reward is then the reward, exactly), so every run
     # logs its episodic cost the same way
-    base: LearningVecEnv
-    if paired:
-        base = PairedVecEnv(
-            setup,
-            n_worlds,
-            seed,
-            num_agents=num_agents,
-            decision_interval=decision_interval,
-            reward=LearningReward(**reward),
-            ramp_probability=0.3 if ramp_probability is None else ramp_probability,
-        )
-    else:
-        base = make_training_env(
-            setup,
-            n_worlds,
-            seed,
-            num_agents=num_agents,
-            decision_interval=decision_interval,
-            reward=LearningReward(**reward),
-            coordination=coordination,
-        )
+    common: dict[str, Any] = dict(num_agents=num_agents, decision_interval=decision_interval, reward=LearningReward(**reward))
+    base: LearningVecEnv = (
+        PairedVecEnv(setup, n_worlds, seed, ramp_probability=ramp_probability, **common)
+        if paired
+        else make_training_env(setup, n_worlds, seed, coordination=coordination, **common)
+    )
     multiplier = (
         LagrangeMultiplier(budget=cost_budget, ki=0.01)
         if algo == "ppo-lagrangian"
