@@ -16,7 +16,7 @@ from uavspoof_env import uav_spoof_v0  # noqa: E402
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_training_smoke(tmp_path, algo, capsys):
+def test_training_smoke(tmp_path, algo, capsys, small_replay_buffer):
     path = train(algo, "end_to_end", 400, 0, tmp_path / algo, n_worlds=2, checkpoint_every=200, progress_bar=False)
     assert path.exists() and (tmp_path / algo / "settings.json").exists()
     assert latest_checkpoint(tmp_path / algo)[1] >= 200

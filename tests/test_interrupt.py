@@ -227,7 +227,7 @@ def test_checkpoints_are_written_atomically(tmp_path, monkeypatch):
 
 
 @needs_sb3
-def test_sac_resume_continues_the_same_replay_buffer(tmp_path, monkeypatch):
+def test_sac_resume_continues_the_same_replay_buffer(tmp_path, monkeypatch, small_replay_buffer):
     """SAC: random exploration (the action space's generator) and the replay buffer carry on."""
     import io
     import pickle
@@ -244,10 +244,9 @@ def test_sac_resume_continues_the_same_replay_buffer(tmp_path, monkeypatch):
 
     kw = dict(n_worlds=1, checkpoint_every=150, progress_bar=False)
     train("sac", "end_to_end", 600, 0, tmp_path / "sac", **kw)
-    _kill_after(monkeypatch, 130)
-    with pytest.raises(KeyboardInterrupt):
+    with monkeypatch.context() as m, pytest.raises(KeyboardInterrupt):
+        _kill_after(m, 130)
         train("sac", "end_to_end", 600, 0, tmp_path / "sac_killed", **kw)
-    monkeypatch.undo()
     train("sac", "end_to_end", 600, 0, tmp_path / "sac_killed", resume=True, **kw)
     a, b = buffer(tmp_path / "sac"), buffer(tmp_path / "sac_killed")
     assert a.pos == b.pos and np.array_equal(a.observations, b.observations) and np.array_equal(a.actions, b.actions)
