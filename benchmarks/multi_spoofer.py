@@ -190,7 +190,8 @@ def main() -> None:
         ok = sum(v["escaped_in_time"] for v in seen)
         rate, cell = escape_rate(ok, len(seen))
         dashed = all(v["dash_steps"] is not None for v in seen)  # (not against moving zones)
-        reach = [v for v in seen if dashed and v["dash_steps"] <= v["steps_left"]]  # a dash with the truth known is out in time
+        # the visits where a dash with the truth known is out in time
+        reach = [v for v in seen if v["dash_steps"] <= v["steps_left"]] if dashed else []
         rate_reach, cell_reach = (
             escape_rate(sum(v["escaped_in_time"] for v in reach), len(reach))
             if dashed
