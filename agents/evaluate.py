@@ -27,10 +27,10 @@ working directory on ``sys.path``), or, through the Python API, such a callable 
 its episodes fly again.
 
 Each episode is appended to ``DIR/episodes.jsonl`` as it finishes (:mod:`baselines.store`: a rerun
-reuses the stored episodes whose policy, model file, suite episode and code are unchanged);
-``DIR/results.json`` and ``DIR/results.md`` hold the tables of :mod:`agents.report`: per policy,
-each metric with a 95 % interval, and the paired differences against ``bilevel``. Policies run in
-parallel processes.
+reuses the stored episodes whose policy, model file, suite episode and behaviour versions are
+unchanged); ``DIR/results.json`` and ``DIR/results.md`` hold the tables of :mod:`agents.report`:
+per policy, each metric with a 95 % interval, and the paired differences against ``bilevel``.
+Policies run in parallel processes.
 """
 
 from __future__ import annotations
@@ -55,6 +55,7 @@ HARD_BASE = 2 * 10**9
 SUITES = ("heldout", "hard", "paper")
 RADII = (15.0, 30.0, 50.0, 60.0, 70.0)
 SCRIPTED = ("bilevel", "pd_only", "pd_detect")
+BATCH_WORLDS = 64  # worlds of one batched flight at most: what an interruption can lose
 
 
 def suite_episode(suite: str, i: int) -> dict:
@@ -192,14 +193,51 @@ def _run(spec, suite: str, index: int, mission: dict) -> dict:
     return res
 
 
+def _run_batch(spec, suite: str, items: list[tuple[int, dict]]) -> list[dict]:
+    """Fly the missions ``items`` (``(index, mission)``) of a suite as one batched world
+    (:func:`baselines.batch_rollout.fly_batch`: the records of :func:`_run`, one at a time)."""
+    from baselines.batch_rollout import fly_batch
+    from uavspoof_env.batch import scenario_config
+
+    if isinstance(spec, str) and spec not in SCRIPTED:  # maybe a learned policy: torch, one thread per worker
+        import torch
+
+        torch.set_num_threads(1)
+    configs = [scenario_config(m["scenario"], m["overrides"]) for _, m in items]
+    records = fly_batch(configs, [m["seed"] for _, m in items], lambda env: _make(spec, env))
+    name = policy_name(spec)
+    for rec, (index, _), c in zip(records, items, configs):
+        rec.pop("policy_stats", None)
+        rec.update({"policy": name, "suite": suite, "index": index, "scenario": c.name, "num_agents": c.num_agents})
+    return records
+
+
+def batches(missions: list[dict], indices: list[int], workers: int, most: int = BATCH_WORLDS) -> list[list[int]]:
+    """The suite indices ``indices`` in batches: grouped by what one world compiles for
+    (:func:`baselines.batch_rollout.mission_groups`), each group cut into at most ``most`` worlds
+    and into at least ``workers`` pieces where it is large enough, so every worker has some."""
+    from baselines.batch_rollout import mission_groups
+    from uavspoof_env.batch import scenario_config
+
+    configs = [scenario_config(missions[i]["scenario"], missions[i]["overrides"]) for i in indices]
+    out = []
+    for group in mission_groups(configs):
+        size = max(1, min(most, -(-len(group) // max(1, workers))))
+        out += [[indices[j] for j in group[k : k + size]] for k in range(0, len(group), size)]
+    return out
+
+
 def policy_spec(spec) -> dict:
     """The policy part of a stored episode's spec: a scripted policy by name, a learned one by the
     hashes of its model and settings files (so a retrained model in the same folder runs again), a
-    ``module:callable`` or a callable object by its module's source file."""
-    from baselines.store import file_hash, version
+    ``module:callable`` or a callable object by its module's source file. Its ``code`` is the code
+    part of the policy's episodes (:func:`baselines.store.code_version`): the behaviour version of a
+    scripted policy, of ``learned`` for a learned one (and of ``bilevel`` for one flown over the
+    baseline), of neither for a user's policy, whose source file keys it already."""
+    from baselines.store import code_version, file_hash, version
 
     if isinstance(spec, str) and spec in SCRIPTED:
-        return {"policy": spec, "policy_options": {}}
+        return {"policy": spec, "policy_options": {}, "code": code_version((spec,))}
     if callable(spec) or _is_callable_spec(spec):
         obj = spec if callable(spec) else _import_callable(spec)
         if callable(spec):
@@ -209,12 +247,15 @@ def policy_spec(spec) -> dict:
                 raise TypeError(
                     f"policy {policy_name(spec)}: cannot be sent to the worker processes ({err}); define it at the top level of a module"
                 ) from None
-        return {"policy": policy_name(spec), "source_sha256": _source_hash(obj)}
-    from agents.policy import model_files
+        return {"policy": policy_name(spec), "source_sha256": _source_hash(obj), "code": code_version(())}
+    from agents.policy import model_files, read_settings
+    from agents.residual import BASED
 
     model, settings = model_files(spec)
     libs = {lib: version(lib) for lib in ("torch", "stable_baselines3", "ray")}
-    return {"policy": spec, "model_sha256": file_hash(model), "settings_sha256": file_hash(settings)} | libs
+    parts = ("learned", "bilevel") if read_settings(settings)["setup"] in BASED else ("learned",)
+    hashes = {"policy": spec, "model_sha256": file_hash(model), "settings_sha256": file_hash(settings)}
+    return hashes | libs | {"code": code_version(parts)}
 
 
 def _source_hash(obj) -> str:
@@ -240,12 +281,14 @@ def _source_hash(obj) -> str:
 
 
 def episode_spec(policy: dict, suite: str, i: int, mission: dict | None = None) -> dict:
-    """What determines stored episode ``i`` of a suite for a policy (:func:`policy_spec`); a
-    mission's scenario file enters by its content."""
-    from baselines.store import code_version, file_hash
+    """What determines stored episode ``i`` of a suite for a policy (:func:`policy_spec`; its
+    ``code`` goes last); a mission's scenario file enters by its content."""
+    from baselines.store import file_hash
 
     mission = suite_episode(suite, i) if mission is None else mission
-    spec = {"command": "evaluate", **policy, "suite": suite, "index": i, **mission, "code": code_version()}
+    policy = dict(policy)
+    code = policy.pop("code")
+    spec = {"command": "evaluate", **policy, "suite": suite, "index": i, **mission, "code": code}
     if mission["scenario"].endswith(".toml"):
         spec["scenario_sha256"] = file_hash(mission["scenario"])
     return spec
@@ -301,19 +344,22 @@ def evaluate(
         specs |= {(name, i): episode_spec(pol, suite, i, m) for i, m in enumerate(missions)}
     found, _ = store.reuse(log, specs.values())
     done = {k: found[h] for k, s in specs.items() if (h := store.spec_hash(s)) in found}
-    jobs = [(name, i) for name in names for i in range(episodes) if (name, i) not in done]
+    todo = {name: [i for i in range(episodes) if (name, i) not in done] for name in names}
+    jobs = [(name, batch) for name in names for batch in batches(missions, todo[name], workers) if batch]
+    n_todo = sum(len(b) for _, b in jobs)
     if jobs:
         print(
-            f"flying {len(jobs)} episodes on {workers} worker{'s' if workers != 1 else ''} (a worker's first episode includes its start-up)",
+            f"flying {n_todo} episodes as {len(jobs)} batched worlds on {workers} worker{'s' if workers != 1 else ''} "
+            "(a worker's first batch includes its start-up)",
             flush=True,
         )
     with executor(backend, workers, address) as pool, store.EpisodeLog(log) as fh:
-        futs = [pool.submit(_run, by_name[name], suite, i, missions[i]) for name, i in jobs]
-        with tqdm(total=len(jobs), desc="episodes", unit="ep", disable=not jobs) as bar:
-            for fut in as_completed(futs):  # each episode stored as it finishes
-                e = fut.result()
-                done[e["policy"], e["index"]] = fh.append(specs[e["policy"], e["index"]], e)
-                bar.update(1)
+        futs = [pool.submit(_run_batch, by_name[name], suite, [(i, missions[i]) for i in batch]) for name, batch in jobs]
+        with tqdm(total=n_todo, desc="episodes", unit="ep", disable=not jobs) as bar:
+            for fut in as_completed(futs):  # each batch's episodes stored as it finishes
+                for e in fut.result():
+                    done[e["policy"], e["index"]] = fh.append(specs[e["policy"], e["index"]], e)
+                    bar.update(1)
     eps = [done[s, i] for s in names for i in range(episodes)]
     summary = summarise(eps)
     from agents.report import headline_success

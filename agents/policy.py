@@ -65,15 +65,45 @@ class LearnedPolicy(Policy):
             from baselines.bilevel import BiLevel
 
             self.base = BiLevel(env)
+        self.set_missions([self.config])
         return self
+
+    batched = True
+    #: how a batched flight runs the model: ``"world"``, one pass per world (the rows of one team,
+    #: as one episode at a time runs it: the same actions to the bit), or ``"batch"``, one pass
+    #: for every world (faster; a BLAS kernel may round differently with the number of rows)
+    forward = "world"
+
+    def _forward(self, x: np.ndarray) -> np.ndarray:
+        n = len(self.agents)
+        if self.forward == "batch" or len(x) == n:
+            return np.asarray(self.predict(x), dtype=float)
+        return np.concatenate([np.asarray(self.predict(x[w : w + n]), dtype=float) for w in range(0, len(x), n)])
+
+    def set_missions(self, missions: list) -> None:
+        """Fly one world per mission: one forward pass of the model for the UAVs of every world
+        (:meth:`uavspoof_env.policy.Policy.set_missions`); ``rho`` and ``z_top`` per row."""
+        self.missions = list(missions)
+        self.config = self.missions[0]
+        n = len(self.agents)
+        self.rho, self.z_top = (np.repeat([float(getattr(m, k)) for m in self.missions], n) for k in ("rho", "z_top"))
+        for part in (self._consensus, self.base):
+            if part is not None:
+                part.set_missions(self.missions)
+
+    def act_batch(self, obs: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
+        if self.base is not None:
+            E, N, _ = obs.shape
+            self.base.active_rows = np.ones(E * N, dtype=bool) if active is None else np.repeat(active, N)
+        return super().act_batch(obs, active)
 
     def reset(self, seed: int | None = None) -> None:
         self._held, self._k = None, 0
         if self.base is not None:
             self.base.reset(seed)
 
-    def stats(self) -> dict:
-        return self.base.stats() if self.base is not None else {}
+    def stats(self, world: int | None = None) -> dict:
+        return self.base.stats(world) if self.base is not None else {}
 
     def act_array(self, obs: np.ndarray) -> np.ndarray:
         base = None
@@ -84,8 +114,8 @@ class LearnedPolicy(Policy):
         if self._k % self.decision_interval == 0 or self._held is None:
             x = features(obs.astype(np.float32), len(self.agents), self.config.max_degree)  # the env's own dtype
             if base is not None:
-                x = np.concatenate([x, base_features(base, self.config.rho, self.config.z_top)], axis=1)
-            self._held = np.clip(np.asarray(self.predict(x.astype(np.float32)), dtype=float), -1.0, 1.0)
+                x = np.concatenate([x, base_features(base, self.rho, self.z_top)], axis=1)
+            self._held = np.clip(self._forward(x.astype(np.float32)), -1.0, 1.0)
         self._k += 1
         if base is not None:
             return residual_action(base, self._held, base_alone(self.base.guard, self.shield))
@@ -93,9 +123,9 @@ class LearnedPolicy(Policy):
             if self._consensus is None:
                 return self._held[:, :2].copy()
             z = self._consensus.coordination(obs, self._consensus.field(obs, "x_hat"))
-            return np.concatenate([self._held[:, :2], z_to_action(z, self.config.z_top)[:, None]], axis=1)
+            return np.concatenate([self._held[:, :2], z_to_action(z, self.z_top)[:, None]], axis=1)
         out = self._held.copy()
-        out[:, 2] = coordination_action(out[:, 2], self.config.rho, self.config.z_top)
+        out[:, 2] = coordination_action(out[:, 2], self.rho, self.z_top)
         return out
 
 

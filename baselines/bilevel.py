@@ -103,54 +103,69 @@ class BiLevel(CoordinatedPD):
         escape: str = "auto",
         **kw,
     ):
-        super().__init__(env, **kw)
         if escape not in ESCAPES:
             raise ValueError(f"escape: {escape!r} is not one of {ESCAPES}")
         self.escape = escape
-        self.hold = self._holds(self.config)
-        c = self.config
-        m = model.system_matrices(c.dt)
+        m = model.system_matrices(env.config.dt)
         self.A, self.B = m["A"], m["B"]
         self.weights, self.horizon_extra = weights, horizon_extra
         self.esc_settings: dict[str, Any] = {"solver": solver, "stages": stages, "solver_options": solver_options}
-        # the robust controller circles the zone outside the radius where the monitor denies GPS
-        # (r_effect + known_zone_margin), or its estimate drifts while it circles
-        self.avoid_margin = max(avoid_margin, self.config.known_zone_margin + 5.0)
-        self.ctrl_points = np.asarray(c.control_points)
-        self._esc: dict[int, EscapeController] = {}  # per agent
-        self._escaping = np.zeros(len(self.agents), dtype=bool)
-        self.guard = np.zeros(len(self.agents), dtype=bool)  # safety level engaged at the last act
-        self.rollback = RollbackMonitor(len(self.agents), c, self.A, self.B)
-        self._latched = np.zeros(len(self.agents), dtype=bool)  # ESC kept on after a rollback
-        self._turn = np.zeros(len(self.agents), dtype=int)  # held escape: the side each UAV walks round
-        # the known zone's centre of the last step and its velocity, from what the UAV is told: a
-        # moving spoofer is met where it will be at the deadline (0 for the paper's static one)
-        n, K = len(self.agents), self.config.zone_slots
-        self._centre = np.full((n, K, 2), np.nan)  # every zone slot's centre, for its velocity
-        self._centre_velocity = np.zeros((n, 2))  # of the zone each UAV flies against
-        # several zones: per UAV the known zones near its nearest one, and the circle that holds them
-        self._cluster: list[tuple[np.ndarray, np.ndarray]] | None = None
-        self._round: tuple[np.ndarray, np.ndarray] | None = None
-        self.solve_times: list[float] = []
-        self.failures = 0
-        self.fallbacks = 0
-        self.solves = 0
-        # build the escape program now (once per process and setting, about 0.1-0.3 s), not at the
-        # first detection, where it would hold up act() for several control periods; every
-        # horizon N = k_esc + horizon_extra >= stages shares the program of `stages` blocked stages
-        if stages <= horizon_extra:
-            for i in range(len(self.agents)):
-                self._controller(i, stages)
+        self._avoid_margin = avoid_margin
+        self._esc: dict[int, EscapeController] = {}  # per row (UAV of a world)
+        self._rows = 0
+        super().__init__(env, **kw)  # flies env.config (set_missions)
 
     def set_mission(self, config) -> None:
         """Fly another mission with the same team (paths, spoofer, rho); keeps the built ESCs."""
         if config.num_agents != len(self.agents):
             raise ValueError(f"num_agents: policy flies {len(self.agents)} UAVs, mission has {config.num_agents}")
-        self.config = config
-        self.hold = self._holds(config)
-        self.adjacency = config.adjacency
-        self.ctrl_points = np.asarray(config.control_points)
-        self.rollback = RollbackMonitor(len(self.agents), config, self.A, self.B)
+        self.set_missions([config])
+
+    def set_missions(self, missions: list) -> None:
+        """Fly one world per mission (:meth:`uavspoof_env.policy.Policy.set_missions`): every
+        per-UAV state below has a row per UAV of each world; the ESCs already built are kept."""
+        super().set_missions(missions)
+        c, R = self.config, self.rows
+        self.hold = self._holds(c)  # zone slots: the same in every world
+        # the robust controller circles the zone outside the radius where the monitor denies GPS
+        # (r_effect + known_zone_margin), or its estimate drifts while it circles
+        margin = np.repeat([float(m.known_zone_margin) for m in self.missions], len(self.agents))
+        self.avoid_margin = np.maximum(self._avoid_margin, margin + 5.0)
+        self.ctrl_points = np.concatenate([np.asarray(m.control_points) for m in self.missions])
+        self.rho_rows = np.broadcast_to(self.rho, (R,))
+        self.rollback = RollbackMonitor(R, c, self.A, self.B, margin)
+        if R != self._rows:
+            self._rows = R
+            self._escaping = np.zeros(R, dtype=bool)
+            self.guard = np.zeros(R, dtype=bool)  # safety level engaged at the last act
+            self._latched = np.zeros(R, dtype=bool)  # ESC kept on after a rollback
+            self._turn = np.zeros(R, dtype=int)  # held escape: the side each UAV walks round
+            # the known zone's centre of the last step and its velocity, from what the UAV is told: a
+            # moving spoofer is met where it will be at the deadline (0 for the paper's static one)
+            self._centre = np.full((R, c.zone_slots, 2), np.nan)  # every zone slot's centre, for its velocity
+            self._centre_velocity = np.zeros((R, 2))  # of the zone each UAV flies against
+            self.active_rows = np.ones(R, dtype=bool)  # the rows of worlds still flying (act_batch)
+            self._clear_stats()
+        # several zones: per UAV the known zones near its nearest one, and the circle that holds them
+        self._cluster: list[tuple[np.ndarray, np.ndarray]] | None = None
+        self._round: tuple[np.ndarray, np.ndarray] | None = None
+        # build the escape program now (once per process and setting, about 0.1-0.3 s), not at the
+        # first detection, where it would hold up act() for several control periods; every
+        # horizon N = k_esc + horizon_extra >= stages shares the program of `stages` blocked stages
+        stages = self.esc_settings["stages"]
+        if stages <= self.horizon_extra:
+            for i in range(R):
+                self._controller(i, stages)
+
+    def _clear_stats(self) -> None:
+        self.solve_times: list[float] = []
+        self.solve_rows: list[int] = []  # the row of each solve
+        # per row: escape solves, those whose first call failed (Ipopt finished them), failures
+        self.row_solves, self.row_fallbacks, self.row_failures = (np.zeros(self.rows, dtype=int) for _ in range(3))
+
+    solves = property(lambda self: int(self.row_solves.sum()), doc="Escape solves so far, every world's.")
+    fallbacks = property(lambda self: int(self.row_fallbacks.sum()), doc="Solves Ipopt finished after FATROP.")
+    failures = property(lambda self: int(self.row_failures.sum()), doc="Solves that failed (the UAV flew straight out).")
 
     def reset(self, seed: int | None = None) -> None:
         for esc in self._esc.values():
@@ -162,7 +177,15 @@ class BiLevel(CoordinatedPD):
         self._turn[:] = 0
         self._centre[:] = np.nan
         self._centre_velocity[:] = 0.0
-        self.solve_times, self.failures, self.fallbacks, self.solves = [], 0, 0, 0
+        self.active_rows[:] = True
+        self._clear_stats()
+
+    def act_batch(self, obs: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`uavspoof_env.policy.Policy.act_batch`; no escape is solved in a world that has
+        ended."""
+        E, N, _ = obs.shape
+        self.active_rows = np.ones(E * N, dtype=bool) if active is None else np.repeat(active, N)
+        return super().act_batch(obs, active)
 
     def get_state(self) -> dict:
         """The policy's state across steps (who is escaping, each ESC's warm start), for checkpoints."""
@@ -189,12 +212,17 @@ class BiLevel(CoordinatedPD):
         for i, saved in state["esc"].items():
             self._controller(i, saved["N"]).set_state(saved)  # built here (once per process and setting)
 
-    def stats(self) -> dict:
-        t = np.asarray(self.solve_times) * 1e3
+    def stats(self, world: int | None = None) -> dict:
+        """Solver counters and solve times, of every world or of world ``world`` (a batched flight)."""
+        rows = slice(None) if world is None else slice(world * len(self.agents), (world + 1) * len(self.agents))
+        times = np.asarray(self.solve_times)
+        if world is not None:
+            times = times[(np.asarray(self.solve_rows, dtype=int) // len(self.agents)) == world]
+        t = times * 1e3
         return {
-            "esc_solves": self.solves,
-            "esc_failures": self.failures,
-            "esc_fallbacks": self.fallbacks,  # solves whose first call failed and Ipopt finished (or failed)
+            "esc_solves": int(self.row_solves[rows].sum()),
+            "esc_failures": int(self.row_failures[rows].sum()),
+            "esc_fallbacks": int(self.row_fallbacks[rows].sum()),  # solves whose first call failed and Ipopt finished (or failed)
             "esc_solve_ms_median": float(np.median(t)) if t.size else None,
             "esc_solve_ms_p95": float(np.percentile(t, 95)) if t.size else None,
             "esc_solve_ms_max": float(t.max()) if t.size else None,
@@ -254,7 +282,7 @@ class BiLevel(CoordinatedPD):
             while todo and grown:
                 grown = False
                 for m in sorted(todo):
-                    if np.linalg.norm(centres[i, m] - centre[i]) - radii[i, m] - radius[i] < self.avoid_margin:
+                    if np.linalg.norm(centres[i, m] - centre[i]) - radii[i, m] - radius[i] < self.avoid_margin[i]:
                         centre[i], radius[i] = enclosing_circle(centre[i], radius[i], centres[i, m], radii[i, m])
                         taken.append(m)
                         todo.discard(m)
@@ -329,7 +357,7 @@ class BiLevel(CoordinatedPD):
         self.guard = alarm | escape | self.rollback.active | (known & near)
         # the held dash keeps clear of each zone by the estimate's spread too: GPS is denied on the way out
         spread = 2.0 * position_std(self.field(obs, "P")) if self.hold else np.zeros(len(obs))
-        for i in np.flatnonzero(escape).tolist():
+        for i in np.flatnonzero(escape & self.active_rows).tolist():
             if self._cluster is not None and len(self._cluster[i][1]) > 1:  # zones near one another: out of them all
                 cx, cr = self._cluster[i]
                 u[i] = self._dash(x_hat[i], cx, cr + self.weights.margin + spread[i])
@@ -382,22 +410,24 @@ class BiLevel(CoordinatedPD):
         # the goal: the virtual target moving on at rho (z_hat) until it reaches the end of its path
         # (s = 1) and waiting there; computed up to then, the wait repeated
         s0 = self.field(obs, "s")[0]
-        n_move = min(N, int(np.ceil((1.0 - s0) / c.rho)) + 1)
-        s = np.minimum(s0 + c.rho * np.arange(n_move + 1), 1.0)
+        rho = self.rho_rows[i]
+        n_move = min(N, int(np.ceil((1.0 - s0) / rho)) + 1)
+        s = np.minimum(s0 + rho * np.arange(n_move + 1), 1.0)
         moving = (s < 1.0).astype(float)[:, None]
         goal = np.hstack(
-            [bezier.point(self.ctrl_points[i], s), bezier.derivative(self.ctrl_points[i], s) * moving * c.rho / c.dt]
+            [bezier.point(self.ctrl_points[i], s), bezier.derivative(self.ctrl_points[i], s) * moving * rho / c.dt]
         ).T
         goal = np.pad(goal, ((0, 0), (0, N - n_move)), mode="edge")
         j = np.arange(N + 1)
         mask = (j >= steps_left).astype(float)  # deadline k_a + k_esc fixed in absolute time
         res = esc.solve(x_hat, goal, mask, x_a, r_eff)
-        self.solves += 1
-        self.fallbacks += res.fallback
+        self.row_solves[i] += 1
+        self.row_fallbacks[i] += res.fallback
         self.solve_times.append(res.solve_time)
+        self.solve_rows.append(i)
         if res.success:
             return res.u
-        self.failures += 1
+        self.row_failures[i] += 1
         away = x_hat[:2] - x_a
         n = np.linalg.norm(away)
         direction = away / n if n > 1e-6 else x_hat[2:] / max(np.linalg.norm(x_hat[2:]), 1e-6)

@@ -3,10 +3,9 @@
 Runs ``bilevel``, ``pd_only`` and ``pd_detect`` on the ``paper`` preset for ``r_effect`` in
 {15, 30, 50, 60, 70} and ``--seeds`` seeds, in parallel processes, appending each finished episode
 to ``DIR/episodes.jsonl`` (:mod:`baselines.store`: a rerun reuses the stored episodes whose
-settings, policy, seed and code are unchanged, so an interruption loses nothing). The
-scripted PD policies fly all seeds of a case at once in one batched world with a generator per
-world (:func:`baselines.rollout.run_episodes_batched`: the same episodes as one at a time); the
-bi-level policy, whose escape controller keeps state per UAV, flies one episode per task. Then
+settings, policy, seed and code are unchanged, so an interruption loses nothing). Each
+policy flies all seeds of a case at once in one batched world with a generator per world
+(:func:`baselines.batch_rollout.fly_batch`: the same episodes as one at a time). Then
 writes the figures (PNG), ``metrics.json`` and ``metrics.md``. The traced episodes behind the
 figures are cached in ``DIR/traces/`` (one pickle per spec hash, not committed), so a rerun that
 reuses everything flies nothing.
@@ -40,20 +39,22 @@ def _episode(task: dict) -> dict:
     return res
 
 
-BATCHED = ("pd_only", "pd_detect")  # stateless per UAV: all seeds of a case in one batched world
+BATCHED = POLICIES  # all seeds of a case in one batched world
 
 
 def _batch(task: dict) -> list[dict]:
     import baselines
-    from baselines.rollout import run_episodes_batched
-    from uavspoof_env import uav_spoof_v0
+    from baselines.batch_rollout import fly_batch
+    from uavspoof_env.batch import scenario_config
 
-    env = uav_spoof_v0.parallel_env(scenario=task["scenario"], **task.get("overrides", {}))
-    policy = baselines.make_policy(task["policy"], env)
-    records = run_episodes_batched(env, policy, [t["seed"] for t in task["episodes"]])
-    for rec, t in zip(records, task["episodes"]):
+    config = scenario_config(task["scenario"], task.get("overrides", {}))
+    episodes = task["episodes"]
+    records = fly_batch(
+        [config] * len(episodes), [t["seed"] for t in episodes], lambda env: baselines.make_policy(task["policy"], env)
+    )
+    for rec, t in zip(records, episodes):
         rec.update({k: t[k] for k in ("key", "policy", "scenario")})
-        rec["r_effect"] = env.config.r_effect
+        rec["r_effect"] = config.r_effect
     return records
 
 
@@ -127,7 +128,7 @@ def episode_spec(task: dict) -> dict:
         "scenario": task["scenario"],
         "overrides": task.get("overrides", {}),
         "seed": task["seed"],
-        "code": code_version(),
+        "code": code_version((task["policy"],)),
     }
 
 

@@ -34,8 +34,10 @@ from uavspoof_env.core import model
 
 
 class RollbackMonitor:
-    def __init__(self, n, config, A, B, history=600, entry_margin=5.0, late=80, max_std=5.0, settle=20):
+    def __init__(self, n, config, A, B, known_zone_margin=None, history=600, entry_margin=5.0, late=80, max_std=5.0, settle=20):
         self.c, self.A, self.B, self.H = config, A, B, history
+        # the monitor's deny margin per UAV (its mission's), or the config's for every UAV
+        self.margin = config.known_zone_margin if known_zone_margin is None else np.asarray(known_zone_margin, float)
         self.entry_margin, self.late, self.settle = entry_margin, late, settle
         # dead-reckoning covariance P_n = A P_{n-1} A^T + Sigma_w from P_0 = 0: the longest roll
         # back whose position std per axis stays within max_std (130 steps in the late-detection mission: 4.3 m)
@@ -61,7 +63,7 @@ class RollbackMonitor:
 
     def get_state(self) -> dict:
         """Everything that changes while flying (history, own estimate, flags), for checkpoints."""
-        return copy.deepcopy({k: v for k, v in vars(self).items() if k not in ("c", "A", "B")})
+        return copy.deepcopy({k: v for k, v in vars(self).items() if k not in ("c", "A", "B", "margin")})
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state` on a monitor built for the same mission."""
@@ -85,7 +87,6 @@ class RollbackMonitor:
             self.x_env_prev = x_hat.copy()
             self.clean[:] = 0
             return x_hat
-        c = self.c
         if self.k:
             u_prev = self.u[(self.k - 1) % self.H]
             for i in np.flatnonzero(self.active):
@@ -99,7 +100,7 @@ class RollbackMonitor:
             x0 = self._rollback(i, x_a[i], r_eff[i])
             if x0 is not None:
                 self.own[i], self.active[i], self.rolled[i] = x0, True, True
-        r_deny = r_eff + c.known_zone_margin
+        r_deny = r_eff + self.margin
         out = (np.linalg.norm(self.own[:, :2] - x_a, axis=1) > r_deny) & (np.linalg.norm(x_hat[:, :2] - x_a, axis=1) > r_deny)
         self.clean = np.where(out & self.active, self.clean + 1, 0)
         self.active &= self.clean < self.settle

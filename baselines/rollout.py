@@ -72,54 +72,6 @@ def _record(seed, steps, arrival, cost_zone, cost_est, effort, wall, trace, dt, 
     }
 
 
-BATCH_TRACE = ("x", "x_hat", "x_hat_gps", "alarm", "in_zone", "gps_trusted", "k_a", "k_esc")  # World attributes, (E, N, ...)
-
-
-def run_episodes_batched(env, policy, seeds: list[int]) -> list[dict]:
-    """Fly one episode per seed at once, one world per seed in a batched world with a generator
-    per world, and return the same records as :func:`run_episode` for each seed (the episode of
-    world ``e`` is exactly that of a one-env world seeded with ``seeds[e]``; ``wall_s`` is the
-    batch's wall time shared out). ``policy`` must be stateless per UAV (the scripted PD policies):
-    it acts on all worlds' UAVs as one stack of rows."""
-    from uavspoof_env.world import World
-
-    c = env.config
-    E, N = len(seeds), c.num_agents
-    world = World(c, num_envs=E)
-    world.seed(list(seeds))
-    world.reset()
-    policy.reset(None)
-    rec: dict[str, list] = {k: [] for k in BATCH_TRACE}
-    cost_zone, cost_est, effort = np.zeros((E, N)), np.zeros((E, N)), np.zeros((E, N))
-    steps = np.zeros(E, dtype=np.int64)
-    active = np.ones(E, dtype=bool)
-    t0 = time.perf_counter()
-    while active.any():
-        obs = world.observations().reshape(E * N, -1).astype(float)
-        out = world.step(policy.act_array(obs).astype(np.float32).reshape(E, N, -1))  # float32, as Policy.act
-        u = world.u
-        cost_zone[active] += out["cost_zone"][active]
-        cost_est[active] += out["cost_estimation"][active]
-        effort[active] += (u[active, :, 0] * u[active, :, 0] + u[active, :, 1] * u[active, :, 1]) * c.dt
-        steps[active] += 1
-        for k in BATCH_TRACE:
-            rec[k].append(np.asarray(getattr(world, k)).copy())
-        active &= ~(out["terminated"] | out["truncated"])
-    wall = (time.perf_counter() - t0) / E
-    arr = {k: np.asarray(v) for k, v in rec.items()}  # (steps, E, N, ...)
-    records = []
-    for e, seed in enumerate(seeds):
-        n = int(steps[e])
-        trace = {k: v[:n, e] for k, v in arr.items()}
-        records.append(
-            _record(
-                seed, n, world.arrival_step[e].copy(), cost_zone[e], cost_est[e], effort[e], wall, trace, c.dt, policy.estimate
-            )
-        )
-        records[-1]["policy_stats"] = policy.stats()
-    return records
-
-
 def attack_metrics(tr: dict, i: int, estimate: str = "x_hat") -> dict:
     """Per attacked UAV: detection, escape time, exit, deadline, re-entry, and the true error of
     the estimate the policy flies on (``x_hat``, or ``x_hat_gps`` for a GPS-trusting policy).

@@ -24,20 +24,34 @@ class CoordinatedPD(Policy):
     estimate = "x_hat"
     use_attack_term = True
     stateless = True  # each row from its own observation: one call can fly many worlds
+    batched = True
 
     def __init__(self, env, k_p: float = K_P, k_d: float = K_D):
         super().__init__(env)
         self.k_p, self.k_d = k_p, k_d
-        self.adjacency = env.config.adjacency
+        self.set_missions([env.config])
+
+    def set_missions(self, missions: list) -> None:
+        """Fly one world per mission; Eq. (5)'s ``rho``, ``k_e``, ``k_s`` and the action scale
+        ``z_top`` are kept per row (per UAV of each world), the rest is the worlds' common config.
+        With one mission they stay numbers, so any stack of its worlds' rows flies on them."""
+        self.missions = list(missions)
+        self.config = self.missions[0]
+        self.rows = len(self.missions) * len(self.agents)
+        self.rho, self.k_e, self.k_s, self.z_top = (self.per_row(name) for name in ("rho", "k_e", "k_s", "z_top"))
+
+    def per_row(self, name: str) -> float | np.ndarray:
+        """A mission setting, repeated for each UAV of its world (``(rows,)``) with several missions."""
+        values = [float(getattr(m, name)) for m in self.missions]
+        return values[0] if len(values) == 1 else np.repeat(values, len(self.agents))
 
     # the two levels ---------------------------------------------------------------------------------
     def coordination(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
         """``z_i`` from the paper's law on the UAV's own estimate and its neighbours' ``s``."""
-        c = self.config
         g = self.field(obs, "target")
         err = np.linalg.norm(g - x_hat[:, :2], axis=-1)
         attacked = self.attacked(obs, g) if self.use_attack_term else np.zeros(len(obs), dtype=bool)
-        return consensus.coordination_input(err, self.field(obs, "disagreement")[:, 0], attacked, c.rho, c.k_e, c.k_s)
+        return consensus.coordination_input(err, self.field(obs, "disagreement")[:, 0], attacked, self.rho, self.k_e, self.k_s)
 
     def attacked(self, obs: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Eq. (5)'s indicator ``1_attacked`` per UAV: the alarm, or a zone the UAV knows holds its
@@ -59,7 +73,7 @@ class CoordinatedPD(Policy):
         u = self.control(obs, x_hat)
         cols = [u_to_action(u, self.config.u_max)]
         if self.config.coordination == "policy":
-            cols.append(z_to_action(self.coordination(obs, x_hat), self.config.z_top)[:, None])
+            cols.append(z_to_action(self.coordination(obs, x_hat), self.z_top)[:, None])
         return np.concatenate(cols, axis=1)
 
 

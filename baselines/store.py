@@ -5,6 +5,12 @@ determines the episode (command, policy and its options or its model file's hash
 settings, seed, :func:`code_version`), and ``spec_hash``, the hash of that spec, so a rerun reuses
 exactly the episodes whose spec is unchanged and flies the others again.
 
+The code enters a spec by behaviour versions, not by its source: the environment's and those of
+the policies the episode flies (:mod:`uavspoof_env.behaviour`, bumped by any change that changes
+a flown episode), and the numerical libraries' versions. An edit that changes no episode (a
+docstring, a comment, a refactor) reruns nothing; the replay check, which re-flies a sample of the
+committed records bit for bit, catches a change that should have bumped a version.
+
 - :func:`spec_hash` keys a spec; :func:`code_version` is the code part of every spec;
 - :func:`load` reads the valid records by ``spec_hash`` (a torn last line, from a kill in the middle
   of a write, is cut off and said so; any other damage raises :class:`StoreError` naming the file
@@ -18,7 +24,6 @@ Any runner (the process pool here, a cluster backend later) can stream into the 
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import json
 import os
@@ -26,28 +31,6 @@ from collections.abc import Callable, Iterable
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("uavspoof_env", "baselines", "agents")  # the source an episode can depend on
-# files that cannot change an episode (an edit there reruns nothing)
-NOT_EPISODE_CODE = (
-    "uavspoof_env/cli.py",
-    "uavspoof_env/cli_commands.py",
-    "uavspoof_env/registry.py",  # finds a policy by name; the policy's own code is hashed
-    "uavspoof_env/learning_gym.py",  # a Gymnasium view of the learning batch; no command flies it
-    "uavspoof_env/__main__.py",
-    "uavspoof_env/render.py",  # draws the world; changes nothing in it
-    "baselines/detection.py",  # flies its own cases; stores no episode
-    "baselines/detection/",  # (a folder: every file under it)
-    "baselines/cli.py",
-    "baselines/store.py",
-    "baselines/backends.py",
-    "baselines/figures.py",
-    "agents/cli.py",
-    "agents/reference.py",  # runs the trainers and evaluate; trains nothing itself
-    "agents/report.py",  # the tables made from the episodes
-    "agents/stats.py",
-    "agents/train.py",  # a learned policy is keyed by its model file
-    "agents/paired.py",  # a training env; no evaluation flies it
-)
 LIBRARIES = ("numpy", "scipy", "numba", "casadi")  # their versions can change the floating point too
 # what every episode record of baselines.rollout holds, and what each command adds: a reused record
 # lacking one would fail in the command's summary, far from the line
@@ -82,25 +65,13 @@ def version(dist: str) -> str | None:
         return None
 
 
-@functools.cache
-def source_hash() -> str:
-    """SHA-256 (16 hex digits) of every source file of the packages, by relative path.
+def code_version(policies: Iterable[str]) -> dict:
+    """The code part of a spec: the environment's behaviour version, those of the named policy
+    parts the episode flies (:func:`uavspoof_env.behaviour.policy_versions`; none for a user's
+    policy, which its spec keys by its source file) and the numerical libraries' versions."""
+    from uavspoof_env.behaviour import ENV, policy_versions
 
-    Broader than :func:`uavspoof_env.kernel._source_hash` (which covers only what the compiled
-    step is built from): a policy, a preset or the world can change an episode as well."""
-    root = Path(__file__).resolve().parent.parent
-    h = hashlib.sha256()
-    for pkg in PACKAGES:
-        for f in sorted((root / pkg).rglob("*.py")):
-            rel = f.relative_to(root).as_posix()
-            if rel not in NOT_EPISODE_CODE and not any(p.endswith("/") and rel.startswith(p) for p in NOT_EPISODE_CODE):
-                h.update(rel.encode() + b"\0" + f.read_bytes() + b"\0")
-    return h.hexdigest()[:16]
-
-
-def code_version() -> dict:
-    """The code part of every spec: package version, source hash, numerical libraries' versions."""
-    return {"uavspoof-env": version("uavspoof-env"), "source": source_hash()} | {lib: version(lib) for lib in LIBRARIES}
+    return {"env": ENV, "policies": policy_versions(policies)} | {lib: version(lib) for lib in LIBRARIES}
 
 
 def file_hash(path: str | Path) -> str:

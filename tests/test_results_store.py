@@ -11,6 +11,7 @@ import pytest
 
 from baselines import store
 from baselines.reproduce import fly
+from uavspoof_env.behaviour import BEHAVIOUR_VERSIONS, ENV
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = {"command": "test", "seed": 0}
@@ -80,9 +81,14 @@ def test_records_of_the_older_format_are_read_and_said_to_be_old(tmp_path):
     assert len(said) == 1 and "of an older format" in said[0] and "run again" in said[0]
 
 
-def test_code_version_covers_the_package_sources(monkeypatch):
-    v = store.code_version()
-    assert v["source"] == store.source_hash() and v["uavspoof-env"] and v["numpy"]
+def test_code_version_is_the_behaviour_versions_and_the_libraries():
+    v = store.code_version(("pd_only", "bilevel", "pd_only"))  # sorted, once each
+    policies = {"bilevel": BEHAVIOUR_VERSIONS["bilevel"], "pd_only": BEHAVIOUR_VERSIONS["pd_only"]}
+    assert v == {"env": ENV, "policies": policies} | {lib: store.version(lib) for lib in store.LIBRARIES}
+    assert list(v["policies"]) == ["bilevel", "pd_only"]
+    assert v["numpy"] and store.code_version(())["policies"] == {}
+    with pytest.raises(ValueError, match="no behaviour version for nope"):
+        store.code_version(("nope",))
     spec = {"x": 1, "code": v}
     assert store.spec_hash(spec) == store.spec_hash(json.loads(json.dumps(spec)))  # order-free, JSON-stable
     assert store.spec_hash(spec) != store.spec_hash({"x": 2, "code": v})
@@ -114,7 +120,7 @@ def test_reproduce_reuses_only_episodes_whose_spec_is_unchanged(tmp_path, capsys
     moved, _ = fly(_case(r_effect=31.0), [], log, workers=1)  # a setting changed: nothing reused
     assert "reusing 0 stored episode(s), running 2 (2 stored record(s) for other settings" in capsys.readouterr().out
     assert [r["r_effect"] for r in moved] == [31.0, 31.0]
-    monkeypatch.setattr(store, "source_hash", lambda: "edited-source")  # the code changed: nothing reused
+    monkeypatch.setitem(BEHAVIOUR_VERSIONS, "pd_only", BEHAVIOUR_VERSIONS["pd_only"] + 1)  # its behaviour changed: nothing reused
     fly(_case(), [], log, workers=1)
     assert "reusing 0 stored episode(s), running 2" in capsys.readouterr().out
     assert len(log.read_text().splitlines()) == 6  # nothing overwritten

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 import baselines
-from baselines.rollout import run_episode, run_episodes_batched
+from baselines.batch_rollout import fly_batch
+from baselines.rollout import run_episode
 from uavspoof_env import uav_spoof_v0
 from uavspoof_env.world import World
 
@@ -14,7 +15,7 @@ def test_batched_episodes_equal_one_at_a_time(policy):
     env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=30.0)
     pol = baselines.make_policy(policy, env)
     single = [run_episode(env, pol, seed) for seed in (0, 3)]
-    batched = run_episodes_batched(env, pol, [0, 3])
+    batched = fly_batch([env.config] * 2, [0, 3], lambda e: baselines.make_policy(policy, e))
     for a, b in zip(single, batched):
         a.pop("wall_s"), b.pop("wall_s")
         assert a == b

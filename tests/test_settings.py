@@ -286,7 +286,6 @@ def test_sampler_must_return_a_config():
         (dict(coordination="env"), ["coordination: 'env' ('policy')"]),
         (dict(graph=[[0, 1, 0], [1, 0, 1], [0, 1, 0]]), ["graph"]),
         (dict(reward={"track": 1.0}), ["reward"]),
-        (dict(z_max=0.01), ["z_max"]),
     ],
 )
 def test_sampled_mission_with_other_compiled_settings_is_refused(overrides, named):
@@ -310,6 +309,7 @@ def test_sampled_mission_fields_are_loaded_per_world():
             bias=(1.0, -float(i)),
             bias_ramp_time=float(i),
             name=f"m{i}",
+            z_max=None if i == 0 else 0.01 * i,
         )
         for i in range(3)
     ]
@@ -321,6 +321,8 @@ def test_sampled_mission_fields_are_loaded_per_world():
         assert w.r_effect[i] == m.r_effect and w.rho[i] == m.rho and w.max_steps[i] == m.max_steps
         assert w.attacker[i].tolist() == list(m.attacker) and w.bias[i].tolist() == list(m.bias)
         assert w.zones[i, 0, kernel.Z_R_DENY] == m.r_effect + m.known_zone_margin  # the monitor's known-zone radius
+        # a mission's own z_max; None: the world's z_top (3 rho of the world's config)
+        assert w.mission[i, kernel.Z_TOP] == (venv.config.z_top if m.z_max is None else m.z_max)
     assert venv.missions == missions
 
 

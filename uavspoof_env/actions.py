@@ -240,12 +240,12 @@ def u_from_action(a, u_max: float):
 
 
 @register_jitable
-def z_from_action(a_z, z_top: float):
+def z_from_action(a_z, z_top: float | np.ndarray):
     """Coordination input ``z = z_top (clip(a_z, -1, 1) + 1) / 2`` in ``[0, z_top]``."""
     return z_top * (np.minimum(np.maximum(a_z, -1.0), 1.0) + 1.0) / 2.0
 
 
-def z_to_action(z: np.ndarray, z_top: float) -> np.ndarray:
+def z_to_action(z: np.ndarray, z_top: float | np.ndarray) -> np.ndarray:
     """Normalised action component that commands the coordination input ``z`` (clipped to range)."""
     return np.clip(2.0 * np.asarray(z) / z_top - 1.0, -1.0, 1.0)
 

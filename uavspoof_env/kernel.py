@@ -59,9 +59,9 @@ N_COUNTERS = 3
 # paths: per-UAV power-basis coefficients of g_i, x then y (c_0..c_3), then the goal g_i(1)
 COEF_X, COEF_Y, GOAL = 0, 4, 8
 N_PATH = 10
-# mission: per-world rho and the progress weight w_p / rho
-RHO, W_PROGRESS = 0, 1
-N_MISSION = 2
+# mission: per-world rho, the progress weight w_p / rho and the top z_top of the coordination action
+RHO, W_PROGRESS, Z_TOP = 0, 1, 2
+N_MISSION = 3
 # zones: per world and zone slot, in the order the step reads them (what each step of a world reads
 # first, then what each UAV reads, then the rest: fewer cache lines a world): the attacker x^a at
 # step 0 and its velocity v^a (m/s): the zone's centre at step k is x^a_k = x^a + v^a k dt (a
@@ -83,12 +83,12 @@ N_ZONE = Z_WAYPOINTS + 3 * W_MAX
 KNOWN_BIT = 1
 # params: shared by all worlds; pairs are per axis (x, y)
 (DT, V_MAX, U_MAX, THRESHOLD, DELTA, ESC_THRESHOLD, ESC_FULL, DENY_KNOWN, ARRIVAL_R2, W_TRACK, W_COORD, W_EFFORT,
- W_ARRIVAL, Z_TOP, K_E, K_S, ENV_COORD, ESC_MAX) = range(18)  # fmt: skip
-Q_R, Q_V, SIGMA_G, SIGMA_I, KAPPA, Q_C = range(18, 30, 2)
-ZETA = 30  # 4 entries (position test: the first 2)
-NOISE_SCALE = 34  # 8 entries: w (4), v^G (2), v^I (2)
-LOCATE = 42  # 1: the zones' centres are estimated (the zones table's estimate columns), 0: revealed
-N_PARAMS = 43
+ W_ARRIVAL, K_E, K_S, ENV_COORD, ESC_MAX) = range(17)  # fmt: skip
+Q_R, Q_V, SIGMA_G, SIGMA_I, KAPPA, Q_C = range(17, 29, 2)
+ZETA = 29  # 4 entries (position test: the first 2)
+NOISE_SCALE = 33  # 8 entries: w (4), v^G (2), v^I (2)
+LOCATE = 41  # 1: the zones' centres are estimated (the zones table's estimate columns), 0: revealed
+N_PARAMS = 42
 # out: per-UAV step outcome
 REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
@@ -207,7 +207,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
     sd = (params[NOISE_SCALE], params[NOISE_SCALE + 1], params[NOISE_SCALE + 2], params[NOISE_SCALE + 3],
           params[NOISE_SCALE + 4], params[NOISE_SCALE + 5], params[NOISE_SCALE + 6], params[NOISE_SCALE + 7])  # fmt: skip
     env_coord, deny_known, locate = params[ENV_COORD] > 0, params[DENY_KNOWN] > 0, params[LOCATE] > 0
-    k_e, k_s, z_top, arrival_r2 = params[K_E], params[K_S], params[Z_TOP], params[ARRIVAL_R2]
+    k_e, k_s, arrival_r2 = params[K_E], params[K_S], params[ARRIVAL_R2]
     w_track, w_coord, w_effort, w_arrival = params[W_TRACK], params[W_COORD], params[W_EFFORT], params[W_ARRIVAL]
     draw = st.size > 0
     hi, lo, inc_hi, inc_lo = np.uint64(0), np.uint64(0), np.uint64(0), np.uint64(0)
@@ -218,7 +218,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
         kk = k[e]
         row = min(kk - 1, K_gps.shape[0] - 1)  # Est. 1's gain by steps since reset (the last: its fixed point)
         K_k = (K_gps[row, 0], K_gps[row, 1], K_gps[row, 2], K_gps[row, 3])
-        rho, w_progress = mission[e, RHO], mission[e, W_PROGRESS]
+        rho, w_progress, z_top = mission[e, RHO], mission[e, W_PROGRESS], mission[e, Z_TOP]
         for j in range(K):  # where each zone is at this step, and whether it transmits
             if zones[e, j, Z_N_WAYPOINTS] > 0:  # on a route (a call with an array: only here, numba counts its references)
                 zones[e, j, Z_NOW], zones[e, j, Z_NOW + 1] = _centre(zones, e, j, kk, dt)

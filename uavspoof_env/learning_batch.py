@@ -67,14 +67,14 @@ def learning_config(scenario: Any, overrides: dict[str, Any]) -> ScenarioConfig:
     return config
 
 
-def coordination_action(a_z: np.ndarray, rho: np.ndarray | float, z_top: float) -> np.ndarray:
+def coordination_action(a_z: np.ndarray, rho: np.ndarray | float, z_top: float | np.ndarray) -> np.ndarray:
     """The paper interface's ``a_z`` for the learner's: ``z = rho (1 + clip(a_z))`` in ``[0, 2 rho]``,
     expressed on the world's ``z = z_top (a + 1) / 2`` (:func:`uavspoof_env.actions.z_to_action`)."""
     z = np.asarray(rho) * (1.0 + np.clip(a_z, -1.0, 1.0))
     return act.z_to_action(z, z_top)
 
 
-def base_features(base: np.ndarray, rho: np.ndarray, z_top: float) -> np.ndarray:
+def base_features(base: np.ndarray, rho: np.ndarray, z_top: float | np.ndarray) -> np.ndarray:
     """A base action ``(..., 3)`` as the residual form's features see it: its acceleration, and
     its coordination input on the learner's scale, ``z / rho - 1`` (clipped to [-1, 1]), which
     does not depend on the world's ``z_top``. float32."""

@@ -62,6 +62,23 @@ class Policy:
         """Actions ``(N, action_dim)`` from observations ``(N, obs_dim)``."""
         raise NotImplementedError
 
+    #: flies many worlds at once (:meth:`set_missions`, :meth:`act_batch`); a policy that does not
+    #: is flown world by world (:class:`baselines.batch_rollout.PerWorld`), to the same episodes
+    batched = False
+
+    def set_missions(self, missions: list) -> None:
+        """Fly ``len(missions)`` worlds at once, world ``e`` on ``missions[e]`` (one team size and
+        the settings one world compiles for; paths, spoofers, ``rho`` and gains may differ). The
+        rows of :meth:`act_array` are then the UAVs of every world, world-major."""
+        raise NotImplementedError(f"{self.name}: flies one world at a time (batched = False)")
+
+    def act_batch(self, obs: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
+        """Actions ``(E, N, action_dim)`` for the observations ``(E, N, obs_dim)`` (float32, as the
+        world gives them) of the worlds of :meth:`set_missions`; ``active (E,)`` marks the worlds
+        still flying (the others' actions are not used, so a policy may skip work there)."""
+        E, N, D = obs.shape
+        return self.act_array(obs.reshape(E * N, D).astype(float)).reshape(E, N, -1)
+
     def field(self, obs: np.ndarray, name: str) -> np.ndarray:
         return obs[..., self.layout[name]]
 
@@ -74,6 +91,7 @@ class Policy:
         radii = np.concatenate([self.field(obs, "r_effect"), extra[..., 3]], axis=1)
         return known, centres, radii
 
-    def stats(self) -> dict:
-        """Counters a policy wants reported (solver failures, solve times)."""
+    def stats(self, world: int | None = None) -> dict:
+        """Counters a policy wants reported (solver failures, solve times), of every world or of
+        world ``world`` of :meth:`set_missions`."""
         return {}

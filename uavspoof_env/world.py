@@ -211,7 +211,6 @@ class World:
             kernel.W_COORD: w.coord,
             kernel.W_EFFORT: w.effort / c.u_max**2,
             kernel.W_ARRIVAL: w.arrival,
-            kernel.Z_TOP: c.z_top,
             kernel.K_E: c.k_e,
             kernel.K_S: c.k_s,
             kernel.ENV_COORD: c.coordination == "env",
@@ -237,14 +236,16 @@ class World:
     # mission data --------------------------------------------------------------------------------
     def set_mission(self, config: ScenarioConfig, env_ids=slice(None)) -> None:
         """Load the paths, spoofers (``attacker``, ``r_effect``, ``known_zone_margin``, ``bias``,
-        ``bias_ramp_time``, ..., and ``spoofers``), ``rho`` and step limit of ``config`` into the
-        envs ``env_ids``; a mission with more spoofers than the world's zone slots raises.
+        ``bias_ramp_time``, ..., and ``spoofers``), ``rho``, step limit and ``z_max`` of ``config``
+        into the envs ``env_ids``; a mission with more spoofers than the world's zone slots raises.
+        A mission's ``z_max`` of None means the world's ``z_top`` (``3 rho`` of the world's config
+        unless it sets ``z_max``), so sampled missions share the world's action scale; batched
+        evaluation sets each mission's own.
 
         Every other setting is compiled for all envs from the world's config (noise, ``dt``,
-        limits, monitor, graph, reward weights; ``k_e``, ``k_s`` with ``coordination="env"``,
-        ``z_max`` with ``"policy"``: so ``z_max=None`` means ``3 rho`` of the world's config in
-        every env): a mission that differs in any of them raises ``ValueError`` naming each
-        field, the mission's value and the world's, rather than being flown with the world's."""
+        limits, monitor, graph, reward weights; ``k_e``, ``k_s`` with ``coordination="env"``): a
+        mission that differs in any of them raises ``ValueError`` naming each field, the
+        mission's value and the world's, rather than being flown with the world's."""
         if not isinstance(config, ScenarioConfig):
             raise TypeError(f"mission: expected a ScenarioConfig, got {type(config).__name__}")
         if config.num_agents != self.N:
@@ -293,6 +294,8 @@ class World:
         m = self.mission
         m[ids, kernel.RHO] = config.rho
         m[ids, kernel.W_PROGRESS] = self.config.reward.progress / np.full(len(ids), config.rho)
+        # a mission's own z_max, or the world's z_top (3 rho of the world's config when z_max is None)
+        m[ids, kernel.Z_TOP] = self.config.z_top if config.z_max is None else config.z_top
         self.max_steps[ids] = config.max_steps
         # keep the virtual target on the new paths
         s = self.fields[ids, :, kernel.COORD_S]

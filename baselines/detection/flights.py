@@ -169,20 +169,27 @@ def cost_overrides(monitor: str, max_steps: int | None = None, stealthy_m: float
 
 
 def fly_bilevel(task: dict) -> list[dict]:
-    """Fly ``bilevel`` one episode per seed of the task (one env, reset per seed) and return per
-    episode its metrics (:func:`baselines.rollout.run_episode`), which UAVs came to know the zone,
-    and per UAV whether it arrived, its alarm at the end and its true error ``||r - r_hat||`` then."""
+    """Fly ``bilevel`` on every seed of the task at once (one batched world,
+    :func:`baselines.batch_rollout.fly_batch`: the episodes of one at a time) and return per
+    episode its metrics, which UAVs came to know the zone, and per UAV whether it arrived, its
+    alarm at the end and its true error ``||r - r_hat||`` then."""
     import baselines
-    from baselines.rollout import run_episode
-    from uavspoof_env import uav_spoof_v0
+    from baselines.batch_rollout import fly_batch
+    from uavspoof_env.batch import scenario_config
 
-    o = cost_overrides(task["monitor"], task.get("max_steps"), task.get("stealthy_m"))
-    env = uav_spoof_v0.parallel_env(scenario=SCENARIO, **o)
-    policy = baselines.make_policy("bilevel", env)
+    config = scenario_config(SCENARIO, cost_overrides(task["monitor"], task.get("max_steps"), task.get("stealthy_m")))
+
+    def at_end(w, e: int) -> dict:
+        return {
+            "attacker_known": w.attacker_known[e].tolist(),
+            "alarm_at_end": w.alarm[e].tolist(),
+            "error_at_end_m": np.hypot(*(w.r[e] - w.r_hat[e]).T).tolist(),
+        }
+
+    seeds = list(task["seeds"])
+    records = fly_batch([config] * len(seeds), seeds, lambda env: baselines.make_policy("bilevel", env), at_end)
     out = []
-    for seed in task["seeds"]:
-        r = run_episode(env, policy, seed)
-        stats, w = r["policy_stats"], env.world
+    for seed, r in zip(seeds, records):
         out.append(
             {
                 "monitor": task["monitor"],
@@ -193,14 +200,14 @@ def fly_bilevel(task: dict) -> list[dict]:
                 "mission_time_s": r["mission_time_s"],
                 "arrival_spread_s": r["arrival_spread_s"],
                 "control_effort": float(sum(r["control_effort"])),
-                "attacker_known": env.world.attacker_known[0].tolist(),
+                "attacker_known": r["attacker_known"],
                 "zone_passes": len(r["attacked"]),
                 "in_zone_uavs": [int(a["agent"].split("_")[1]) for a in r["attacked"]],
                 "max_error_in_zone_m": [a["max_error_in_zone_m"] for a in r["attacked"]],
                 "arrived": (np.asarray(r["arrival_step"]) >= 0).tolist(),
-                "alarm_at_end": w.alarm[0].tolist(),
-                "error_at_end_m": np.hypot(*(w.r[0] - w.r_hat[0]).T).tolist(),
-                "esc_solves": stats.get("esc_solves", 0),
+                "alarm_at_end": r["alarm_at_end"],
+                "error_at_end_m": r["error_at_end_m"],
+                "esc_solves": r["policy_stats"].get("esc_solves", 0),
                 "wall_s": r["wall_s"],
             }
         )

@@ -67,6 +67,7 @@ MISSION_FIELDS = (
     "spoofers",
     "rho",
     "max_steps",
+    "z_max",
 )
 # the settings of one spoofer: the top-level ones are the first spoofer's, and each entry of
 # `spoofers` takes them too, with a start time (docs/decisions.md#spoofer-list)
@@ -607,8 +608,8 @@ class ScenarioConfig:
         """This mission's settings that a :class:`~uavspoof_env.world.World` built from ``world``
         compiles for all its envs and that differ from ``world``'s, as ``"field: value (world's
         value)"``: every field but :data:`MISSION_FIELDS` and those its coordination mode does not
-        use (``k_e``, ``k_s`` in ``"policy"``, ``z_max`` in ``"env"``); graphs compare as adjacency."""
-        unused = ("z_max",) if world.coordination == "env" else ("k_e", "k_s")
+        use (``k_e``, ``k_s`` in ``"policy"``); graphs compare as adjacency."""
+        unused = () if world.coordination == "env" else ("k_e", "k_s")
         out = []
         for f in dataclasses.fields(self):
             mine, theirs = getattr(self, f.name), getattr(world, f.name)

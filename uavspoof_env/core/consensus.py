@@ -93,7 +93,7 @@ def neighbour_disagreement(s_i, neighbour_sum, degree):
 
 
 @register_jitable
-def coordination_input(tracking_error, disagreement, attacked, rho, k_e: float, k_s: float):
+def coordination_input(tracking_error, disagreement, attacked, rho, k_e: float | np.ndarray, k_s: float | np.ndarray):
     """``z_{i,k}`` of Eq. (5) (scalars, or arrays over agents).
 
     ``tracking_error = ||g_i(s_i) - x_i||``; ``disagreement = sum_{j in N(i)} (s_i - s_j)`` (what
