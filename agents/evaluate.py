@@ -229,7 +229,8 @@ def batches(missions: list[dict], indices: list[int], workers: int, most: int = 
 
 def policy_spec(spec) -> dict:
     """The policy part of a stored episode's spec: a scripted policy by name, a learned one by the
-    hashes of its model and settings files (so a retrained model in the same folder runs again), a
+    hashes of its model and settings files (so a retrained model in the same folder runs again) and
+    how this machine's torch rounds (:func:`agents.policy.torch_numerics`), a
     ``module:callable`` or a callable object by its module's source file. Its ``code`` is the code
     part of the policy's episodes (:func:`baselines.store.code_version`): the behaviour version of a
     scripted policy, of ``learned`` for a learned one (and of ``bilevel`` for one flown over the
@@ -248,14 +249,14 @@ def policy_spec(spec) -> dict:
                     f"policy {policy_name(spec)}: cannot be sent to the worker processes ({err}); define it at the top level of a module"
                 ) from None
         return {"policy": policy_name(spec), "source_sha256": _source_hash(obj), "code": code_version(())}
-    from agents.policy import model_files, read_settings
+    from agents.policy import model_files, read_settings, torch_numerics
     from agents.residual import BASED
 
     model, settings = model_files(spec)
     libs = {lib: version(lib) for lib in ("torch", "stable_baselines3", "ray")}
     parts = ("learned", "bilevel") if read_settings(settings)["setup"] in BASED else ("learned",)
     hashes = {"policy": spec, "model_sha256": file_hash(model), "settings_sha256": file_hash(settings)}
-    return hashes | libs | {"code": code_version(parts)}
+    return hashes | libs | {"torch_numerics": torch_numerics(), "code": code_version(parts)}
 
 
 def _source_hash(obj) -> str:

@@ -13,6 +13,8 @@ policy to set it). :func:`load_policy` reads a run folder of ``uavspoof train``:
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -127,6 +129,41 @@ class LearnedPolicy(Policy):
         out = self._held.copy()
         out[:, 2] = coordination_action(out[:, 2], self.rho, self.z_top)
         return out
+
+
+PROBE_ROWS = (1, 3, 4, 5, 6, 8, 16)  # the team sizes and batches a model's forward pass runs on
+
+
+@functools.cache
+def torch_numerics() -> str:
+    """How this machine's torch rounds a policy network's forward pass, as 16 hex digits: the hash
+    of the outputs of a fixed network (two tanh layers of 64, the reference models' shape) on fixed
+    inputs of each of :data:`PROBE_ROWS` rows, on one thread as evaluation runs models.
+
+    The same model and inputs give different last bits on CPUs whose BLAS kernels differ (the
+    kernel a matrix product takes depends on the instruction set and on the number of rows), and a
+    closed loop carries a last-bit difference into every later step. So a learned policy's
+    episodes are keyed by this value too: they are reused, and compared by the replay check, on
+    machines that round as the one that flew them."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        gen = torch.Generator().manual_seed(20261225)
+        sizes = (32, 64, 64, 3)
+        layers = [(torch.randn(o, i, generator=gen) / i**0.5, torch.randn(o, generator=gen)) for i, o in zip(sizes, sizes[1:])]
+        h = hashlib.sha256()
+        with torch.no_grad():
+            for n in PROBE_ROWS:
+                x = torch.randn(n, sizes[0], generator=gen)
+                for j, (w, b) in enumerate(layers):
+                    x = torch.nn.functional.linear(x, w, b)
+                    x = torch.tanh(x) if j < len(layers) - 1 else x
+                h.update(x.numpy().tobytes())
+        return h.hexdigest()[:16]
+    finally:
+        torch.set_num_threads(threads)
 
 
 def model_files(path: str | Path) -> tuple[Path, Path]:
