@@ -69,6 +69,12 @@ def add_train(sub: Any) -> None:
     )
     p.add_argument("--cost-budget", type=float, default=10.0, help="episodic cost per UAV that ppo-lagrangian aims under")
     p.add_argument(
+        "--lambda-max",
+        type=float,
+        default=100.0,
+        help="upper bound of ppo-lagrangian's Lagrange multiplier, where the budget is below the cost it can reach",
+    )
+    p.add_argument(
         "--reward",
         action="append",
         metavar="KEY=VALUE",

@@ -26,11 +26,13 @@ working directory on ``sys.path``), or, through the Python API, such a callable 
 ``module:callable`` policy is keyed in the store by its module's source file: edit the module and
 its episodes fly again.
 
-Each episode is appended to ``DIR/episodes.jsonl`` as it finishes (:mod:`baselines.store`: a rerun
-reuses the stored episodes whose policy, model file, suite episode and behaviour versions are
-unchanged); ``DIR/results.json`` and ``DIR/results.md`` hold the tables of :mod:`agents.report`:
-per policy, each metric with a 95 % interval, and the paired differences against ``bilevel``.
-Policies run in parallel processes.
+A policy's missions fly as batched worlds (:func:`batches`, :mod:`baselines.batch_rollout`: one
+world per mission, grouped by what one world compiles for, at most :data:`BATCH_WORLDS` a batch;
+the records of one episode at a time), the batches in parallel processes. Each batch's episodes
+are appended to ``DIR/episodes.jsonl`` as it finishes (:mod:`baselines.store`: a rerun reuses the
+stored episodes whose policy, model file, suite episode and behaviour versions are unchanged);
+``DIR/results.json`` and ``DIR/results.md`` hold the tables of :mod:`agents.report`: per policy,
+each metric with a 95 % interval, and the paired differences against ``bilevel``.
 """
 
 from __future__ import annotations

@@ -9,10 +9,12 @@ alternating: PPO maximises the shaped reward ``(r - lambda c) / (1 + lambda)`` f
 ``J_c - d`` measured on the episodes that rollout finished.
 
 The PID form is that of Stooke, Achiam and Abbeel (ICML 2020); with ``kp = kd = 0`` it is
-plain dual (gradient) ascent, ``lambda <- max(0, lambda + ki (J_c - d))``. Dividing by
-``1 + lambda`` keeps the shaped reward on the scale of ``r`` as ``lambda`` grows. One critic
-learns the value of the shaped reward; because ``lambda`` changes only between rollouts, each
-rollout's advantages are those of one fixed Lagrangian.
+plain dual (gradient) ascent, ``lambda <- clip(lambda + ki (J_c - d), 0, lambda_max)``. The
+bound matters where the budget is below the cost the policy can reach: there the violation never
+changes sign and an unbounded ``lambda`` grows every rollout until the reward is lost in the cost
+term. Dividing by ``1 + lambda`` keeps the shaped reward on the scale of ``r`` as ``lambda``
+grows. One critic learns the value of the shaped reward; because ``lambda`` changes only
+between rollouts, each rollout's advantages are those of one fixed Lagrangian.
 """
 
 from __future__ import annotations
@@ -29,9 +31,11 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 class LagrangeMultiplier:
     """``lambda >= 0`` for ``J_c <= budget``, updated by :meth:`update` (PID Lagrangian).
 
-    ``integral`` accumulates ``ki * (J_c - budget)`` and is kept non-negative (anti-windup), the
-    derivative term acts only on a rising cost, and ``lambda = max(0, kp e + integral + kd
-    max(0, J_c - J_c_prev))``, capped at ``max_value``.
+    ``integral`` accumulates ``ki * (J_c - budget)`` and is kept in ``[0, max_value]``
+    (anti-windup both ways: above the cap it would hold ``lambda`` there for as many rollouts as
+    it took to wind up once the cost falls), the derivative term acts only on a rising cost, and
+    ``lambda = kp e + integral + kd max(0, J_c - J_c_prev)`` clipped to ``[0, max_value]``
+    (``lambda_max`` of :func:`agents.train.train`).
     """
 
     budget: float
@@ -39,7 +43,7 @@ class LagrangeMultiplier:
     kp: float = 0.0
     kd: float = 0.0
     value: float = 0.0
-    max_value: float = 100.0
+    max_value: float = 100.0  # agents.train.LAMBDA_MAX
     integral: float = field(init=False)
     previous_cost: float | None = field(default=None, init=False)
     history: list[tuple[float, float]] = field(default_factory=list, init=False)
@@ -49,6 +53,8 @@ class LagrangeMultiplier:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"LagrangeMultiplier.{name}: must be a finite number >= 0, got {v!r}")
+        if self.value > self.max_value:
+            raise ValueError(f"LagrangeMultiplier.value: must be at most max_value={self.max_value!r}, got {self.value!r}")
         self.integral = float(self.value)
 
     def update(self, episode_cost: float) -> float:
@@ -56,7 +62,7 @@ class LagrangeMultiplier:
         if not math.isfinite(episode_cost):
             raise ValueError(f"LagrangeMultiplier.update: episode_cost must be finite, got {episode_cost!r}")
         error = episode_cost - self.budget
-        self.integral = max(0.0, self.integral + self.ki * error)
+        self.integral = min(self.max_value, max(0.0, self.integral + self.ki * error))
         rise = 0.0 if self.previous_cost is None else max(0.0, episode_cost - self.previous_cost)
         self.previous_cost = episode_cost
         self.value = float(min(self.max_value, max(0.0, self.kp * error + self.integral + self.kd * rise)))

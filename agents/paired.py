@@ -37,9 +37,10 @@ class PairedVecEnv(LearningVecEnv):
     training missions of ``num_agents`` UAVs whose bias ramps in with probability
     ``ramp_probability`` (default: the random generator's, as for every set-up); rewards are
     paired differences against the baseline alone (module docstring). ``info["baseline_reward"]``
-    holds what was taken off, ``info["corrected"]`` whether the correction acted at the
-    decision's first control period (with the engaged set-up, where the baseline's safety level is
-    engaged). Its missions and noise come from ``seed``."""
+    holds what was taken off, ``info["corrected"]`` whether the correction acted in any control
+    period of the decision (with the engaged set-up, where the baseline's safety level was engaged
+    in one), since a correction in any of them changes the flight. Its missions and noise come
+    from ``seed``."""
 
     def __init__(
         self,
@@ -129,8 +130,6 @@ class PairedVecEnv(LearningVecEnv):
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_wait(): no actions to step with; call step_async(actions) first")
-        guard = self.batch._base_guard  # where the baseline flies alone at the decision's first period
-        corrected = np.ones(self.num_envs, dtype=bool) if guard is None else ~np.asarray(guard, dtype=bool).reshape(-1)
         out = self.batch.step(self._actions)
         self._actions = None
         E, N = self.n_worlds, self.n_agents
@@ -150,7 +149,7 @@ class PairedVecEnv(LearningVecEnv):
                 out["cost_estimation"].reshape(-1).tolist(),
                 np.repeat(out["control_periods"], N).tolist(),
                 taken.reshape(-1).tolist(),
-                corrected.tolist(),
+                out["corrected"].reshape(-1).tolist(),
             )
         ]
         ended = np.flatnonzero(done)

@@ -29,6 +29,10 @@ from uavspoof_env.learning_batch import base_alone, base_features, coordination_
 from uavspoof_env.policy import Policy
 
 Predict = Callable[[np.ndarray], np.ndarray]  # features (N, F) float32 -> actions (N, A)
+# a forward pass runs on at least this many rows (zero rows added, their actions dropped): torch's
+# CPU matrix product takes another kernel for fewer than 4 rows, which rounds differently, so a team
+# of 3 flown alone would get other last bits than the same team among the worlds of a batch
+MIN_ROWS = 8
 
 
 class LearnedPolicy(Policy):
@@ -70,17 +74,23 @@ class LearnedPolicy(Policy):
         self.set_missions([self.config])
         return self
 
-    batched = True
-    #: how a batched flight runs the model: ``"world"``, one pass per world (the rows of one team,
-    #: as one episode at a time runs it: the same actions to the bit), or ``"batch"``, one pass
-    #: for every world (faster; a BLAS kernel may round differently with the number of rows)
-    forward = "world"
+    batched = True  # one forward pass for the UAVs of every world
 
     def _forward(self, x: np.ndarray) -> np.ndarray:
-        n = len(self.agents)
-        if self.forward == "batch" or len(x) == n:
-            return np.asarray(self.predict(x), dtype=float)
-        return np.concatenate([np.asarray(self.predict(x[w : w + n]), dtype=float) for w in range(0, len(x), n)])
+        """The model's actions for the rows ``x``, in one pass on at least :data:`MIN_ROWS` rows,
+        on one thread (with more, how the rows are split among threads can change the rounding)."""
+        import torch
+
+        n, threads = len(x), torch.get_num_threads()
+        if n < MIN_ROWS:
+            x = np.concatenate([x, np.zeros((MIN_ROWS - n, x.shape[1]), x.dtype)])
+        if threads != 1:
+            torch.set_num_threads(1)
+        try:
+            return np.asarray(self.predict(x), dtype=float)[:n]
+        finally:
+            if threads != 1:
+                torch.set_num_threads(threads)
 
     def set_missions(self, missions: list) -> None:
         """Fly one world per mission: one forward pass of the model for the UAVs of every world

@@ -84,7 +84,9 @@ def algorithm_config(seed: int, env_runners: int, num_agents: int = 3, batch: in
             rl_module_spec=MultiRLModuleSpec(rl_module_specs={POLICY_ID: RLModuleSpec()}),
             model_config=DefaultModelConfig(fcnet_hiddens=[64, 64], fcnet_activation="tanh"),
         )
-        .env_runners(num_env_runners=env_runners, rollout_fragment_length="auto")
+        # RLlib drops an env runner's samples after 60 s by default, and on a busy machine records an
+        # iteration of 0 steps: wait for them instead, so every iteration trains on its full batch
+        .env_runners(num_env_runners=env_runners, rollout_fragment_length="auto", sample_timeout_s=None)
         .training(
             lr=3e-4,
             gamma=0.99,

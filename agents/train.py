@@ -2,8 +2,9 @@
 
 ``--algo ppo`` and ``sac`` train on :class:`~uavspoof_env.learning_vector.LearningVecEnv`;
 ``ppo-lagrangian`` is PPO on the reward shaped by a PID Lagrange multiplier on the episodic cost
-against ``--cost-budget`` (:mod:`agents.lagrangian`). Every run logs the episodic cost next to
-the return (``rollout/ep_cost_mean``; ``lagrangian/lambda`` for the multiplier).
+against ``--cost-budget``, kept in ``[0, --lambda-max]`` (:mod:`agents.lagrangian`). Every run
+logs the episodic cost next to the return (``rollout/ep_cost_mean``; ``lagrangian/lambda`` for
+the multiplier).
 
 Writes to ``--out``: ``settings.json`` (everything needed to rebuild and load), ``checkpoints/``
 at the first rollout boundary after every ``--checkpoint-every`` steps and at the end, each
@@ -31,6 +32,10 @@ from agents.residual import BASED, check_setup
 ALGOS = ("ppo", "ppo-lagrangian", "sac")
 DECISION_INTERVAL = 5  # control periods per decision in training (the learning interface's default)
 COST_BUDGET = 10.0  # episodic cost per UAV that ppo-lagrangian aims under (bilevel's mean on the held-out suite: 12.9, median 0)
+# ppo-lagrangian's bound on its multiplier: at lambda = 100 the shaped reward (r - lambda c) / (1 + lambda)
+# weighs the cost 100 times the reward, the constraint all but hard; beyond it lambda would only
+# grow, rollout after rollout, where the budget is below the cost the policy can reach
+LAMBDA_MAX = 100.0
 
 
 def _algo(name: str):
@@ -314,6 +319,7 @@ def train(
     resume: bool = False,
     progress_bar: bool = True,
     cost_budget: float = COST_BUDGET,
+    lambda_max: float = LAMBDA_MAX,
     decision_interval: int = DECISION_INTERVAL,
     coordination: str = "policy",
     reward: dict[str, float] | None = None,
@@ -329,8 +335,9 @@ def train(
     learning reward (:class:`~uavspoof_env.learning.LearningReward`), ``log_std_init`` the PPO
     policy's initial log standard deviation (default -1.5 for a set-up over the baseline, -1
     end to end), ``num_agents`` the team size of the training missions (the features, and so the
-    model, do not depend on it). ``paired`` pays the learner its reward less the baseline's on the
-    same mission (:class:`agents.paired.PairedVecEnv`; a set-up over the baseline), whose training
+    model, do not depend on it), ``lambda_max`` the bound of ppo-lagrangian's multiplier.
+    ``paired`` pays the learner its reward less the baseline's on the same mission
+    (:class:`agents.paired.PairedVecEnv`; a set-up over the baseline), whose training
     missions ramp their bias in with probability ``ramp_probability`` (default: the random
     generator's 0.3, as the other set-ups' missions); ``corrected_only`` (with ``paired``) takes
     PPO's policy gradient from the decisions where the correction acted only
@@ -353,6 +360,8 @@ def train(
     LearningReward(**reward)  # a bad weight fails here, before any folder is written
     if log_std_init is not None and (algo == "sac" or not -10.0 <= log_std_init <= 2.0):
         raise ValueError(f"log_std_init: a number in [-10, 2] for ppo and ppo-lagrangian, got {log_std_init!r} for {algo}")
+    if isinstance(lambda_max, bool) or not isinstance(lambda_max, (int, float)) or not 0.0 < lambda_max < float("inf"):
+        raise ValueError(f"lambda_max: the bound of ppo-lagrangian's multiplier, a finite number > 0, got {lambda_max!r}")
     if isinstance(num_agents, bool) or not isinstance(num_agents, int) or not 2 <= num_agents <= 6:
         raise ValueError(f"num_agents: the training missions' team size, an integer in [2, 6], got {num_agents!r}")
     if paired and (setup not in BASED or algo not in ("ppo", "ppo-lagrangian")):
@@ -389,6 +398,7 @@ def train(
         "ramp_probability": ramp_probability,
         "corrected_only": corrected_only,
         "cost_budget": cost_budget if algo == "ppo-lagrangian" else None,
+        "lambda_max": lambda_max if algo == "ppo-lagrangian" else None,
         "hyperparameters": hyper,
         "machine": platform.platform(),
         "python": platform.python_version(),
@@ -408,6 +418,7 @@ def train(
             "paired",
             "ramp_probability",
             "corrected_only",
+            "lambda_max",
             "hyperparameters",
         ):
             if saved.get(key, settings[key]) != json.loads(json.dumps(settings[key])):
@@ -424,7 +435,7 @@ def train(
         else make_training_env(setup, n_worlds, seed, coordination=coordination, **common)
     )
     multiplier = (
-        LagrangeMultiplier(budget=cost_budget, ki=0.01)
+        LagrangeMultiplier(budget=cost_budget, ki=0.01, max_value=float(lambda_max))
         if algo == "ppo-lagrangian"
         else LagrangeMultiplier(budget=cost_budget, ki=0.0)
     )
@@ -519,6 +530,7 @@ def main(args) -> int:
         args.checkpoint_every,
         args.resume,
         cost_budget=args.cost_budget,
+        lambda_max=args.lambda_max,
         decision_interval=args.decision_interval,
         coordination=args.coordination,
         reward=parse_reward(args.reward),

@@ -390,11 +390,12 @@ class BiLevel(CoordinatedPD):
         th = np.linspace(0.0, 2 * np.pi, n_dir, endpoint=False)
         u_dir = c.u_max * np.stack([np.cos(th), np.sin(th)], 1)
         x = np.tile(x_hat, (n_dir, 1))
+        step_a = v_a * c.dt if v_a is not None and v_a.any() else None  # the zone moves on while the UAV dashes
         for _ in range(max_steps):
             u = model.velocity_governor_rows(x[:, 2:], u_dir, c.dt, c.v_max, c.u_max)
             x = x @ self.A.T + u @ self.B.T
-            if v_a is not None and v_a.any():  # the zone moves on while the UAV dashes
-                x_a = x_a + v_a * c.dt
+            if step_a is not None:
+                x_a = x_a + step_a
             out = (np.linalg.norm(x[:, None, :2] - x_a[None], axis=2) > R).all(axis=1)
             if out.any():
                 return u_dir[np.argmax(out)]

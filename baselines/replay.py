@@ -94,10 +94,36 @@ def replay(records: list[dict]) -> list[str]:
     return problems
 
 
-def check_store(path: str | Path, per_pair: int = 1, keep=lambda policy: True) -> list[str]:
-    """:func:`replay` on the :func:`sample` of the store at ``path`` (the policies ``keep`` accepts)."""
-    picked = [r for r in sample(store.load(path, lambda _: None), per_pair) if keep(r["spec"]["policy"])]
-    return replay(picked)
+def comparable_here(spec: dict) -> str | None:
+    """Why a record cannot be flown to the bit on this machine (``None``: it can): a learned
+    policy's library is not installed, or this machine's torch rounds differently from the one
+    that flew it (:func:`agents.policy.torch_numerics`)."""
+    import importlib.util
+
+    if "model_sha256" not in spec:
+        return None
+    run = ROOT / spec["policy"]
+    needs = "ray" if (run / "model").is_dir() else "benchmarl" if (run / "policy.pt").exists() else "stable_baselines3"
+    if importlib.util.find_spec(needs) is None:
+        return f"needs {needs}"
+    from agents.policy import torch_numerics
+
+    if spec.get("torch_numerics") != torch_numerics():
+        return f"flown where torch rounds as {spec.get('torch_numerics')}, here {torch_numerics()}"
+    return None
+
+
+def check_store(path: str | Path, per_pair: int = 1) -> tuple[list[str], list[str]]:
+    """:func:`replay` on the :func:`sample` of the store at ``path``: ``(differences, skipped)``,
+    the records left out with the reason (:func:`comparable_here`)."""
+    picked, skipped = [], []
+    for rec in sample(store.load(path, lambda _: None), per_pair):
+        why = comparable_here(rec["spec"])
+        if why is None:
+            picked.append(rec)
+        else:
+            skipped.append(f"{rec['spec']['policy']}: {why}")
+    return replay(picked), skipped
 
 
 def explain(path: str | Path, problems: list[str]) -> str:
@@ -113,8 +139,10 @@ def explain(path: str | Path, problems: list[str]) -> str:
 def main(argv: list[str]) -> int:
     failed = 0
     for path in argv or [str(p) for p in sorted((ROOT / "reference").rglob("episodes.jsonl"))]:
-        problems = check_store(path)
+        problems, skipped = check_store(path)
         print(explain(path, problems) if problems else f"{path}: the sample flies as stored")
+        for line in skipped:
+            print(f"  not compared here: {line}")
         failed += bool(problems)
     return 1 if failed else 0
 

@@ -47,19 +47,18 @@ def _comparable(rec: dict) -> dict:
     return rec | {"policy_stats": stats}
 
 
-@pytest.mark.parametrize(
-    "policy",
-    [
-        "pd_only",
-        "pd_detect",
-        "bilevel",
-        str(ROOT / "reference/learning/ppo/seed_0"),
-        str(ROOT / "reference/learning/ppo_paired/seed_100"),
-    ],
-)
+LEARNED = {  # a run folder and the library that loads it
+    "reference/learning/ppo/seed_0": "stable_baselines3",  # SB3 PPO, end to end
+    "reference/learning/ppo_paired/seed_100": "stable_baselines3",  # SB3 PPO over bilevel
+    "reference/learning/mappo_residual/seed_0": "benchmarl",  # BenchMARL MAPPO over bilevel
+    "reference/learning_rllib/rllib_ppo/seed_0": "ray",  # RLlib PPO, end to end
+}
+
+
+@pytest.mark.parametrize("policy", ["pd_only", "pd_detect", "bilevel", *(str(ROOT / p) for p in LEARNED)])
 def test_batched_records_equal_one_at_a_time(policy):
     if "/" in policy:
-        pytest.importorskip("stable_baselines3")
+        pytest.importorskip(LEARNED[Path(policy).relative_to(ROOT).as_posix()])
     missions = MISSIONS if policy in ("bilevel", "pd_detect") else MISSIONS[:4] + MISSIONS[5:]
     configs = [scenario_config(m["scenario"], m["overrides"]) for m in missions]
     assert len(mission_groups(configs)) >= 3  # several batched worlds: teams of 3, 5 (and 6), two zone slots

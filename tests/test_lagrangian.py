@@ -34,6 +34,28 @@ def test_cap_and_bad_settings():
         m.update(float("inf"))
 
 
+def test_lambda_stays_bounded_when_the_cost_always_exceeds_the_budget():
+    """A budget below every cost: lambda rises to max_value and stays there, and the integral does
+    not wind up past it, so lambda falls at the first rollout under budget."""
+    m = LagrangeMultiplier(budget=1.0, ki=0.5, kp=0.2, kd=0.1, max_value=5.0)
+    values = [m.update(c) for c in np.linspace(2.0, 50.0, 200)]
+    assert all(0.0 <= v <= 5.0 for v in values) and values[-1] == 5.0
+    assert 0.0 <= m.integral <= 5.0
+    assert m.update(0.0) < 5.0
+    with pytest.raises(ValueError, match="value"):
+        LagrangeMultiplier(budget=1.0, value=6.0, max_value=5.0)
+
+
+def test_train_checks_lambda_max_before_writing(tmp_path):
+    from agents.train import LAMBDA_MAX, train
+
+    assert LagrangeMultiplier(budget=1.0).max_value == LAMBDA_MAX
+    for bad in (0.0, -1.0, float("inf"), float("nan"), True):
+        with pytest.raises(ValueError, match=f"lambda_max: .*got {bad!r}"):
+            train("ppo-lagrangian", "residual", 10, 0, tmp_path / "run", lambda_max=bad, progress_bar=False)
+    assert not (tmp_path / "run").exists()
+
+
 def test_shaping():
     m = LagrangeMultiplier(budget=1.0, value=1.0)
     assert m.shape(np.array([2.0, 2.0]), np.array([0.0, 1.0])) == pytest.approx([1.0, 0.5])

@@ -152,8 +152,9 @@ def test_a_paired_run_resumed_after_a_kill_equals_the_uninterrupted_run(tmp_path
 
 def test_corrected_only_keeps_the_policy_gradient_where_the_correction_acted():
     """After a rollout, the decisions where the correction did not act have advantage 0, the
-    others are normalised among themselves; with the engaged set-up those are few and none is a
-    mission's first decision (no zone is known at the start)."""
+    others are normalised among themselves; with the engaged set-up those are few. A decision
+    counts as corrected where the correction acted in any of its control periods: at a mission's
+    first, only where an alarm came up inside it (no zone is known at the start)."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
@@ -178,5 +179,15 @@ def test_corrected_only_keeps_the_policy_gradient_where_the_correction_acted():
     for m, a in seen:
         if m.sum() > 1:
             assert abs(a[m].mean()) < 1e-6 and abs(a[m].std() - 1.0) < 1e-3
+    batch, acted = env.batch, []
+    paper_actions = batch._paper_actions
+
+    def spy(a, raw, first):  # where the correction was added, period by period
+        out = paper_actions(a, raw, first)
+        acted.append(~batch._alone.reshape(-1))
+        return out
+
+    batch._paper_actions = spy
     first = [info["corrected"] for info in _fly(env, lambda k: np.zeros((env.num_envs, 2), np.float32), 1)[0][2]]
-    assert not any(first)
+    assert len(acted) == env.batch.decision_interval and not acted[0].any()
+    assert first == np.any(acted, axis=0).tolist()

@@ -17,16 +17,6 @@ def local_ray():
     ray.shutdown()
 
 
-@pytest.fixture
-def patient_sampling(monkeypatch):
-    """RLlib drops an env runner's samples that take longer than 60 s, and so records an iteration
-    of 0 steps when the machine is busy; these tests count iterations, so they wait instead."""
-    from agents import rllib
-
-    config = rllib.algorithm_config
-    monkeypatch.setattr(rllib, "algorithm_config", lambda *a, **k: config(*a, **k).env_runners(sample_timeout_s=None))
-
-
 def test_training_missions_env_passes_the_parallel_api_test():
     from pettingzoo.test import parallel_api_test
 
@@ -49,7 +39,7 @@ def test_missions_change_at_reset():
     assert env.unwrapped.config.name != first
 
 
-def test_two_iterations_checkpoint_and_resume(local_ray, patient_sampling, tmp_path):
+def test_two_iterations_checkpoint_and_resume(local_ray, tmp_path):
     from agents import rllib
     from agents.policy import load_policy
     from uavspoof_env import uav_spoof_v0
@@ -76,7 +66,7 @@ def test_two_iterations_checkpoint_and_resume(local_ray, patient_sampling, tmp_p
     assert [i for i, _ in rllib.checkpoints(out)] == [2, 3]
 
 
-def test_resume_skips_an_unreadable_checkpoint(local_ray, patient_sampling, tmp_path, capsys):
+def test_resume_skips_an_unreadable_checkpoint(local_ray, tmp_path, capsys):
     from agents import rllib
 
     out = rllib.train(2400, seed=1, out=tmp_path / "run", env_runners=1, batch=400, minibatch=200, epochs=1)

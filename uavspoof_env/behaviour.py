@@ -17,7 +17,7 @@ The module imports nothing.
 """
 
 ENV = 1
-BEHAVIOUR_VERSIONS = {"bilevel": 1, "pd_only": 1, "pd_detect": 1, "learned": 1}
+BEHAVIOUR_VERSIONS = {"bilevel": 1, "pd_only": 1, "pd_detect": 1, "learned": 2}
 
 
 def policy_versions(names) -> dict[str, int]:

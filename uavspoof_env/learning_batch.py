@@ -112,11 +112,19 @@ def errors(world) -> tuple[np.ndarray, np.ndarray]:
     return np.hypot(g[..., 0] - r[..., 0], g[..., 1] - r[..., 1]), world.disagreement.copy()
 
 
-def period_reward(rt, world, before: tuple[np.ndarray, np.ndarray, np.ndarray], late_in_zone: np.ndarray, u_max: float):
+def period_reward(
+    rt,
+    world,
+    before: tuple[np.ndarray, np.ndarray, np.ndarray],
+    late_in_zone: np.ndarray,
+    u_max: float,
+    after: tuple[np.ndarray, np.ndarray] | None = None,
+):
     """:meth:`LearningReward.step_terms` of every UAV ``(E, N)`` for the control period that just
-    ran on ``world``, from its float64 state; ``before = (s, tracking error, disagreement)`` before it."""
+    ran on ``world``, from its float64 state; ``before = (s, tracking error, disagreement)`` before it,
+    ``after`` the :func:`errors` after it where the caller has them already."""
     s_prev, track_prev, dis_prev = before
-    track, dis = errors(world)
+    track, dis = errors(world) if after is None else after
     u = world.u
     return rt.step_terms(
         ds=world.s - s_prev,
@@ -194,12 +202,22 @@ class LearningBatch:
         self._raw: np.ndarray | None = None
         self._base_action: np.ndarray | None = None
         self._base_guard: np.ndarray | None = None
+        self._alone: np.ndarray | None = None  # where the base flew alone at the last control period
 
     @property
     def missions(self) -> list[ScenarioConfig]:
         return self.batch.missions
 
     # observations ----------------------------------------------------------------------------------
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """The features' bounds ``(low, high)``, ``(obs_dim,)`` float32: ``FEATURE_BOUND``, and
+        ``[-1, 1]`` for the base action the residual form appends."""
+        lo = np.full(self.obs_dim, -FEATURE_BOUND, np.float32)
+        hi = np.full(self.obs_dim, FEATURE_BOUND, np.float32)
+        if self.residual:
+            lo[-3:], hi[-3:] = -1.0, 1.0
+        return lo, hi
+
     def _features(self, raw: np.ndarray) -> np.ndarray:
         """``(E, N, obs_dim)`` features of raw observations ``(E, N, D)``."""
         f = features(raw, self.n_agents, self.config.max_degree)
@@ -244,6 +262,7 @@ class LearningBatch:
             else:
                 base = self.base.act(raw.reshape(self.num_envs, -1).astype(float)).reshape(a.shape[0], a.shape[1], 3)
                 guard = self._guard()
+            self._alone = guard
             return residual_action(base, a, guard)
         out = np.empty((*a.shape[:2], 3 if self.config.coordination == "policy" else 2))
         out[..., :2] = np.clip(a[..., :2], -1.0, 1.0)
@@ -257,9 +276,11 @@ class LearningBatch:
         (of the new episode for worlds that ended), ``reward``, ``cost``, ``cost_zone``,
         ``cost_estimation`` ``(n_worlds, N)``, ``control_periods``, ``terminated``, ``truncated``
         ``(n_worlds,)``, ``final_features`` ``(n_ended, N, obs_dim)`` of the worlds that ended (in
-        order) or ``None``, and ``arrival_step`` ``(n_ended, N)``. With ``autoreset=False`` the
-        worlds that ended are not reset: ``features`` holds their last features, ``final_features``
-        is ``None``, and :meth:`reset_worlds` starts them again."""
+        order) or ``None``, ``arrival_step`` ``(n_ended, N)``, and ``corrected`` ``(n_worlds, N)``:
+        where the learner's action acted in at least one control period the world flew (everywhere
+        but where a shield held the residual correction off in every one). With
+        ``autoreset=False`` the worlds that ended are not reset: ``features`` holds their last
+        features, ``final_features`` is ``None``, and :meth:`reset_worlds` starts them again."""
         self.batch.check_started()
         E, N = self.n_worlds, self.n_agents
         a = act.as_array(actions, self.agent_names, self.action_dim, (self.num_envs, self.action_dim))
@@ -274,14 +295,18 @@ class LearningBatch:
         bonus = np.zeros(E)
         final_raw: dict[int, np.ndarray] = {}
         arrival: dict[int, np.ndarray] = {}
+        corrected = np.zeros((E, N), dtype=bool)
         prev, w = self._raw, self.world
+        err = errors(w)  # each period's errors after it are the next one's before it
         for j in range(self.decision_interval):
-            before = (w.s.copy(), *errors(w))
+            before = (w.s.copy(), *err)
             # float32, as the paper interface's policies hand them over (Policy.act)
             out = w.step(self._paper_actions(a, prev, first=j == 0).astype(np.float32))
             raw = w.observations()
-            terms = period_reward(rt, w, before, out["cost_zone"], self.config.u_max)
+            err = errors(w)
+            terms = period_reward(rt, w, before, out["cost_zone"], self.config.u_max, err)
             live = alive[:, None]
+            corrected |= live if self._alone is None else live & ~self._alone
             total += np.where(live, terms, 0.0)
             cost += np.where(live, out["cost"], 0.0)
             cost_zone += np.where(live, out["cost_zone"], 0.0)
@@ -327,6 +352,7 @@ class LearningBatch:
             "truncated": trunc,
             "final_features": final,
             "arrival_step": np.stack([arrival[e] for e in ended_ids.tolist()]) if len(ended_ids) else None,
+            "corrected": corrected,
         }
 
     def close(self) -> None:

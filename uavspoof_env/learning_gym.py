@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.gym_vector import AutoresetMode
-from uavspoof_env.learning_batch import FEATURE_BOUND, LearningBatch
+from uavspoof_env.learning_batch import LearningBatch
 
 INFO_KEYS = ("cost", "cost_zone", "cost_estimation")
 
@@ -48,11 +48,7 @@ class LearningVectorEnv(VectorEnv):
             n_worlds, scenario, scenario_sampler, seed, decision_interval, reward, base, num_threads, **overrides
         )
         self.num_envs = b.num_envs
-        lo = np.full(b.obs_dim, -FEATURE_BOUND, np.float32)
-        hi = np.full(b.obs_dim, FEATURE_BOUND, np.float32)
-        if b.residual:  # the base action appended to the features lies in [-1, 1]
-            lo[-3:], hi[-3:] = -1.0, 1.0
-        self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self.single_observation_space = spaces.Box(*b.observation_bounds(), dtype=np.float32)
         self.single_action_space = spaces.Box(-1.0, 1.0, (b.action_dim,), np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

@@ -20,7 +20,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
 from uavspoof_env.config import ScenarioConfig
-from uavspoof_env.learning_batch import FEATURE_BOUND, BasePolicy, LearningBatch
+from uavspoof_env.learning_batch import BasePolicy, LearningBatch
 
 
 class LearningVecEnv(VecEnv):
@@ -45,11 +45,8 @@ class LearningVecEnv(VecEnv):
         self.config, self.world = b.config, b.world
         self.n_worlds, self.n_agents = b.n_worlds, b.n_agents
         self.render_mode = None
-        lo = np.full(b.obs_dim, -FEATURE_BOUND, np.float32)
-        hi = np.full(b.obs_dim, FEATURE_BOUND, np.float32)
-        if b.residual:  # the base action appended to the features lies in [-1, 1]
-            lo[-3:], hi[-3:] = -1.0, 1.0
-        super().__init__(b.num_envs, spaces.Box(lo, hi, dtype=np.float32), spaces.Box(-1.0, 1.0, (b.action_dim,), np.float32))
+        obs_space = spaces.Box(*b.observation_bounds(), dtype=np.float32)
+        super().__init__(b.num_envs, obs_space, spaces.Box(-1.0, 1.0, (b.action_dim,), np.float32))
         self._actions: np.ndarray | None = None
 
     @property
