@@ -104,37 +104,40 @@ class EpisodeMeter:
         self.reentered = np.zeros((E, N), dtype=bool)
         self.err_denied = np.full((E, N), -np.inf)
         self.err_zone = np.full((E, N), -np.inf)
+        self._pending = False  # a UAV entered a zone and has not left it yet
 
     def update(self, world, out: dict, active: np.ndarray) -> None:
-        """Count the step just flown into the worlds ``active`` (those that were still flying)."""
-        a = active
-        row = self.steps[a]  # this step's row in the trace of run_episode
-        u = world.u[a]
-        self.cost_zone[a] += out["cost_zone"][a]
-        self.cost_est[a] += out["cost_estimation"][a]
-        self.effort[a] += (u[..., 0] * u[..., 0] + u[..., 1] * u[..., 1]) * self.dt
-        inside, alarm = world.in_zone[a], world.alarm[a]
-        row = np.broadcast_to(row[:, None], inside.shape)
-        enter = self.enter[a]
-        first = inside & (enter < 0)
-        enter = np.where(first, row, enter)
-        entered = enter >= 0
-        detect = self.detect[a]
-        new_detect = entered & (detect < 0) & alarm & inside
-        detect = np.where(new_detect, row, detect)
-        self.k_a[a] = np.where(new_detect, world.k_a[a], self.k_a[a])
-        self.k_esc[a] = np.where(new_detect, world.k_esc[a], self.k_esc[a])
-        exit_ = self.exit[a]
-        self.reentered[a] |= (exit_ >= 0) & inside
-        exit_ = np.where(entered & (exit_ < 0) & ~inside, row, exit_)
-        self.enter[a], self.detect[a], self.exit[a] = enter, detect, exit_
-        x, est = world.x[a], getattr(world, self.estimate)[a]
-        dx, dy = x[..., 0] - est[..., 0], x[..., 1] - est[..., 1]
-        err = np.sqrt(dx * dx + dy * dy)
-        denied = ~world.gps_trusted[a]
-        self.err_denied[a] = np.where(denied, np.maximum(self.err_denied[a], err), self.err_denied[a])
-        self.err_zone[a] = np.where(inside, np.maximum(self.err_zone[a], err), self.err_zone[a])
-        self.steps[a] += 1
+        """Count the step just flown into the worlds ``active`` (those that were still flying):
+        read from the world's state arrays in place, the other worlds' values left as they are."""
+        from uavspoof_env import kernel as K
+
+        act = active[:, None]
+        f, flags, counters = world.fields, world.flags, world.counters
+        ux, uy = f[..., K.ACCEL], f[..., K.ACCEL + 1]
+        self.cost_zone += np.where(act, out["cost_zone"], 0.0)  # + 0.0: the sum of an ended world stays
+        self.cost_est += np.where(act, out["cost_estimation"], 0.0)
+        self.effort += np.where(act, (ux * ux + uy * uy) * self.dt, 0.0)
+        inside = flags[..., K.IN_ZONE] & act
+        denied = ~flags[..., K.GPS_TRUSTED] & act
+        if inside.any() or self._pending:  # a zone entry, detection or exit can happen this step
+            row = self.steps[:, None]  # this step's row in the trace of run_episode
+            self.enter = np.where(inside & (self.enter < 0), row, self.enter)
+            entered = self.enter >= 0
+            new_detect = entered & (self.detect < 0) & flags[..., K.ALARM] & inside
+            if new_detect.any():
+                self.detect = np.where(new_detect, row, self.detect)
+                self.k_a = np.where(new_detect, counters[..., K.DETECTION_STEP], self.k_a)
+                self.k_esc = np.where(new_detect, counters[..., K.ESCAPE_STEPS], self.k_esc)
+            self.reentered |= (self.exit >= 0) & inside
+            self.exit = np.where(entered & (self.exit < 0) & ~inside & act, row, self.exit)
+            self._pending = bool((entered & (self.exit < 0)).any())
+        if inside.any() or denied.any():  # the estimate's error counts only there
+            est = K.POS_HAT if self.estimate == "x_hat" else K.POS_GPS
+            dx, dy = f[..., K.POS] - f[..., est], f[..., K.POS + 1] - f[..., est + 1]
+            err = np.sqrt(dx * dx + dy * dy)
+            self.err_denied = np.where(denied, np.maximum(self.err_denied, err), self.err_denied)
+            self.err_zone = np.where(inside, np.maximum(self.err_zone, err), self.err_zone)
+        self.steps += active
 
     def record(self, e: int, seed: int, arrival: np.ndarray, wall: float) -> dict:
         """World ``e``'s record, as :func:`baselines.rollout.run_episode` gives it."""
