@@ -76,7 +76,7 @@ class LearnedPolicy(Policy):
 
     batched = True  # one forward pass for the UAVs of every world
 
-    def _forward(self, x: np.ndarray) -> np.ndarray:
+    def forward(self, x: np.ndarray) -> np.ndarray:
         """The model's actions for the rows ``x``, in one pass on at least :data:`MIN_ROWS` rows,
         on one thread (with more, how the rows are split among threads can change the rounding)."""
         import torch
@@ -127,7 +127,7 @@ class LearnedPolicy(Policy):
             x = features(obs.astype(np.float32), len(self.agents), self.config.max_degree)  # the env's own dtype
             if base is not None:
                 x = np.concatenate([x, base_features(base, self.rho, self.z_top)], axis=1)
-            self._held = np.clip(self._forward(x.astype(np.float32)), -1.0, 1.0)
+            self._held = np.clip(self.forward(x.astype(np.float32)), -1.0, 1.0)
         self._k += 1
         if base is not None:
             return residual_action(base, self._held, base_alone(self.base.guard, self.shield))

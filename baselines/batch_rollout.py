@@ -2,8 +2,8 @@
 
 A suite's missions are grouped by what a :class:`~uavspoof_env.world.World` compiles for all its
 worlds (:func:`mission_groups`: team size, graph, zone slots, noise, limits, monitor), and each
-group flies as one world per mission, each with its own mission (:meth:`World.set_mission`) and
-its own noise generator (:meth:`World.seed` with one seed per world). The policy acts on every
+group flies as one world per mission, each with its own mission (:meth:`~uavspoof_env.world.World.set_mission`)
+and its own noise generator (:meth:`~uavspoof_env.world.World.seed` with one seed per world). The policy acts on every
 world at once (:meth:`uavspoof_env.policy.Policy.act_batch`); a policy that cannot is flown by
 one instance per world (:class:`PerWorld`). The metrics are read from the world's arrays as they
 change (:class:`EpisodeMeter`), not from per-agent info dicts and traces.
@@ -28,7 +28,7 @@ from uavspoof_env.config import MISSION_FIELDS, ScenarioConfig
 
 def batch_mission(config: ScenarioConfig) -> ScenarioConfig:
     """``config`` as one world of a batch flies it: its own action scale ``z_top`` set as
-    ``z_max`` (a world reads ``z_max=None`` as the world's, :meth:`World.set_mission`)."""
+    ``z_max`` (a world reads ``z_max=None`` as the world's, :meth:`~uavspoof_env.world.World.set_mission`)."""
     return config if config.z_max is not None else dataclasses.replace(config, z_max=config.z_top)
 
 

@@ -155,7 +155,7 @@ def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tm
     obs, _ = env.reset(seed=4)
     pol.reset(4)
     for _ in range(6):  # decisions
-        a = pol.predict(feats)
+        a = pol.forward(feats)  # the model on these rows, as the policy runs it (MIN_ROWS)
         feats = batch.step(a)["features"]
         for _ in range(5):
             obs, *_ = env.step(pol.act(obs))

@@ -1,11 +1,11 @@
 """The replay check: a sample of every committed store, per policy and suite, flies again to the
-bit (:mod:`baselines.replay`), so a change of behaviour that did not bump its version is caught."""
+bit (:mod:`agents.replay`), so a change of behaviour that did not bump its version is caught."""
 
 from pathlib import Path
 
 import pytest
 
-from baselines import replay
+from agents import replay
 
 ROOT = Path(__file__).resolve().parent.parent
 STORES = sorted((ROOT / "reference").rglob("episodes.jsonl"))

@@ -62,7 +62,8 @@ class Policy:
         """Actions ``(N, action_dim)`` from observations ``(N, obs_dim)``."""
         raise NotImplementedError
 
-    #: flies many worlds at once (:meth:`set_missions`, :meth:`act_batch`); a policy that does not
+    #: flies many worlds at once (:meth:`~uavspoof_env.policy.Policy.set_missions`,
+    #: :meth:`~uavspoof_env.policy.Policy.act_batch`); a policy that does not
     #: is flown world by world (:class:`baselines.batch_rollout.PerWorld`), to the same episodes
     batched = False
 

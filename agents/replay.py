@@ -6,7 +6,7 @@ one that does not is caught here: :func:`sample` takes, per policy and suite of 
 records that exercise the most (a zone met, the shortest such episode), :func:`replay` flies them
 again with the code as it is (batched, :func:`baselines.batch_rollout.fly_batch`) and returns every
 field that differs (``wall_s`` and solve times aside). ``tests/test_replay.py`` runs it on every
-committed store; ``python -m baselines.replay STORE...`` does the same by hand.
+committed store; ``python -m agents.replay STORE...`` does the same by hand.
 """
 
 from __future__ import annotations
