@@ -87,6 +87,8 @@ def suite_missions(suite: str, episodes: int | None = None, team_sizes: Sequence
     (:func:`suite_episode`), the scenario seeds of ``random:A-B``, or the ``[[missions]]`` of a
     TOML file (module docstring); ``episodes`` (default: all of a range or file) takes the first
     ones. Each mission is ``{"scenario", "overrides", "seed"}``."""
+    if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
+        raise ValueError(f"episodes: must be a whole number >= 1, got {episodes!r}")
     if suite in SUITES:
         if episodes is None:
             raise ValueError(f"episodes: a built-in suite ({suite}) needs a number of episodes")
@@ -251,10 +253,11 @@ def policy_spec(spec) -> dict:
                     f"policy {policy_name(spec)}: cannot be sent to the worker processes ({err}); define it at the top level of a module"
                 ) from None
         return {"policy": policy_name(spec), "source_sha256": _source_hash(obj), "code": code_version(())}
-    from agents.policy import model_files, read_settings, torch_numerics
+    from agents.policy import check_library, model_files, read_settings, torch_numerics
     from agents.residual import BASED
 
     model, settings = model_files(spec)
+    check_library(spec)
     libs = {lib: version(lib) for lib in ("torch", "stable_baselines3", "ray")}
     parts = ("learned", "bilevel") if read_settings(settings)["setup"] in BASED else ("learned",)
     hashes = {"policy": spec, "model_sha256": file_hash(model), "settings_sha256": file_hash(settings)}

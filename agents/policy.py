@@ -190,8 +190,32 @@ def model_files(path: str | Path) -> tuple[Path, Path]:
         model_path = p / "model.zip" if p.is_dir() else p
     settings_path = model_path.parent / "settings.json"
     if not model_path.exists() or not settings_path.exists():
-        raise ValueError(f"policy: no model.zip, policy.pt or RLlib model/ with settings.json at {str(path)!r}")
+        import difflib
+
+        from baselines import POLICIES
+
+        near = difflib.get_close_matches(str(path), list(POLICIES), n=1)
+        hint = f"; did you mean {near[0]!r}?" if near else ""
+        raise ValueError(
+            f"policy: {str(path)!r} is neither a scripted policy ({', '.join(POLICIES)}) nor a run folder with "
+            f"model.zip, policy.pt or an RLlib model/ and settings.json{hint}"
+        )
     return model_path, settings_path
+
+
+LIBRARIES = {"SB3": ("stable_baselines3", "train"), "RLlib": ("ray", "ray"), "BenchMARL": ("benchmarl", "clients")}
+
+
+def check_library(path: str | Path) -> None:
+    """Raise ``ModuleNotFoundError`` (with the extra to install) if the library that loads the run
+    folder ``path``'s model is missing: said before any episode flies, not at its first."""
+    import importlib.util
+
+    library, extra = LIBRARIES[ALGOS[read_settings(model_files(path)[1])["algo"]]]
+    if importlib.util.find_spec(library) is None:
+        err = ModuleNotFoundError(f'policy {str(path)!r}: its model needs {library}: pip install -e ".[{extra}]"')
+        err.name = library
+        raise err
 
 
 ALGOS = {  # algo of settings.json -> the library that saved the model

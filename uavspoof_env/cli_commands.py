@@ -1,6 +1,6 @@
 """The ``uavspoof`` sub-commands that other packages register (entry point group
 ``uavspoof_env.commands``, :mod:`uavspoof_env.registry`): this project's ``baselines`` adds
-``reproduce``, ``agents`` adds ``train`` and ``evaluate``.
+``reproduce`` and ``detection``, ``agents`` adds ``train``, ``evaluate`` and ``reference-runs``.
 
 A provider's ``add(subparsers)`` adds its parser with ``set_defaults(func=handler)``, the handler
 importing what it needs when it runs, so ``--help`` stays fast; ``set_defaults(resume_hint=...)``

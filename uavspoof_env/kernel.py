@@ -275,9 +275,9 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
                 if zones[e, j, Z_ACTIVE] > 0 and spoofer.in_zone(x[0], x[1], cx, cy, r_j):  # the zone's law, inside only
                     bias_j, law_j = (zones[e, j, Z_BIAS], zones[e, j, Z_BIAS + 1]), int(zones[e, j, Z_LAW])
                     p_j = (zones[e, j, Z_CAPTURE], zones[e, j, Z_CAPTURE + 1])
-                    if law_j == 3:  # meaconing: the capture law towards the UAV's own position tau ago
+                    if law_j == spoofer.LAW_MEACONING:  # the capture law towards the UAV's own position tau ago
                         back = (kk - int(zones[e, j, Z_DELAY])) % H
-                        law_j, p_j = 1, (history[e, i, back, 0], history[e, i, back, 1])
+                        law_j, p_j = spoofer.LAW_CAPTURE, (history[e, i, back, 0], history[e, i, back, 1])
                     _, steps_j, d_j = stages.spoof(x, (cx, cy, r_j), steps_was, bias_j, zones[e, j, Z_RAMP], law_j, p_j)
                     d2 = (x[0] - cx) * (x[0] - cx) + (x[1] - cy) * (x[1] - cy)
                     if d2 < best_d2:
@@ -287,7 +287,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             inside = best >= 0
             P = (fields[e, i, P_RR], fields[e, i, P_RR + 1], fields[e, i, P_RV], fields[e, i, P_RV + 1],
                  fields[e, i, P_VV], fields[e, i, P_VV + 1])  # fmt: skip
-            if inside and int(zones[e, best, Z_LAW]) == 2:  # zero-alarm: bounded by the monitor's own statistic
+            if inside and int(zones[e, best, Z_LAW]) == spoofer.LAW_STEALTHY:  # bounded by the monitor's own statistic
                 d = stages.stealthy(x, d, v_G, x_hat, u, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta,
                                     zones[e, best, Z_STEALTH])  # fmt: skip
             y_G, innov_I = stages.sensors(x, x_prev, d, u, v_G, v_I, dt)

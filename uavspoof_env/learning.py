@@ -129,6 +129,7 @@ class LearningParallelEnv(ParallelEnv):
     metadata: dict[str, Any] = {
         "name": "uav_spoof_v1",
         "render_modes": ["human", "rgb_array"],
+        "render_fps": 2,  # a decision every 5 control periods of 0.1 s (the default decision interval)
         "is_parallelizable": True,
     }
 

@@ -51,8 +51,14 @@ class Policy:
                 f"({self.agents}, observations of shape ({width},)), got {len(observations)} UAVs "
                 f"({list(observations)}, shapes {sorted(got)})"
             )
+        if not observations:  # a finished episode leaves no agent: nothing to act on
+            raise ValueError(f"observations: empty; this {self.name} policy acts on the UAVs {self.agents} while they fly")
         idx = [i for i, a in enumerate(self.agents) if a in observations]
         obs = np.stack([observations[self.agents[i]] for i in idx]).astype(float)
+        if np.isnan(obs).any():  # a NaN would fly on as NaN actions
+            row, col = (int(v) for v in np.argwhere(np.isnan(obs))[0])
+            field = next(name for name, sl in self.layout.items() if sl.start <= col < sl.stop)
+            raise ValueError(f"observations: {self.agents[idx[row]]}, field {field!r} (column {col}) is NaN")
         full = np.zeros((len(self.agents), obs.shape[1]))
         full[idx] = obs
         acts = self.act_array(full)

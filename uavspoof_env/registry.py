@@ -12,7 +12,8 @@ under a name, as entry points in their ``pyproject.toml``, and this module finds
 - ``uavspoof_env.commands`` (:data:`COMMAND_GROUP`): ``name = "module:add"``, a function
   ``add(subparsers)`` that adds the sub-command ``uavspoof name`` to argparse's sub-parsers (its
   handler in ``set_defaults(func=...)``, optionally a ``resume_hint``, see :mod:`uavspoof_env.cli`).
-  ``baselines`` registers ``reproduce``, ``agents`` ``train`` and ``evaluate``.
+  ``baselines`` registers ``reproduce`` and ``detection``, ``agents`` ``train``, ``evaluate`` and
+  ``reference-runs``.
 
 Entry points are read from the installed metadata, so the project must be installed
 (``pip install -e .``, again after an entry point is added). At run time,
@@ -40,7 +41,8 @@ POLICY_HINT = (
     "installed (pip install -e .); add another with uavspoof_env.registry.register_policy(name, factory)"
 )
 COMMAND_HINT = (
-    "The project's baselines package registers reproduce, and agents train and evaluate, when the "
+    "The project's baselines package registers reproduce and detection, and agents train, evaluate and "
+    "reference-runs, when the "
     "project is installed (pip install -e .); add another with uavspoof_env.registry.register_command(name, add)"
 )
 _HINTS = {POLICY_GROUP: POLICY_HINT, COMMAND_GROUP: COMMAND_HINT}

@@ -77,7 +77,7 @@ def spoof(x, zone, steps_inside, full_bias, ramp_steps, law=0, capture=(0.0, 0.0
     if inside:
         steps_inside = steps_inside + 1.0
         frac = spoofer.bias_fraction(steps_inside, ramp_steps)
-        if law == 1:
+        if law == spoofer.LAW_CAPTURE:
             return inside, steps_inside, spoofer.capture_bias(x[0], x[1], capture[0], capture[1], frac)
         return inside, steps_inside, (full_bias[0] * frac, full_bias[1] * frac)
     return inside, 0.0, (0.0, 0.0)

@@ -33,6 +33,7 @@ from __future__ import annotations
 from numba.extending import register_jitable
 
 BIAS_LAWS = ("offset", "capture", "stealthy", "meaconing")  # their codes 0-3 in the kernel's zones table
+LAW_OFFSET, LAW_CAPTURE, LAW_STEALTHY, LAW_MEACONING = range(len(BIAS_LAWS))  # the codes, by name
 
 
 @register_jitable
