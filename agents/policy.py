@@ -97,16 +97,14 @@ class LearnedPolicy(Policy):
         (:meth:`uavspoof_env.policy.Policy.set_missions`); ``rho`` and ``z_top`` per row."""
         self.missions = list(missions)
         self.config = self.missions[0]
-        n = len(self.agents)
-        self.rho, self.z_top = (np.repeat([float(getattr(m, k)) for m in self.missions], n) for k in ("rho", "z_top"))
+        self.rho, self.z_top = self.per_row("rho"), self.per_row("z_top")
         for part in (self._consensus, self.base):
             if part is not None:
                 part.set_missions(self.missions)
 
     def act_batch(self, obs: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
         if self.base is not None:
-            E, N, _ = obs.shape
-            self.base.active_rows = np.ones(E * N, dtype=bool) if active is None else np.repeat(active, N)
+            self.base.set_active(active, obs.shape[1])
         return super().act_batch(obs, active)
 
     def reset(self, seed: int | None = None) -> None:

@@ -98,15 +98,14 @@ def comparable_here(spec: dict) -> str | None:
     """Why a record cannot be flown to the bit on this machine (``None``: it can): a learned
     policy's library is not installed, or this machine's torch rounds differently from the one
     that flew it (:func:`agents.policy.torch_numerics`)."""
-    import importlib.util
+    from agents.policy import check_library, torch_numerics
 
     if "model_sha256" not in spec:
         return None
-    run = ROOT / spec["policy"]
-    needs = "ray" if (run / "model").is_dir() else "benchmarl" if (run / "policy.pt").exists() else "stable_baselines3"
-    if importlib.util.find_spec(needs) is None:
-        return f"needs {needs}"
-    from agents.policy import torch_numerics
+    try:
+        check_library(ROOT / spec["policy"])
+    except ModuleNotFoundError as err:
+        return f"needs {err.name}"
 
     if spec.get("torch_numerics") != torch_numerics():
         return f"flown where torch rounds as {spec.get('torch_numerics')}, here {torch_numerics()}"

@@ -195,13 +195,11 @@ def fly_batch(
     :func:`mission_groups`, with the policy ``factory(env)`` builds (``env``: ``config`` and
     ``possible_agents``); return the record of each, in order, with ``policy_stats`` and the
     fields ``finish(world, e)`` reads from the world as the episode of world ``e`` ends."""
-    from uavspoof_env.world import World
-
     records: list[dict | None] = [None] * len(configs)
     for group in mission_groups(configs):
         missions = [batch_mission(configs[i]) for i in group]
         group_seeds = [int(seeds[i]) for i in group]
-        for i, rec in zip(group, _fly_group(World, missions, group_seeds, factory, finish)):
+        for i, rec in zip(group, _fly_group(missions, group_seeds, factory, finish)):
             records[i] = rec
     return records  # type: ignore[return-value]
 
@@ -214,7 +212,9 @@ def check_actions(acts: np.ndarray, active: np.ndarray) -> None:
         raise ValueError(f"actions: world {e}, uav_{i}, action[{j}] = {float(acts[e, i, j])}: must be finite")
 
 
-def _fly_group(World, missions: list[ScenarioConfig], seeds: list[int], factory, finish: Finish | None) -> list[dict]:
+def _fly_group(missions: list[ScenarioConfig], seeds: list[int], factory, finish: Finish | None) -> list[dict]:
+    from uavspoof_env.world import World
+
     E, N = len(missions), missions[0].num_agents
     world = World(missions[0], num_envs=E)
     for e, m in enumerate(missions[1:], 1):

@@ -129,7 +129,7 @@ class BiLevel(CoordinatedPD):
         self.hold = self._holds(c)  # zone slots: the same in every world
         # the robust controller circles the zone outside the radius where the monitor denies GPS
         # (r_effect + known_zone_margin), or its estimate drifts while it circles
-        margin = np.repeat([float(m.known_zone_margin) for m in self.missions], len(self.agents))
+        margin = np.broadcast_to(self.per_row("known_zone_margin"), (R,))
         self.avoid_margin = np.maximum(self._avoid_margin, margin + 5.0)
         self.ctrl_points = np.concatenate([np.asarray(m.control_points) for m in self.missions])
         self.rho_rows = np.broadcast_to(self.rho, (R,))
@@ -183,9 +183,12 @@ class BiLevel(CoordinatedPD):
     def act_batch(self, obs: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
         """:meth:`uavspoof_env.policy.Policy.act_batch`; no escape is solved in a world that has
         ended."""
-        E, N, _ = obs.shape
-        self.active_rows = np.ones(E * N, dtype=bool) if active is None else np.repeat(active, N)
+        self.set_active(active, obs.shape[1])
         return super().act_batch(obs, active)
+
+    def set_active(self, active: np.ndarray | None, n: int) -> None:
+        """The worlds ``active (E,)`` of ``n`` UAVs each still fly (``None``: all)."""
+        self.active_rows = np.ones(self.rows, dtype=bool) if active is None else np.repeat(active, n)
 
     def get_state(self) -> dict:
         """The policy's state across steps (who is escaping, each ESC's warm start), for checkpoints."""

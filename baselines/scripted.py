@@ -40,11 +40,6 @@ class CoordinatedPD(Policy):
         self.rows = len(self.missions) * len(self.agents)
         self.rho, self.k_e, self.k_s, self.z_top = (self.per_row(name) for name in ("rho", "k_e", "k_s", "z_top"))
 
-    def per_row(self, name: str) -> float | np.ndarray:
-        """A mission setting, repeated for each UAV of its world (``(rows,)``) with several missions."""
-        values = [float(getattr(m, name)) for m in self.missions]
-        return values[0] if len(values) == 1 else np.repeat(values, len(self.agents))
-
     # the two levels ---------------------------------------------------------------------------------
     def coordination(self, obs: np.ndarray, x_hat: np.ndarray) -> np.ndarray:
         """``z_i`` from the paper's law on the UAV's own estimate and its neighbours' ``s``."""

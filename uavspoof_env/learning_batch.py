@@ -74,7 +74,7 @@ def coordination_action(a_z: np.ndarray, rho: np.ndarray | float, z_top: float |
     return act.z_to_action(z, z_top)
 
 
-def base_features(base: np.ndarray, rho: np.ndarray, z_top: float | np.ndarray) -> np.ndarray:
+def base_features(base: np.ndarray, rho: np.ndarray | float, z_top: float | np.ndarray) -> np.ndarray:
     """A base action ``(..., 3)`` as the residual form's features see it: its acceleration, and
     its coordination input on the learner's scale, ``z / rho - 1`` (clipped to [-1, 1]), which
     does not depend on the world's ``z_top``. float32."""

@@ -34,6 +34,7 @@ class Policy:
     def __init__(self, env: Any):
         self.env = env
         self.config = env.config
+        self.missions: list = [env.config]  # one per world (set_missions)
         self.agents = list(env.possible_agents)
         self.layout = config_layout(env.config)
 
@@ -78,6 +79,12 @@ class Policy:
         the settings one world compiles for; paths, spoofers, ``rho`` and gains may differ). The
         rows of :meth:`act_array` are then the UAVs of every world, world-major."""
         raise NotImplementedError(f"{self.name}: flies one world at a time (batched = False)")
+
+    def per_row(self, name: str) -> float | np.ndarray:
+        """A setting of the missions of :meth:`set_missions` (``self.missions``), repeated for each UAV
+        of its world (``(rows,)``) with several missions, a number with one."""
+        values = [float(getattr(m, name)) for m in self.missions]
+        return values[0] if len(values) == 1 else np.repeat(values, len(self.agents))
 
     def act_batch(self, obs: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
         """Actions ``(E, N, action_dim)`` for the observations ``(E, N, obs_dim)`` (float32, as the
