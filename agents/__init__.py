@@ -1,18 +1,18 @@
-"""Learned policies (stable-baselines3, BenchMARL, RLlib): training, loading and evaluation.
+"""Deprecated: the learned policies and their evaluation are :mod:`uavspoof_env.agents`.
 
->>> policy = agents.load_policy("reference/learning/ppo/seed_0", env)
-
-Nothing is imported until used, so ``agents.evaluate`` runs the scripted policies on the base
-install; learned policies need the ``train`` extra (``pip install -e ".[train]"``), BenchMARL
-ones the ``clients`` extra.
+``import agents``, ``agents.load_policy`` and every ``agents.X`` of the earlier layout still work,
+as the same modules, with a ``FutureWarning``; this package goes in the next release. The
+validation suites stay in ``agents/configs/validation/``: their path is part of the keys of the
+committed validation records.
 """
 
-__all__ = ["LearnedPolicy", "load_policy"]
+from uavspoof_env import _renamed
+
+_renamed.install()
+_renamed.warn("agents")
 
 
 def __getattr__(name: str):
-    if name in __all__:
-        from agents import policy
+    import uavspoof_env.agents
 
-        return getattr(policy, name)
-    raise AttributeError(f"module 'agents' has no attribute {name!r}")
+    return getattr(uavspoof_env.agents, name)

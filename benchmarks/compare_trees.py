@@ -19,12 +19,15 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from _results import write
+from _results import table, write
 
 WORKER = r"""
 import hashlib, json, sys, time
 import numpy as np
-from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+try:
+    from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
+except ImportError:  # a checkout from before the package was split into parts
+    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
 
 n_worlds, steps = int(sys.argv[1]), int(sys.argv[2])
 vec = UAVSpoofVectorEnv(n_worlds=n_worlds, seed=0)
@@ -73,10 +76,6 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=9)
     ap.add_argument("--steps", type=int, default=200, help="steps per round")
     args = ap.parse_args()
-    rows = [
-        "| worlds | A (µs per step) | B (µs per step) | A / B (median of rounds) | same worlds bit for bit |",
-        "|---|---|---|---|---|",
-    ]
     res = {}
     for n in args.worlds:
         procs = {"a": start(args.a, n, args.steps), "b": start(args.b, n, args.steps)}
@@ -98,10 +97,21 @@ def main() -> None:
         ratio = float(np.median(ta / tb))
         same = hashes["a"] == hashes["b"]
         res[str(n)] = {"a_us": ta.tolist(), "b_us": tb.tolist(), "a_over_b_median": ratio, "bit_identical": same}
-        rows.append(f"| {n} | {np.median(ta):,.1f} | {np.median(tb):,.1f} | {ratio:.2f}x | {'yes' if same else 'no'} |")
-        print(rows[-1], flush=True)
+        print(f"{n} worlds: A / B {ratio:.2f}x, same worlds bit for bit: {same}", flush=True)
     meta = {"command": "python benchmarks/compare_trees.py " + " ".join(sys.argv[1:]), "a": str(args.a), "b": str(args.b)}
-    write("compare_trees", {"meta": meta, "results": res}, rows)
+    data = {"meta": meta, "results": res}
+    write("compare_trees", data, render)
+
+
+def render(data: dict) -> str:
+    """``compare_trees.md`` from ``compare_trees.json``: the table alone."""
+    rows = [
+        [n, f"{np.median(r['a_us']):,.1f}", f"{np.median(r['b_us']):,.1f}", f"{r['a_over_b_median']:.2f}x",
+         "yes" if r["bit_identical"] else "no"]
+        for n, r in data["results"].items()
+    ]  # fmt: skip
+    header = ["worlds", "A (µs per step)", "B (µs per step)", "A / B (median of rounds)", "same worlds bit for bit"]
+    return table(header, rows) + "\n"
 
 
 if __name__ == "__main__":

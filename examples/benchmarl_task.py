@@ -49,8 +49,8 @@ from benchmarl.experiment.callback import Callback
 from torchrl.envs import EnvBase
 from torchrl.envs.libs.pettingzoo import PettingZooWrapper
 
-from agents.benchmarl import LearningTaskClass
-from uavspoof_env.batch import scenario_config
+from uavspoof_env.agents.benchmarl import LearningTaskClass
+from uavspoof_env.sim.batch import scenario_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # torchrl_batched.py, next to this file
 
@@ -64,7 +64,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     "random": {"scenario": "random", "scenario_seed": 0, "num_agents": 3, "batched": False, "normalize": True},
 }
 TASK_KEYS = ("batched", "normalize")  # task options; every other key is a scenario setting
-# typical size of each observation field (uavspoof_env.observation.FIELDS), in its SI unit
+# typical size of each observation field (uavspoof_env.sim.observation.FIELDS), in its SI unit
 FIELD_SCALE = {"x_hat": (100, 100, 5, 5), "x_hat_gps": (100, 100, 5, 5), "target": 100, "target_velocity": 5, "goal": 100,
                "z_prev": 1e-3, "disagreement": 0.01, "d_hat": 10, "S": 10, "P": 1, "time_since_detection": 10,
                "escape_time": 10, "attacker": 100, "r_effect": 50, "time": 100}  # fmt: skip
@@ -74,7 +74,7 @@ CONTINUOUS_ALGORITHMS = ("mappo", "ippo", "masac", "isac", "maddpg", "iddpg")
 
 def observation_scale(config) -> np.ndarray:
     """``FIELD_SCALE`` laid out over the observation vector of a scenario (``"normalize"`` divides by it)."""
-    from uavspoof_env.observation import config_layout
+    from uavspoof_env.sim.observation import config_layout
 
     lay = config_layout(config)
     scale = np.ones(max(sl.stop for sl in lay.values()), dtype=np.float32)
@@ -93,7 +93,7 @@ def state_scale_of(config) -> np.ndarray:
 class UAVSpoofClass(LearningTaskClass):
     """How BenchMARL builds the env of a :class:`UAVSpoofTask` from its name and config. The specs,
     the group map and the action types are those of the learning interface's task class
-    (:class:`agents.benchmarl.LearningTaskClass`); the env, its rendering, step limit and
+    (:class:`uavspoof_env.agents.benchmarl.LearningTaskClass`); the env, its rendering, step limit and
     normalisation are this task's."""
 
     def get_env_fun(self, num_envs: int, continuous_actions: bool, seed: int | None, device) -> Callable[[], EnvBase]:

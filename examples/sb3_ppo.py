@@ -6,7 +6,7 @@
 Both routes share one policy over every UAV (parameter sharing): each UAV of each world is one
 SB3 sub-environment.
 
-1. ``uavspoof_env.vector.UAVSpoofVecEnv``: the batched world itself, one compiled step for all
+1. ``uavspoof_env.views.sb3_vector.UAVSpoofVecEnv``: the batched world itself, one compiled step for all
    worlds (about 2x the training throughput of route 2, docs/performance.md#training-throughput).
 2. SuperSuit: ``pettingzoo_env_to_vec_env_v1`` then ``concat_vec_envs_v1(..., base_class="stable_baselines3")``.
    **SuperSuit's SB3 wrapper cannot take** ``PPO(..., seed=...)``: SB3 calls ``env.seed(seed)``,
@@ -27,7 +27,7 @@ from stable_baselines3.common.utils import set_random_seed
 from stable_baselines3.common.vec_env import VecMonitor
 
 from uavspoof_env import uav_spoof_v0
-from uavspoof_env.vector import UAVSpoofVecEnv
+from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
 PPO_ARGS = {"n_steps": 128, "batch_size": 128, "n_epochs": 2, "device": "cpu", "verbose": 0}
 

@@ -1,4 +1,4 @@
-"""TorchRL: a batched TorchRL env over the project's one batched world (``uavspoof_env.world.World``).
+"""TorchRL: a batched TorchRL env over the project's one batched world (``uavspoof_env.sim.world.World``).
 
     pip install -e ".[clients]" torch==2.13.0   # torch pinned on the same line (docs/integrations.md#install)
     python examples/torchrl_batched.py --worlds 32 --steps 200 [--compare]
@@ -25,9 +25,9 @@ from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import check_env_specs
 
-from uavspoof_env import actions as act
-from uavspoof_env.batch import scenario_config
-from uavspoof_env.world import World
+from uavspoof_env.sim import actions as act
+from uavspoof_env.sim.batch import scenario_config
+from uavspoof_env.sim.world import World
 
 GROUP = "uav"
 INFO_KEYS = ("cost", "cost_zone", "cost_estimation", "tracking_error")
@@ -39,7 +39,7 @@ class UAVSpoofTorchEnv(EnvBase):
     def __init__(self, n_worlds: int = 8, scenario="paper", seed: int | None = None, device="cpu", **settings):
         super().__init__(device=device, batch_size=torch.Size([n_worlds]))
         self.config = scenario_config(scenario, settings)
-        self.world = World(self.config, num_envs=n_worlds)
+        self.world = World(self.config, n_worlds=n_worlds)
         self.world.seed(seed)
         E, N, D = n_worlds, self.config.num_agents, self.world.obs_dim
         A = act.action_dim(self.config.coordination)

@@ -9,7 +9,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 def small_replay_buffer(monkeypatch):
     """SAC's replay buffer at 2,000 transitions: the reference runs' 200,000 is allocated whole and
     saved in every checkpoint (about 260 MB in a short resume test), which only costs disk here."""
-    import agents.train as train_module
+    import uavspoof_env.agents.train as train_module
 
     hyper = train_module._hyper
 

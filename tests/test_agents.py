@@ -7,12 +7,12 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents import load_policy  # noqa: E402
-from agents.envs import make_training_env  # noqa: E402
-from agents.evaluate import HELDOUT_BASE, evaluate, suite_episode  # noqa: E402
-from agents.features import DIM, features  # noqa: E402
-from agents.train import latest_checkpoint, train  # noqa: E402
 from uavspoof_env import uav_spoof_v0  # noqa: E402
+from uavspoof_env.agents import load_policy  # noqa: E402
+from uavspoof_env.agents.envs import make_training_env  # noqa: E402
+from uavspoof_env.agents.evaluate import HELDOUT_BASE, evaluate, suite_episode  # noqa: E402
+from uavspoof_env.agents.train import latest_checkpoint, train  # noqa: E402
+from uavspoof_env.learning.features import DIM, features  # noqa: E402
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
@@ -39,7 +39,7 @@ def test_training_smoke_ppo_lagrangian(tmp_path):
 def test_reward_weights_and_initial_noise_reach_the_learner(tmp_path):
     """``--reward`` and ``--log-std-init`` (a row's ``reward`` and ``log_std_init``): written to the
     settings, set on the policy, and a resume with other ones refused."""
-    from agents.train import parse_reward
+    from uavspoof_env.agents.train import parse_reward
 
     out = tmp_path / "run"
     weights = parse_reward(["w_zone=10", "arrival_bonus=50"])
@@ -67,7 +67,7 @@ def test_reward_weights_and_initial_noise_reach_the_learner(tmp_path):
     ],
 )
 def test_a_bad_reward_weight_is_refused_naming_it(items, message):
-    from agents.train import parse_reward
+    from uavspoof_env.agents.train import parse_reward
 
     with pytest.raises(ValueError, match=message):
         parse_reward(items)
@@ -138,11 +138,11 @@ def test_a_loaded_policy_holds_its_decision_interval_and_flies_as_in_training(tm
     """On the paper interface a learned policy decides every decision_interval control periods and
     maps its action as the learning interface does: the flight equals the learning interface's
     with the same network, bit for bit."""
-    from uavspoof_env.learning_batch import LearningBatch
+    from uavspoof_env.learning.batch import LearningBatch
 
     train("ppo", setup, 300, 0, tmp_path / setup, n_worlds=1, checkpoint_every=10_000, progress_bar=False)
-    from agents.residual import SHIELD, BaselinePool
-    from uavspoof_env.learning_batch import learning_config
+    from uavspoof_env.agents.residual import SHIELD, BaselinePool
+    from uavspoof_env.learning.batch import learning_config
 
     env = uav_spoof_v0.parallel_env(scenario=learning_config("paper", {"r_effect": 50.0}))
     pol = load_policy(tmp_path / setup, env)
@@ -166,8 +166,8 @@ def test_the_shield_leaves_the_baseline_alone_where_its_safety_level_is_engaged(
     """A shielded residual pushing as hard as it may flies bilevel's own action at every step where
     bilevel's guard is up (alarm, escape, a known zone near), and its correction everywhere else;
     over the paper mission the guard comes up at the detection and goes down again."""
-    from baselines.bilevel import BiLevel
-    from uavspoof_env.learning_batch import RESIDUAL_SCALE, residual_action
+    from uavspoof_env.baselines.bilevel import BiLevel
+    from uavspoof_env.learning.batch import RESIDUAL_SCALE, residual_action
 
     env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=50.0, max_steps=1400)
     base = BiLevel(env)
@@ -199,9 +199,9 @@ def test_a_shielded_batch_corrects_only_where_its_mode_says(shield):
     """Over a paper flight with a maximal correction, LearningBatch applies bilevel's own action
     wherever the shield holds the correction off (safety level engaged for "clear", clear for
     "engaged") and the corrected one elsewhere; both kinds of step occur."""
-    from agents.residual import BaselinePool
-    from baselines.bilevel import BiLevel
-    from uavspoof_env.learning_batch import LearningBatch, residual_action
+    from uavspoof_env.agents.residual import BaselinePool
+    from uavspoof_env.baselines.bilevel import BiLevel
+    from uavspoof_env.learning.batch import LearningBatch, residual_action
 
     batch = LearningBatch(1, "paper", decision_interval=1, base=BaselinePool, shield=shield, r_effect=50.0, max_steps=1300)
     batch.reset(seed=0)
@@ -231,7 +231,7 @@ def test_features_fixed_size_and_finite():
 
 
 def test_heldout_suite_never_uses_training_seeds():
-    from agents.envs import TRAIN_SEEDS
+    from uavspoof_env.agents.envs import TRAIN_SEEDS
 
     for i in range(40):
         ep = suite_episode("heldout", i)

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from agents.aim import check, check_config, holds, markdown
-from agents.reference import CONFIG, load_aim, load_aims, load_rows, run_folder
+from uavspoof_env.agents.aim import check, check_config, holds, markdown
+from uavspoof_env.agents.reference import CONFIG, load_aim, load_aims, load_rows, run_folder
 
 ROWS = {"r": {"seeds": [0, 1, 2]}}
 AIM = {

@@ -63,7 +63,7 @@ def test_supersuit_route_to_sb3():
 
 
 def test_project_vec_env_shapes_and_autoreset():
-    from uavspoof_env.vector import UAVSpoofVecEnv
+    from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
     vec = UAVSpoofVecEnv(n_worlds=2, seed=0, max_steps=5)
     obs = vec.reset()
@@ -73,7 +73,7 @@ def test_project_vec_env_shapes_and_autoreset():
         obs, rew, dones, infos = vec.step(rng.uniform(-1, 1, (6, 3)))
     assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)
     assert "terminal_observation" in infos[0]
-    t_index = uavspoof_env.observation.layout(3)["time"].start
+    t_index = uavspoof_env.sim.observation.layout(3)["time"].start
     assert np.allclose(obs[:, t_index], 0.0)  # reset in place
 
 
@@ -91,5 +91,5 @@ def test_submodules_load_on_first_use():
     import subprocess
     import sys
 
-    code = "import uavspoof_env; v = uavspoof_env.gym_vector.UAVSpoofVectorEnv(n_worlds=2); print(v.num_envs)"
+    code = "import uavspoof_env; v = uavspoof_env.views.gymnasium_vector.UAVSpoofVectorEnv(n_worlds=2); print(v.num_envs)"
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "6"

@@ -6,10 +6,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavspoof_env import kernel, make_scenario
-from uavspoof_env.actions import z_to_action
+from uavspoof_env import make_scenario
 from uavspoof_env.core import detector, escape, estimator, model
-from uavspoof_env.world import World
+from uavspoof_env.sim import kernel
+from uavspoof_env.sim.actions import z_to_action
+from uavspoof_env.sim.world import World
 
 DT = 0.1
 M = model.system_matrices(DT)
@@ -230,7 +231,7 @@ def test_world_equals_matrix_form_simulation(case):
     E, steps = 2, 250
     acts = np.random.default_rng(9).uniform(-1.25, 1.25, (steps, E, 3, 3))  # normalised, beyond the box too
     acts[..., 2] = z_to_action(cfg.rho, cfg.z_top)
-    w = World(cfg, num_envs=E)
+    w = World(cfg, n_worlds=E)
     assert (w.params[kernel.Q_R] != w.params[kernel.Q_R + 1]) == ("axes" in case)
     w.seed(11)
     w.reset()

@@ -121,7 +121,7 @@ def test_unknown_setting_uses_pythons_wording():
 def test_sb3_vec_env_sets_render_mode_without_a_warning():
     import warnings
 
-    from uavspoof_env.vector import UAVSpoofVecEnv
+    from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -130,7 +130,7 @@ def test_sb3_vec_env_sets_render_mode_without_a_warning():
 
 
 def test_sb3_vec_env_flies_the_actions_it_checked_not_a_later_write_to_the_buffer():
-    from uavspoof_env.vector import UAVSpoofVecEnv
+    from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
     for dtype in (np.float32, np.float64):
         env = UAVSpoofVecEnv(n_worlds=2, seed=0)
@@ -270,7 +270,7 @@ class _CountingPolicy:
 
 
 def test_single_agent_refuses_before_the_others_act():
-    from uavspoof_env.gym_envs import SingleAgentEnv
+    from uavspoof_env.views.gymnasium_env import SingleAgentEnv
 
     others = _CountingPolicy([f"uav_{i}" for i in range(3)])
     env = SingleAgentEnv(others=others)
@@ -287,7 +287,7 @@ def test_single_agent_refuses_before_the_others_act():
 
 @pytest.mark.parametrize("agent", ["uav_99", 0, None])
 def test_unknown_agent_spaces(agent):
-    from uavspoof_env.actions import UnknownAgentError
+    from uavspoof_env.sim.actions import UnknownAgentError
 
     env = uav_spoof_v0.parallel_env()
     aec = uav_spoof_v0.env()
@@ -302,7 +302,7 @@ def test_unknown_agent_spaces(agent):
 
 
 def test_scripted_policy_refuses_another_team_size():
-    import baselines
+    from uavspoof_env import baselines
 
     three = uav_spoof_v0.parallel_env()
     five = uav_spoof_v0.parallel_env(scenario="random", num_agents=5)
@@ -360,7 +360,7 @@ def test_unreadable_array_likes_are_refused_naming_the_agent(kind, whole):
 def test_unreadable_entries_of_a_centralised_or_vector_action_name_their_agent(kind):
     import gymnasium as gym
 
-    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+    from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
 
     central = gym.make("UAVSpoof-Centralized-v0").unwrapped
     central.reset(seed=0)
@@ -435,7 +435,7 @@ def _run_folder(tmp_path, settings=None, model=b"not a model"):
     ],
 )
 def test_a_damaged_settings_json_is_refused_naming_it(tmp_path, settings, match):
-    from agents.policy import load_policy
+    from uavspoof_env.agents.policy import load_policy
 
     if settings == "\udcff":
         folder = _run_folder(tmp_path)
@@ -450,7 +450,7 @@ def test_a_truncated_model_is_refused_naming_the_file(tmp_path):
     pytest.importorskip("stable_baselines3")
     from pathlib import Path
 
-    from agents.policy import load_policy
+    from uavspoof_env.agents.policy import load_policy
 
     src = Path(__file__).resolve().parent.parent / "reference/learning/ppo_lagrangian_residual/seed_0"
     whole = (src / "model.zip").read_bytes()
@@ -464,7 +464,7 @@ def test_a_truncated_model_is_refused_naming_the_file(tmp_path):
 def test_a_store_record_with_a_hash_but_missing_fields_names_the_file_and_line(tmp_path):
     import json
 
-    from baselines import store
+    from uavspoof_env.harness import store
 
     path = tmp_path / "episodes.jsonl"
     spec = {"command": "reproduce", "seed": 0}

@@ -6,13 +6,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
-import baselines
-from baselines.avoid import avoid_reference
-from baselines.esc import EscapeController, ESCResult, expand_plan, stage_grid
-from baselines.pd import pd_law
-from baselines.rollout import run_episode
-from uavspoof_env import make_scenario, uav_spoof_v0
+from uavspoof_env import baselines, make_scenario, uav_spoof_v0
+from uavspoof_env.baselines.avoid import avoid_reference
+from uavspoof_env.baselines.esc import EscapeController, ESCResult, expand_plan, stage_grid
+from uavspoof_env.baselines.pd import pd_law
 from uavspoof_env.core import bezier, model
+from uavspoof_env.harness.rollout import run_episode
 
 M = model.system_matrices(0.1)
 
@@ -382,7 +381,7 @@ def test_rollback_dead_reckons_from_the_zone_entry_after_a_late_detection():
     """Detected 120 steps after entering: the monitor's estimate is the plant propagated from the
     last estimate outside the zone with the commanded accelerations (exact without noise), not
     the corrupted one it is given."""
-    from baselines.rollback import RollbackMonitor
+    from uavspoof_env.baselines.rollback import RollbackMonitor
 
     cfg = make_scenario("paper")
     mon = RollbackMonitor(1, cfg, M["A"], M["B"])
@@ -399,7 +398,7 @@ def test_rollback_dead_reckons_from_the_zone_entry_after_a_late_detection():
 
 
 def test_rollback_leaves_a_prompt_detection_alone():
-    from baselines.rollback import RollbackMonitor
+    from uavspoof_env.baselines.rollback import RollbackMonitor
 
     cfg = make_scenario("paper")
     mon = RollbackMonitor(1, cfg, M["A"], M["B"])
@@ -418,7 +417,7 @@ def test_rollback_leaves_a_prompt_detection_alone():
 def test_rollback_window_is_where_dead_reckoning_stays_within_its_tolerance():
     """max_back from P_n = A P_{n-1} A' + Sigma_w, P_0 = 0, against the closed form of a random walk
     in velocity integrated into position (per axis, q_r and q_v the diagonal of Sigma_w)."""
-    from baselines.rollback import RollbackMonitor
+    from uavspoof_env.baselines.rollback import RollbackMonitor
 
     cfg = make_scenario("paper")
     mon = RollbackMonitor(1, cfg, M["A"], M["B"])
@@ -431,7 +430,7 @@ def test_rollback_window_is_where_dead_reckoning_stays_within_its_tolerance():
 def test_bilevel_builds_its_escape_program_when_it_is_made(monkeypatch):
     """The escape program exists before the first detection, so the first escape's act() only
     solves: no program is built inside the closed loop."""
-    from baselines import esc
+    from uavspoof_env.baselines import esc
 
     monkeypatch.setattr(esc, "_PROGRAMS", {})
     env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=50)
@@ -447,7 +446,7 @@ def test_keep_out_stops_a_uav_flying_at_a_circle_outside_it():
     """The braking barrier against the plant of Eq. (1a) without noise: UAVs anywhere outside the
     circle, flying at it at any speed they could still stop from, pushed at it by full acceleration,
     never enter it; the commands stay within u_max."""
-    from baselines.avoid import keep_out
+    from uavspoof_env.baselines.avoid import keep_out
     from uavspoof_env.core import model
 
     rng = np.random.default_rng(7)
@@ -470,7 +469,7 @@ def test_keep_out_stops_a_uav_flying_at_a_circle_outside_it():
 
 
 def test_keep_out_leaves_uavs_moving_away_or_with_the_circle_inactive_alone():
-    from baselines.avoid import keep_out
+    from uavspoof_env.baselines.avoid import keep_out
 
     x = np.array([[50.0, 0.0, 3.0, 0.0], [50.0, 0.0, 0.0, 4.0], [45.0, 0.0, -5.0, 0.0]])
     u = np.array([[0.5, 0.0], [0.0, -1.0], [-2.0, 0.0]])

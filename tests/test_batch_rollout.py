@@ -5,12 +5,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.evaluate import _make, batches, suite_missions
-from baselines.batch_rollout import fly_batch, mission_groups
-from baselines.rollout import run_episode
 from uavspoof_env import uav_spoof_v0
-from uavspoof_env.batch import scenario_config
+from uavspoof_env.agents.evaluate import _make, batches, suite_missions
+from uavspoof_env.harness.batch_rollout import fly_batch, mission_groups
+from uavspoof_env.harness.rollout import run_episode
 from uavspoof_env.policy import Policy
+from uavspoof_env.sim.batch import scenario_config
 
 ROOT = Path(__file__).resolve().parent.parent
 SPOOFERS = [{"attacker": (250.0, 420.0), "r_effect": 25.0, "start_time": 5.0}]

@@ -5,10 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-import baselines
-from baselines.rollout import run_episode
-from uavspoof_env import make_scenario, uav_spoof_v0
+from uavspoof_env import baselines, make_scenario, uav_spoof_v0
 from uavspoof_env.core import detector, spoofer
+from uavspoof_env.harness.rollout import run_episode
 
 
 def fly(law, **kw):

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from uavspoof_env import registry
-from uavspoof_env.cli import build_parser, main
+from uavspoof_env.cli.main import build_parser, main
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -57,7 +57,7 @@ def test_python_dash_m_runs_the_command_line():
 
 
 def test_the_observation_table_command_prints_every_field():
-    from uavspoof_env.observation import FIELDS
+    from uavspoof_env.sim.observation import FIELDS
 
     res = subprocess.run(
         [sys.executable, "-W", "error::RuntimeWarning", "-m", "uavspoof_env", "observation-table", "--agents", "4"],

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from baselines import detection
+from uavspoof_env.benchmarks import detection
 from uavspoof_env.core.detector import chi2_value, cusum_threshold
 
 

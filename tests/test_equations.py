@@ -6,7 +6,7 @@ from scipy import optimize, stats
 
 from uavspoof_env import make_scenario
 from uavspoof_env.core import bezier, consensus, detector, escape, estimator, linalg, model
-from uavspoof_env.world import World
+from uavspoof_env.sim.world import World
 
 M = model.system_matrices(0.1)
 A, B, C, D, C_G, C_I = (M[k] for k in ("A", "B", "C", "D", "C_G", "C_I"))
@@ -87,7 +87,7 @@ def _close_to_covariance(samples, Sigma, n_sigma=5.0):
 
 def test_monte_carlo_error_covariance_matches_P():
     cfg = make_scenario("paper", alpha=1e-300, r_effect=0.0)  # no alarms: GPS+IMU mode throughout
-    w = World(cfg, num_envs=3000)
+    w = World(cfg, n_worlds=3000)
     w.seed(0)
     w.reset()
     for _ in range(60):
@@ -100,7 +100,7 @@ def test_monte_carlo_error_covariance_matches_P():
 def test_monte_carlo_gps_denied_covariance_matches_P():
     # a spoofer covering the whole map with a huge bias keeps every UAV GPS-denied
     cfg = make_scenario("paper", r_effect=1e6, bias=(1e4, 1e4))
-    w = World(cfg, num_envs=3000)
+    w = World(cfg, n_worlds=3000)
     w.seed(1)
     w.reset()
     for _ in range(80):
@@ -111,7 +111,7 @@ def test_monte_carlo_gps_denied_covariance_matches_P():
 
 def test_monte_carlo_attack_covariance_matches_P_d():
     cfg = make_scenario("paper", alpha=1e-300, r_effect=0.0)
-    w = World(cfg, num_envs=3000)
+    w = World(cfg, n_worlds=3000)
     w.seed(2)
     w.reset()
     for _ in range(60):

@@ -8,7 +8,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from agents import evaluate as ev
+from uavspoof_env.agents import evaluate as ev
 from uavspoof_env.policy import Policy
 
 
@@ -111,6 +111,6 @@ def test_a_policy_without_a_source_file_is_never_reused(capsys):
     cls = ns["Typed"]
     a, b = ev._source_hash(cls), ev._source_hash(cls)
     assert a != b and a.startswith("unkeyed-") and "flown again" in capsys.readouterr().out
-    from baselines.store import file_hash
+    from uavspoof_env.harness.store import file_hash
 
     assert ev._source_hash(Hover) == file_hash(__file__)  # defined in a file: keyed by that file

@@ -256,7 +256,7 @@ class GymVector(Form):
     shape = (6, 3)
 
     def make(self):
-        from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+        from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
 
         return UAVSpoofVectorEnv(n_worlds=self.n_worlds, max_steps=MAX_STEPS)
 
@@ -272,7 +272,7 @@ class SB3Vector(GymVector):
     name = "vector.UAVSpoofVecEnv"
 
     def make(self):
-        from uavspoof_env.vector import UAVSpoofVecEnv
+        from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
         return UAVSpoofVecEnv(n_worlds=self.n_worlds, max_steps=MAX_STEPS)
 

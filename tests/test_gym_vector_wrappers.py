@@ -9,8 +9,8 @@ import pytest
 from gymnasium.vector import AutoresetMode
 from gymnasium.wrappers import vector as wrappers
 
-from uavspoof_env.gym_vector import CentralizedVectorEnv, UAVSpoofVectorEnv
-from uavspoof_env.observation import layout
+from uavspoof_env.sim.observation import layout
+from uavspoof_env.views.gymnasium_vector import CentralizedVectorEnv, UAVSpoofVectorEnv
 
 T = layout(3)["time"].start
 MAX_STEPS = 4

@@ -81,7 +81,7 @@ def test_sigterm_stops_evaluate_cleanly_and_says_how_to_resume(tmp_path):
     assert "interrupted" in err and "run the same command again" in err and str(tmp_path) in err
     assert "Traceback" not in err
     assert _wait(lambda: not any(map(_alive, workers)))
-    from baselines import store
+    from uavspoof_env.harness import store
 
     store.load(tmp_path / "episodes.jsonl")  # whatever was written is whole
 
@@ -105,9 +105,8 @@ class _FaultySolvers:
 
 @pytest.mark.parametrize("fault", [ValueError("bad value"), ZeroDivisionError("division by zero"), KeyError("x")])
 def test_any_solver_fault_is_a_counted_failure_and_the_fallback_flies(monkeypatch, fault):
-    import baselines
-    import baselines.esc as esc
-    from uavspoof_env import uav_spoof_v0
+    import uavspoof_env.baselines.esc as esc
+    from uavspoof_env import baselines, uav_spoof_v0
 
     real = esc._program
     monkeypatch.setattr(esc, "_program", lambda *a: _FaultySolvers(real(*a), fault))
@@ -132,7 +131,7 @@ STEPS, EVERY = 3072, 768
 
 def _kill_after(monkeypatch, env_steps: int) -> None:
     """Raise KeyboardInterrupt (what SIGTERM and Ctrl-C become) at the ``env_steps``-th step."""
-    from uavspoof_env.learning_vector import LearningVecEnv
+    from uavspoof_env.learning.sb3_vector import LearningVecEnv
 
     step_wait, calls = LearningVecEnv.step_wait, [0]
 
@@ -164,7 +163,7 @@ def _logged_steps(out: Path) -> list[float]:
 
 @pytest.fixture(scope="module")
 def straight(tmp_path_factory):
-    from agents.train import train
+    from uavspoof_env.agents.train import train
 
     out = tmp_path_factory.mktemp("straight") / "ppo"
     train("ppo", "end_to_end", STEPS, 0, out, n_worlds=1, checkpoint_every=EVERY, progress_bar=False)
@@ -173,7 +172,7 @@ def straight(tmp_path_factory):
 
 @needs_sb3
 def test_resume_after_a_kill_equals_the_uninterrupted_run(tmp_path, monkeypatch, capsys, straight):
-    from agents.train import checkpoints, train
+    from uavspoof_env.agents.train import checkpoints, train
 
     killed = tmp_path / "ppo"
     _kill_after(monkeypatch, 3 * 256 + 100)  # in the 4th rollout, after the checkpoint at 2304
@@ -208,8 +207,8 @@ def test_resume_after_a_kill_equals_the_uninterrupted_run(tmp_path, monkeypatch,
 def test_checkpoints_are_written_atomically(tmp_path, monkeypatch):
     """A kill while a checkpoint is written leaves the previous checkpoints and no partial file
     under a checkpoint's name."""
-    import agents.train as T
-    from agents.train import checkpoints, train
+    import uavspoof_env.agents.train as T
+    from uavspoof_env.agents.train import checkpoints, train
 
     real = T._atomic_write
 
@@ -234,7 +233,7 @@ def test_sac_resume_continues_the_same_replay_buffer(tmp_path, monkeypatch, smal
 
     from stable_baselines3 import SAC
 
-    from agents.train import train
+    from uavspoof_env.agents.train import train
 
     def buffer(run):
         state = pickle.loads((run / "checkpoints" / "state_600_steps.pkl").read_bytes())
@@ -254,7 +253,7 @@ def test_sac_resume_continues_the_same_replay_buffer(tmp_path, monkeypatch, smal
 
 @needs_sb3
 def test_training_bar_ends_at_its_total(tmp_path, capsys):
-    from agents.train import train
+    from uavspoof_env.agents.train import train
 
     train("ppo", "end_to_end", 1000, 0, tmp_path / "bar", n_worlds=1, checkpoint_every=10_000)
     err = capsys.readouterr()
@@ -277,7 +276,7 @@ def test_interrupted_train_says_how_to_resume(tmp_path, monkeypatch, capsys):
 
 @needs_sb3
 def test_fresh_run_refuses_a_folder_with_checkpoints(tmp_path):
-    from agents.train import train
+    from uavspoof_env.agents.train import train
 
     train("ppo", "end_to_end", 10, 0, tmp_path / "r", n_worlds=1, checkpoint_every=10_000, progress_bar=False)
     with pytest.raises(ValueError, match="--resume"):

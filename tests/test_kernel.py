@@ -7,16 +7,17 @@ import sys
 import numpy as np
 import pytest
 
-from uavspoof_env import kernel, make_scenario, normals, uav_spoof_v0
-from uavspoof_env.batch import BatchedWorlds
+from uavspoof_env import make_scenario, uav_spoof_v0
 from uavspoof_env.core import consensus
-from uavspoof_env.observation import layout
-from uavspoof_env.world import World, thread_chunks
+from uavspoof_env.sim import kernel, normals
+from uavspoof_env.sim.batch import BatchedWorlds
+from uavspoof_env.sim.observation import layout
+from uavspoof_env.sim.world import World, thread_chunks
 
 
 @pytest.mark.parametrize("seed", [0, 42, 2**63 + 5])
 def test_compiled_noise_draw_is_numpys_stream(seed):
-    """PCG64 and the ziggurat written out (uavspoof_env.normals) give numpy's numbers, over enough
+    """PCG64 and the ziggurat written out (uavspoof_env.sim.normals) give numpy's numbers, over enough
     draws to pass through the tail (about 1 in 45,000) and wedge (about 1 in 140) paths many
     times, and leave the generator where numpy's call leaves it."""
     a, b = np.random.default_rng(seed), np.random.default_rng(seed)
@@ -32,7 +33,7 @@ def test_compiled_noise_draw_is_numpys_stream(seed):
 
 
 def test_a_compiled_draw_that_is_not_numpys_stream_is_caught_and_numpy_draws(monkeypatch):
-    from uavspoof_env import world as world_module
+    from uavspoof_env.sim import world as world_module
 
     assert world_module._compiled_stream_is_numpys.__wrapped__()  # this numpy's stream
     monkeypatch.setattr(kernel, "standard_normals", lambda st, out: out.fill(0.0))
@@ -43,7 +44,7 @@ def test_a_compiled_draw_that_is_not_numpys_stream_is_caught_and_numpy_draws(mon
 def test_a_generator_other_than_pcg64_falls_back_to_numpys_draw():
     runs = []
     for bitgen in (np.random.Philox, np.random.Philox):
-        w = World(make_scenario("paper"), num_envs=200)
+        w = World(make_scenario("paper"), n_worlds=200)
         w.rng = np.random.Generator(bitgen(9))
         w.reset()
         for _ in range(5):
@@ -68,7 +69,7 @@ def _run(num_threads, n_worlds=9, steps=120, **kw):
 @pytest.fixture
 def small_chunks(monkeypatch):
     """Threads for any batch (the world uses fewer threads than asked below MIN_UAVS_PER_THREAD)."""
-    monkeypatch.setattr("uavspoof_env.world.MIN_UAVS_PER_THREAD", 1)
+    monkeypatch.setattr("uavspoof_env.sim.world.MIN_UAVS_PER_THREAD", 1)
 
 
 @pytest.mark.parametrize("num_threads", [2, 4])
@@ -80,13 +81,13 @@ def test_results_do_not_depend_on_the_number_of_threads(num_threads, small_chunk
 def test_threads_with_the_compiled_draw_give_the_serial_world(monkeypatch, small_chunks):
     """Threads draw the noise chunk by chunk (handing each over as it is drawn): the stream, and so
     the world, is the serial one, with the compiled draw and with one generator per world."""
-    monkeypatch.setattr("uavspoof_env.world.COMPILED_NOISE_MIN", 1)
+    monkeypatch.setattr("uavspoof_env.sim.world.COMPILED_NOISE_MIN", 1)
     ref = _run(1, n_worlds=40, steps=60)
     for a, b in zip(ref, _run(3, n_worlds=40, steps=60)):
         np.testing.assert_array_equal(a, b)
     worlds = []
     for threads in (1, 3):
-        w = World(make_scenario("paper"), num_envs=7, num_threads=threads)
+        w = World(make_scenario("paper"), n_worlds=7, num_threads=threads)
         w.seed(list(range(7)))
         w.reset()
         rng = np.random.default_rng(1)
@@ -98,8 +99,8 @@ def test_threads_with_the_compiled_draw_give_the_serial_world(monkeypatch, small
 
 
 def test_small_batches_run_on_fewer_threads_than_asked():
-    assert World(make_scenario("paper"), num_envs=1024, num_threads=2).num_threads == 1  # 3,072 UAVs
-    w = World(make_scenario("paper"), num_envs=2048, num_threads=4)  # 6,144 UAVs: one thread per 3,072
+    assert World(make_scenario("paper"), n_worlds=1024, num_threads=2).num_threads == 1  # 3,072 UAVs
+    w = World(make_scenario("paper"), n_worlds=2048, num_threads=4)  # 6,144 UAVs: one thread per 3,072
     assert w.num_threads == 2
     w.close()
 
@@ -108,7 +109,7 @@ def test_a_closed_threaded_world_steps_serially_and_the_same(small_chunks):
     """After close() the world steps on the calling thread, with one generator per world too."""
     runs = []
     for close in (False, True):
-        w = World(make_scenario("paper"), num_envs=8, num_threads=2)
+        w = World(make_scenario("paper"), n_worlds=8, num_threads=2)
         w.seed(list(range(8)))
         w.reset()
         for t in range(6):
@@ -132,7 +133,7 @@ def test_float32_actions_fly_the_float64_world():
     """The world widens float32 actions in the kernel, exactly as a float64 copy would."""
     runs = []
     for dtype in (np.float32, np.float64):
-        w = World(make_scenario("paper"), num_envs=5)
+        w = World(make_scenario("paper"), n_worlds=5)
         w.seed(2)
         w.reset()
         rng = np.random.default_rng(4)
@@ -174,7 +175,7 @@ def test_actions_of_any_float_layout_fly_the_same_world():
 
 def test_compiled_noise_and_numpy_noise_give_the_same_world(monkeypatch):
     ref = _run(1)
-    monkeypatch.setattr("uavspoof_env.world.COMPILED_NOISE_MIN", 1)  # always the compiled draw
+    monkeypatch.setattr("uavspoof_env.sim.world.COMPILED_NOISE_MIN", 1)  # always the compiled draw
     for a, b in zip(ref, _run(1)):
         np.testing.assert_array_equal(a, b)
 
@@ -228,7 +229,7 @@ def test_sparse_graph_observation_is_sized_by_the_maximum_degree():
 
 def test_a_thousand_uavs_per_world_step():
     cfg = make_scenario("random", scenario_seed=1, num_agents=1000, graph="ring")
-    w = World(cfg, num_envs=2)
+    w = World(cfg, n_worlds=2)
     w.seed(0)
     w.reset()
     for _ in range(3):
@@ -240,7 +241,7 @@ def test_a_thousand_uavs_per_world_step():
 
 def test_bad_thread_count_is_refused():
     with pytest.raises(ValueError, match="num_threads"):
-        World(make_scenario("paper"), num_envs=2, num_threads=0)
+        World(make_scenario("paper"), n_worlds=2, num_threads=0)
 
 
 def test_import_compiles_nothing_and_a_new_process_loads_the_kernel_from_the_cache():
@@ -301,7 +302,7 @@ def test_every_observation_field_is_where_the_layout_says():
 
 
 def test_observations_and_rewards_a_caller_holds_are_never_written_again():
-    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+    from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
 
     vec = UAVSpoofVectorEnv(n_worlds=4, seed=0, max_steps=7)
     obs0, _ = vec.reset(seed=0)

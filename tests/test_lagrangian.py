@@ -5,7 +5,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.lagrangian import LagrangeMultiplier, LagrangianCallback, LagrangianVecEnv  # noqa: E402
+from uavspoof_env.agents.lagrangian import LagrangeMultiplier, LagrangianCallback, LagrangianVecEnv  # noqa: E402
 
 
 def test_dual_ascent_by_hand():
@@ -47,7 +47,7 @@ def test_lambda_stays_bounded_when_the_cost_always_exceeds_the_budget():
 
 
 def test_train_checks_lambda_max_before_writing(tmp_path):
-    from agents.train import LAMBDA_MAX, train
+    from uavspoof_env.agents.train import LAMBDA_MAX, train
 
     assert LagrangeMultiplier(budget=1.0).max_value == LAMBDA_MAX
     for bad in (0.0, -1.0, float("inf"), float("nan"), True):
@@ -64,7 +64,7 @@ def test_shaping():
 def test_wrapper_counts_episode_costs_and_the_callback_updates_lambda():
     from stable_baselines3 import PPO
 
-    from uavspoof_env.vector import UAVSpoofVecEnv
+    from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
     venv = UAVSpoofVecEnv(n_worlds=2, scenario="paper", max_steps=20, seed=3)
     m = LagrangeMultiplier(budget=0.0, ki=0.5)

@@ -6,9 +6,9 @@ import pytest
 from pettingzoo.test import parallel_api_test
 
 from uavspoof_env import learning, uav_spoof_v0
-from uavspoof_env.features import DIM
 from uavspoof_env.learning import LearningReward
-from uavspoof_env.observation import config_layout
+from uavspoof_env.learning.features import DIM
+from uavspoof_env.sim.observation import config_layout
 
 
 def _actions(env, rng):
@@ -163,7 +163,7 @@ def test_bad_settings_are_refused_by_name():
 
 
 def test_base_alone_is_where_the_shield_holds_the_correction_off():
-    from uavspoof_env.learning_batch import base_alone
+    from uavspoof_env.learning.batch import base_alone
 
     engaged = np.array([[True, False, False], [False, True, True]])
     assert base_alone(engaged, None) is None  # unshielded: the correction everywhere

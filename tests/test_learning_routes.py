@@ -8,8 +8,8 @@ from pettingzoo.test import api_test, parallel_api_test
 
 import uavspoof_env
 from uavspoof_env import learning, uav_spoof_v1
-from uavspoof_env.features import DIM
-from uavspoof_env.learning_batch import LearningBatch
+from uavspoof_env.learning.batch import LearningBatch
+from uavspoof_env.learning.features import DIM
 
 
 def _run_both(max_steps, seed=3, interval=5, **settings):
@@ -85,7 +85,7 @@ def test_sb3_vector_env():
     pytest.importorskip("stable_baselines3")
     from stable_baselines3.common.env_checker import check_env  # noqa: F401  (the single-env checker; see below)
 
-    from uavspoof_env.learning_vector import LearningVecEnv
+    from uavspoof_env.learning.sb3_vector import LearningVecEnv
 
     env = LearningVecEnv(2, "paper", seed=0, decision_interval=5, max_steps=12)
     obs = env.reset()
@@ -123,8 +123,8 @@ def test_torchrl_env_specs_and_a_short_benchmarl_run(tmp_path):
     pytest.importorskip("benchmarl")
     from torchrl.envs.utils import check_env_specs
 
-    from agents import load_policy
-    from agents.benchmarl import LearningTorchEnv, train
+    from uavspoof_env.agents import load_policy
+    from uavspoof_env.agents.benchmarl import LearningTorchEnv, train
 
     check_env_specs(LearningTorchEnv(n_worlds=3, seed=0))
     train("mappo", 1200, 0, tmp_path / "mappo", n_worlds=4, progress_bar=False)
@@ -142,8 +142,8 @@ def test_benchmarl_residual_run_flies_over_the_baseline(tmp_path):
     """setup="residual" on the BenchMARL route: 2-D corrections, the base action in the features,
     and the saved policy flies the paper interface over the bi-level baseline."""
     pytest.importorskip("benchmarl")
-    from agents import load_policy
-    from agents.benchmarl import LearningTorchEnv, train
+    from uavspoof_env.agents import load_policy
+    from uavspoof_env.agents.benchmarl import LearningTorchEnv, train
 
     env = LearningTorchEnv(n_worlds=2, seed=0, setup="residual")
     assert env.batch.residual and env.batch.action_dim == 2 and env.batch.obs_dim == DIM + 3
@@ -199,7 +199,7 @@ def test_a_shield_needs_a_base_that_says_where_its_safety_level_is_engaged():
 def test_gymnasium_vector_env():
     from gymnasium.utils.env_checker import data_equivalence
 
-    from uavspoof_env.learning_gym import LearningVectorEnv
+    from uavspoof_env.learning.gymnasium_vector import LearningVectorEnv
 
     env = LearningVectorEnv(2, "paper", decision_interval=5, max_steps=12)
     obs, _ = env.reset(seed=0)

@@ -4,11 +4,11 @@ and its covariance against Monte Carlo, and the estimated location in closed loo
 import numpy as np
 import pytest
 
-import baselines
-from baselines.rollout import run_episode
-from uavspoof_env import kernel, make_scenario, uav_spoof_v0
+from uavspoof_env import baselines, make_scenario, uav_spoof_v0
 from uavspoof_env.core import localise
-from uavspoof_env.observation import config_layout
+from uavspoof_env.harness.rollout import run_episode
+from uavspoof_env.sim import kernel
+from uavspoof_env.sim.observation import config_layout
 
 X_A = np.array([200.0, 230.0])
 

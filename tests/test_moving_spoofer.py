@@ -5,10 +5,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-import baselines
-from baselines.rollout import run_episode
-from uavspoof_env import make_scenario, uav_spoof_v0
-from uavspoof_env.observation import config_layout
+from uavspoof_env import baselines, make_scenario, uav_spoof_v0
+from uavspoof_env.harness.rollout import run_episode
+from uavspoof_env.sim.observation import config_layout
 
 
 def test_the_zone_moves_as_its_closed_form_and_spoofs_where_it_is():

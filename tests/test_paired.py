@@ -8,10 +8,10 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.paired import PairedVecEnv  # noqa: E402
-from agents.residual import BaselinePool  # noqa: E402
+from uavspoof_env.agents.paired import PairedVecEnv  # noqa: E402
+from uavspoof_env.agents.residual import BaselinePool  # noqa: E402
 from uavspoof_env.learning import LearningReward  # noqa: E402
-from uavspoof_env.learning_batch import LearningBatch  # noqa: E402
+from uavspoof_env.learning.batch import LearningBatch  # noqa: E402
 
 REWARD = LearningReward(w_zone=50.0, arrival_bonus=100.0)
 
@@ -114,7 +114,7 @@ def test_bad_settings_are_refused(kwargs, message):
     ],
 )
 def test_train_refuses_a_paired_run_it_cannot_fly(tmp_path, kwargs, message):
-    from agents.train import train
+    from uavspoof_env.agents.train import train
 
     with pytest.raises(ValueError, match=message):
         train(timesteps=100, seed=0, out=tmp_path / "run", progress_bar=False, **kwargs)
@@ -126,7 +126,7 @@ def test_a_paired_run_resumed_after_a_kill_equals_the_uninterrupted_run(tmp_path
     travels with the checkpoint: the resumed run's weights are the uninterrupted run's."""
     from stable_baselines3 import PPO
 
-    from agents.train import train
+    from uavspoof_env.agents.train import train
 
     steps, every = 1536, 768
     options = dict(n_worlds=1, num_agents=3, checkpoint_every=every, progress_bar=False, paired=True)
@@ -158,7 +158,7 @@ def test_corrected_only_keeps_the_policy_gradient_where_the_correction_acted():
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from agents.paired import corrected_only_callback
+    from uavspoof_env.agents.paired import corrected_only_callback
 
     env = PairedVecEnv("engaged", n_worlds=2, seed=2, num_agents=3, reward=REWARD)
     masking, seen = corrected_only_callback(), []

@@ -4,9 +4,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavspoof_env.actions import z_from_action, z_to_action
 from uavspoof_env.core import estimator, model
 from uavspoof_env.core.consensus import adjacency_matrix
+from uavspoof_env.sim.actions import z_from_action, z_to_action
 
 M = model.system_matrices(0.1)
 

@@ -20,7 +20,7 @@ def local_ray():
 def test_training_missions_env_passes_the_parallel_api_test():
     from pettingzoo.test import parallel_api_test
 
-    from agents.rllib import TrainingMissions
+    from uavspoof_env.agents.rllib import TrainingMissions
 
     env = TrainingMissions(max_steps=50)
     parallel_api_test(env, num_cycles=60)
@@ -30,7 +30,7 @@ def test_training_missions_env_passes_the_parallel_api_test():
 
 
 def test_missions_change_at_reset():
-    from agents.rllib import TrainingMissions
+    from uavspoof_env.agents.rllib import TrainingMissions
 
     env = TrainingMissions()
     env.reset(seed=0)
@@ -40,9 +40,9 @@ def test_missions_change_at_reset():
 
 
 def test_two_iterations_checkpoint_and_resume(local_ray, tmp_path):
-    from agents import rllib
-    from agents.policy import load_policy
     from uavspoof_env import uav_spoof_v0
+    from uavspoof_env.agents import rllib
+    from uavspoof_env.agents.policy import load_policy
 
     out = rllib.train(2400, seed=0, out=tmp_path / "run", env_runners=1, batch=400, minibatch=200, epochs=1)
     rows = (out / "logs" / "progress.csv").read_text().splitlines()
@@ -67,7 +67,7 @@ def test_two_iterations_checkpoint_and_resume(local_ray, tmp_path):
 
 
 def test_resume_skips_an_unreadable_checkpoint(local_ray, tmp_path, capsys):
-    from agents import rllib
+    from uavspoof_env.agents import rllib
 
     out = rllib.train(2400, seed=1, out=tmp_path / "run", env_runners=1, batch=400, minibatch=200, epochs=1)
     newest = rllib.checkpoints(out)[-1][1]
@@ -87,8 +87,8 @@ def _same(a: dict, b: dict) -> bool:
 
 
 def test_evaluate_on_ray_gives_the_process_pool_records(local_ray, tmp_path):
-    from agents.evaluate import evaluate
-    from baselines import store
+    from uavspoof_env.agents.evaluate import evaluate
+    from uavspoof_env.harness import store
 
     for backend in ("process", "ray"):
         evaluate(["pd_detect", "bilevel"], "heldout", 2, tmp_path / backend, workers=2, backend=backend)
@@ -99,7 +99,7 @@ def test_evaluate_on_ray_gives_the_process_pool_records(local_ray, tmp_path):
 
 
 def test_reproduce_on_ray_resumes_and_matches(local_ray, tmp_path):
-    from baselines import reproduce, store
+    from uavspoof_env.harness import reproduce, store
 
     tasks = [t for t in reproduce._tasks(2) if t["overrides"]["r_effect"] == 30.0 and t["policy"] != "bilevel"]
     recs_proc, _ = reproduce.fly(tasks, [], tmp_path / "p.jsonl", 2, "process")
@@ -111,7 +111,7 @@ def test_reproduce_on_ray_resumes_and_matches(local_ray, tmp_path):
 
 
 def test_a_killed_worker_loses_only_its_task(local_ray, tmp_path):
-    from baselines.backends import ray_executor
+    from uavspoof_env.harness.backends import ray_executor
 
     def _dies_once(tag: str, folder: str) -> str:  # local: Ray ships it by value
         """Kills its worker process the first time it runs for tag 1 (a marker file remembers)."""

@@ -2,12 +2,15 @@
 and the hard tier's missions."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from agents import reference
-from agents.evaluate import HARD_BASE, HELDOUT_BASE, suite_episode
+from uavspoof_env.agents import reference
+from uavspoof_env.agents.evaluate import HARD_BASE, HELDOUT_BASE, suite_episode
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_the_shipped_config_has_every_row_with_enough_seeds():
@@ -40,7 +43,7 @@ def test_the_docs_give_each_rows_command_as_it_runs():
     """The commands table of docs/learned-policies.md is what ``uavspoof reference-runs`` runs."""
     import re
 
-    text = (reference.CONFIG.parents[2] / "docs" / "learned-policies.md").read_text()
+    text = (ROOT / "docs" / "learned-policies.md").read_text()
     shown = dict(re.findall(r"^\| `(\w+)`[^|]*\| `(uavspoof train [^`]+)` \|", text, flags=re.M))
     for config in (reference.CONFIG, reference.CONFIG.parent / "reference_rllib.toml"):
         for name, row in reference.load_rows(config).items():
@@ -78,7 +81,7 @@ def test_seeds_table_against_hand_values(tmp_path):
 
 
 def test_the_hard_tier_flies_missions_no_other_suite_or_training_draws():
-    from agents.envs import TRAIN_SEEDS
+    from uavspoof_env.agents.envs import TRAIN_SEEDS
 
     seeds = [suite_episode("hard", i)["overrides"]["scenario_seed"] for i in range(200)]
     assert min(seeds) == HARD_BASE > HELDOUT_BASE + 10**6 > TRAIN_SEEDS[1]
@@ -90,10 +93,10 @@ def test_the_hard_tier_flies_missions_no_other_suite_or_training_draws():
 def test_the_validation_missions_are_in_no_suite_and_no_training():
     """The missions a row is tuned on (``agents/configs/validation/``) lie beyond every suite's and
     the training missions' scenario seeds, and are the kinds they say they are."""
-    from agents.envs import TRAIN_SEEDS
-    from agents.evaluate import suite_missions
+    from uavspoof_env.agents.envs import TRAIN_SEEDS
+    from uavspoof_env.agents.evaluate import suite_missions
 
-    folder = reference.CONFIG.parent / "validation"
+    folder = ROOT / "agents" / "configs" / "validation"  # kept where the validation records name it
     held, hard = (suite_missions(str(folder / f"{name}.toml")) for name in ("heldout", "hard"))
     assert len(held) == 60 and len(hard) == 40
     suites = {suite_episode(s, i)["overrides"].get("scenario_seed") for s in ("heldout", "hard") for i in range(10**4)}

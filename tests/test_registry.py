@@ -10,11 +10,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import baselines
-from uavspoof_env import registry, uav_spoof_v0
+from uavspoof_env import baselines, registry, uav_spoof_v0
 from uavspoof_env.cli import main
-from uavspoof_env.gym_vector import SingleAgentVectorEnv
 from uavspoof_env.policy import Policy
+from uavspoof_env.views.gymnasium_vector import SingleAgentVectorEnv
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -49,9 +48,9 @@ def registered():
 def test_the_installed_project_registers_its_policies_and_commands():
     policies = {ep.name: ep.value for ep in metadata.entry_points(group=registry.POLICY_GROUP)}
     assert policies == {
-        "bilevel": "baselines:make_bilevel",
-        "pd_only": "baselines:make_pd_only",
-        "pd_detect": "baselines:make_pd_detect",
+        "bilevel": "uavspoof_env.baselines:make_bilevel",
+        "pd_only": "uavspoof_env.baselines:make_pd_only",
+        "pd_detect": "uavspoof_env.baselines:make_pd_detect",
     }
     assert {"bilevel", "pd_only", "pd_detect"} <= set(registry.policy_names())
     assert {"reproduce", "train", "evaluate"} <= set(registry.command_names())
@@ -147,9 +146,33 @@ def test_names_are_found_without_importing_their_providers():
         "import sys\n"
         "from uavspoof_env import registry\n"
         "names = registry.policy_names(), registry.command_names()\n"
-        "print('baselines' in sys.modules, 'agents' in sys.modules)\n"
+        "print('uavspoof_env.baselines' in sys.modules, 'uavspoof_env.agents' in sys.modules)\n"
         "registry.policy_factory('pd_detect')\n"
-        "print('baselines' in sys.modules, 'casadi' in sys.modules)\n"
+        "print('uavspoof_env.baselines' in sys.modules, 'casadi' in sys.modules, 'baselines' in sys.modules)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True).stdout.split()
-    assert out == ["False", "False", "True", "False"]
+    assert out == ["False", "False", "True", "False", "False"]  # the provider, not the deprecated alias
+
+
+def test_a_name_installed_after_the_first_lookup_is_found(monkeypatch):
+    """A provider installed into the running process (``pip install`` in a notebook) is found without
+    a restart: an unknown name reads the entry points again before it is refused."""
+    from importlib import metadata
+
+    registry.policy_names()  # the entry points are read and cached
+    real = metadata.entry_points
+    late = metadata.EntryPoint("late_policy", "uavspoof_env.baselines:make_pd_only", registry.POLICY_GROUP)
+
+    def with_late(**kw):
+        found = list(real(**kw))
+        return found + [late] if kw.get("group") == registry.POLICY_GROUP else found
+
+    monkeypatch.setattr(registry.metadata, "entry_points", with_late)
+    try:
+        assert "late_policy" not in registry.policy_names()  # still the cached names
+        assert registry.policy_factory("late_policy") is registry.policy_factory("pd_only")
+    finally:
+        monkeypatch.undo()
+        registry.refresh()
+    with pytest.raises(ValueError, match="unknown policy 'late_policy'"):
+        registry.policy_factory("late_policy")

@@ -1,11 +1,11 @@
 """The replay check: a sample of every committed store, per policy and suite, flies again to the
-bit (:mod:`agents.replay`), so a change of behaviour that did not bump its version is caught."""
+bit (:mod:`uavspoof_env.agents.replay`), so a change of behaviour that did not bump its version is caught."""
 
 from pathlib import Path
 
 import pytest
 
-from agents import replay
+from uavspoof_env.agents import replay
 
 ROOT = Path(__file__).resolve().parent.parent
 STORES = sorted((ROOT / "reference").rglob("episodes.jsonl"))
@@ -25,7 +25,7 @@ def test_committed_records_fly_again_to_the_bit(path):
 
 def test_a_behaviour_change_is_caught_and_named(monkeypatch):
     """The PD gain k_p edited by 1 % without a version bump: the stored record no longer flies."""
-    import baselines.scripted as scripted
+    import uavspoof_env.baselines.scripted as scripted
 
     records = replay.sample(replay.store.load(ROOT / "reference/reproduce/episodes.jsonl", lambda _: None))
     record = next(r for r in records if r["spec"]["policy"] == "pd_detect")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from agents.report import HEADLINE_SPREAD_S, headline_success, markdown, summarise
+from uavspoof_env.agents.report import HEADLINE_SPREAD_S, headline_success, markdown, summarise
 
 
 def _episode(policy, index, terminated=True, spread=0.2, zone=(0, 0, 0), est=(1, 0, 2), time=100.0, effort=(1.0, 2.0, 3.0)):

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from baselines import store
-from baselines.reproduce import fly
 from uavspoof_env.behaviour import BEHAVIOUR_VERSIONS, ENV
+from uavspoof_env.harness import store
+from uavspoof_env.harness.reproduce import fly
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = {"command": "test", "seed": 0}
@@ -127,7 +127,7 @@ def test_reproduce_reuses_only_episodes_whose_spec_is_unchanged(tmp_path, capsys
 
 
 def test_evaluate_reuses_only_episodes_whose_spec_is_unchanged(tmp_path, capsys, monkeypatch):
-    import agents.evaluate as ev
+    import uavspoof_env.agents.evaluate as ev
 
     suite_episode = ev.suite_episode
     short = lambda s, i: suite_episode(s, i) | {"overrides": suite_episode(s, i)["overrides"] | {"max_steps": 60}}  # noqa: E731
@@ -153,7 +153,7 @@ def test_a_pool_worker_dies_of_sigterm_even_under_the_parents_handler():
     would report the exception and carry on rather than stop when the pool stops it."""
     from concurrent.futures.process import BrokenProcessPool
 
-    from baselines.rollout import worker_pool
+    from uavspoof_env.harness.rollout import worker_pool
 
     old = signal.signal(signal.SIGTERM, lambda *a: None)
     try:

@@ -3,11 +3,10 @@
 import numpy as np
 import pytest
 
-import baselines
-from baselines.batch_rollout import fly_batch
-from baselines.rollout import run_episode
-from uavspoof_env import uav_spoof_v0
-from uavspoof_env.world import World
+from uavspoof_env import baselines, uav_spoof_v0
+from uavspoof_env.harness.batch_rollout import fly_batch
+from uavspoof_env.harness.rollout import run_episode
+from uavspoof_env.sim.world import World
 
 
 @pytest.mark.parametrize("policy", ["pd_only", "pd_detect"])
@@ -24,13 +23,13 @@ def test_batched_episodes_equal_one_at_a_time(policy):
 
 def test_one_generator_per_world_is_the_one_env_stream():
     cfg = uav_spoof_v0.parallel_env().config
-    batched = World(cfg, num_envs=3)
+    batched = World(cfg, n_worlds=3)
     batched.seed([5, 6, 7])
     batched.reset()
     acts = np.random.default_rng(0).uniform(-1, 1, (40, 3, 3, 3))
     alone = []
     for e, seed in enumerate((5, 6, 7)):
-        w = World(cfg, num_envs=1)
+        w = World(cfg, n_worlds=1)
         w.seed(seed)
         w.reset()
         for k in range(40):
@@ -39,5 +38,5 @@ def test_one_generator_per_world_is_the_one_env_stream():
     for k in range(40):
         batched.step(acts[k])
     np.testing.assert_array_equal(batched.x, np.stack(alone))
-    with pytest.raises(ValueError, match="one seed per env"):
+    with pytest.raises(ValueError, match="one seed per world"):
         batched.seed([1, 2])

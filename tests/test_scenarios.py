@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-import baselines
-from uavspoof_env import ScenarioConfig, make_scenario, random_scenario, uav_spoof_v0
+from uavspoof_env import ScenarioConfig, baselines, make_scenario, random_scenario, uav_spoof_v0
 from uavspoof_env.cli import main as cli_main
 
 

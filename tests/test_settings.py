@@ -18,8 +18,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import baselines
-from uavspoof_env import ScenarioConfig, kernel, make_scenario, random_scenario, uav_spoof_v0
+from uavspoof_env import ScenarioConfig, baselines, make_scenario, random_scenario, uav_spoof_v0
 from uavspoof_env.config import (
     BOUNDS,
     LENGTH_MAX,
@@ -32,7 +31,8 @@ from uavspoof_env.config import (
     check_n_worlds,
 )
 from uavspoof_env.core.escape import axis_denied_covariance
-from uavspoof_env.vector import UAVSpoofVecEnv
+from uavspoof_env.sim import kernel
+from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
 FLOAT32_MAX = float(np.finfo(np.float32).max)
 

@@ -7,12 +7,11 @@ import textwrap
 import numpy as np
 import pytest
 
-import baselines
-from baselines.rollout import run_episode
-from uavspoof_env import make_scenario, uav_spoof_v0
+from uavspoof_env import baselines, make_scenario, uav_spoof_v0
 from uavspoof_env.config import ScenarioConfig, load_toml
-from uavspoof_env.observation import config_layout
-from uavspoof_env.world import World
+from uavspoof_env.harness.rollout import run_episode
+from uavspoof_env.sim.observation import config_layout
+from uavspoof_env.sim.world import World
 
 # one UAV at rest at (0, 0): its path runs north, so it stays near the origin for the first steps
 STILL = (((0.0, 0.0), (0.0, 1.0), (0.0, 2.0), (0.0, 3.0)),)
@@ -169,7 +168,7 @@ def test_bilevel_escapes_each_zone_it_detects_and_never_returns_to_one():
 
 
 def test_the_enclosing_circle_holds_both_circles_and_touches_each():
-    from baselines.bilevel import enclosing_circle
+    from uavspoof_env.baselines.bilevel import enclosing_circle
 
     rng = np.random.default_rng(5)
     for _ in range(50):
@@ -184,7 +183,7 @@ def test_the_enclosing_circle_holds_both_circles_and_touches_each():
 
 
 def test_position_std_is_the_root_of_the_larger_eigenvalue():
-    from baselines.bilevel import position_std
+    from uavspoof_env.baselines.bilevel import position_std
 
     rng = np.random.default_rng(3)
     L = rng.normal(size=(50, 4, 4))

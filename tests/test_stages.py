@@ -1,5 +1,5 @@
-"""The stages of the compiled step, called as plain Python: the UAV stages (uavspoof_env.stages)
-against the paper's matrix forms, the task (uavspoof_env.task) against its formulas and truth
+"""The stages of the compiled step, called as plain Python: the UAV stages (uavspoof_env.sim.stages)
+against the paper's matrix forms, the task (uavspoof_env.sim.task) against its formulas and truth
 tables and against the world's step outcome, and the observation writer against
 ``observation.layout``, field by field."""
 
@@ -9,10 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from uavspoof_env import kernel, make_scenario, observation, stages, task
+from uavspoof_env import make_scenario
 from uavspoof_env.core import bezier, consensus, detector, estimator, model, spoofer
-from uavspoof_env.observation import layout
-from uavspoof_env.world import World
+from uavspoof_env.sim import kernel, observation, stages, task
+from uavspoof_env.sim.observation import layout
+from uavspoof_env.sim.world import World
 
 DT = 0.1
 M = model.system_matrices(DT)
@@ -203,7 +204,7 @@ def test_the_world_step_outcome_is_the_task_formula():
     """Reward, costs and tracking error of the compiled step, recomputed from the world's state
     with the task's formulas (numpy), over an episode with detections in the zone and arrivals."""
     cfg = make_scenario("paper", attacker=(200.0, 200.0), r_effect=30.0, max_steps=3000)
-    w = World(cfg, num_envs=3)
+    w = World(cfg, n_worlds=3)
     w.seed(5)
     w.reset()
     rng = np.random.default_rng(0)
@@ -265,7 +266,7 @@ def test_the_writer_fills_every_field_where_the_layout_says(n_agents, graph):
     # a second spoofer (moving) and a third, unused zone slot
     extra = [{"attacker": (120.0, 80.0), "attacker_velocity": (1.0, -0.5), "r_effect": 25.0}]
     cfg = make_scenario("random", scenario_seed=1, num_agents=n_agents, graph=graph, spoofers=extra, max_spoofers=3)
-    w = World(cfg, num_envs=4)
+    w = World(cfg, n_worlds=4)
     rng = np.random.default_rng(n_agents)
     E, N = w.E, w.N
     w.fields[:] = rng.normal(0, 50, w.fields.shape)
@@ -342,7 +343,7 @@ def test_the_kernel_cache_key_covers_the_stage_modules(monkeypatch):
 def test_consensus_stage_matches_the_dense_disagreement():
     """The kernel's neighbour-list disagreement against the dense definition, after steps."""
     cfg = make_scenario("random", scenario_seed=2, num_agents=7, graph="ring")
-    w = World(cfg, num_envs=2)
+    w = World(cfg, n_worlds=2)
     w.seed(1)
     w.reset()
     for _ in range(20):

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from agents import stats
+from uavspoof_env.agents import stats
 
 
 def test_bootstrap_interval_covers_the_mean_and_shrinks_with_n():

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.residual import BASED
+from uavspoof_env.agents.residual import BASED
 from uavspoof_env.behaviour import BEHAVIOUR_VERSIONS, ENV
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -24,8 +24,8 @@ LEARNED = [ROOT / "reference/learning/ppo/seed_0", ROOT / "reference/learning/pp
 # the keys of a sample of episodes as the commands compute them, in a process that imports the copy
 KEYS = """
 import json, sys
-import agents.evaluate as ev
-from baselines import reproduce, store
+import uavspoof_env.agents.evaluate as ev
+from uavspoof_env.harness import reproduce, store
 import uavspoof_env.behaviour
 
 copy = sys.argv[1]
@@ -91,7 +91,12 @@ def _same_code(before: str, after: str, path: Path, rename: tuple[str, str] | No
 
 def docstrings(copy: Path) -> None:
     """Reword the module docstrings of the kernel, the world, a policy and the behaviour versions."""
-    for rel in ("uavspoof_env/kernel.py", "uavspoof_env/world.py", "baselines/bilevel.py", "uavspoof_env/behaviour.py"):
+    for rel in (
+        "uavspoof_env/sim/kernel.py",
+        "uavspoof_env/sim/world.py",
+        "uavspoof_env/baselines/bilevel.py",
+        "uavspoof_env/behaviour.py",
+    ):
         path = copy / rel
         text = path.read_text()
         assert text.startswith('"""') and ast.get_docstring(ast.parse(text)), rel
@@ -165,19 +170,21 @@ def _rename_local(path: Path, func: str, old: str, new: str) -> None:
 
 def rename(copy: Path) -> None:
     """Rename a local variable of the functions that list the episodes of each command."""
-    _rename_local(copy / "baselines/reproduce.py", "_tasks", "tasks", "queue")
-    _rename_local(copy / "agents/evaluate.py", "suite_missions", "missions", "chosen")
+    _rename_local(copy / "uavspoof_env/harness/reproduce.py", "_tasks", "tasks", "queue")
+    _rename_local(copy / "uavspoof_env/agents/evaluate.py", "suite_missions", "missions", "chosen")
 
 
 def move(copy: Path) -> None:
-    """Move ``policy_name`` from ``agents/evaluate.py`` to ``agents/report.py`` and import it back."""
-    src, dst = copy / "agents/evaluate.py", copy / "agents/report.py"
+    """Move ``policy_name`` from ``uavspoof_env/agents/evaluate.py`` to ``uavspoof_env/agents/report.py`` and import it back."""
+    src, dst = copy / "uavspoof_env/agents/evaluate.py", copy / "uavspoof_env/agents/report.py"
     text = src.read_text()
     (node,) = [n for n in ast.parse(text).body if isinstance(n, ast.FunctionDef) and n.name == "policy_name"]
     lines = text.splitlines(keepends=True)
     body = "".join(lines[node.lineno - 1 : node.end_lineno])
     src.write_text(
-        "".join(lines[: node.lineno - 1]) + "from agents.report import policy_name\n" + "".join(lines[node.end_lineno :])
+        "".join(lines[: node.lineno - 1])
+        + "from uavspoof_env.agents.report import policy_name\n"
+        + "".join(lines[node.end_lineno :])
     )
     dst.write_text(dst.read_text() + "\n\n" + body)
 

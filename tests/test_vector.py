@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-from uavspoof_env.gym_vector import CentralizedVectorEnv, SingleAgentVectorEnv, UAVSpoofVectorEnv
-from uavspoof_env.observation import layout
+from uavspoof_env.sim.observation import layout
+from uavspoof_env.views.gymnasium_vector import CentralizedVectorEnv, SingleAgentVectorEnv, UAVSpoofVectorEnv
 
 T = layout(3)["time"].start
 IDS = ("UAVSpoof-Centralized-v0", "UAVSpoof-SingleAgent-v0")
@@ -127,7 +127,7 @@ def test_autoreset_mode_argument():
 
 def test_vector_views_agree_and_are_deterministic():
     pytest.importorskip("stable_baselines3")
-    from uavspoof_env.vector import UAVSpoofVecEnv
+    from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
     acts = np.random.default_rng(1).uniform(-1, 1, (40, 9, 3))
     runs = []
@@ -145,7 +145,7 @@ def test_vector_views_agree_and_are_deterministic():
 
 def test_sb3_vec_env_keeps_same_step_autoreset():
     pytest.importorskip("stable_baselines3")
-    from uavspoof_env.vector import UAVSpoofVecEnv
+    from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
     vec = UAVSpoofVecEnv(n_worlds=2, seed=0, max_steps=3)
     vec.reset()
@@ -233,7 +233,7 @@ def test_native_single_agent_arguments():
 # bad input ------------------------------------------------------------------------------------------
 def _sb3(**kw):
     pytest.importorskip("stable_baselines3")  # the train extra; the rest runs on the base install
-    from uavspoof_env.vector import UAVSpoofVecEnv
+    from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
     return UAVSpoofVecEnv(**kw)
 

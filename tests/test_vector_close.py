@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from uavspoof_env.vector import UAVSpoofVecEnv  # noqa: E402
+from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv  # noqa: E402
 
 
 def _pool_threads() -> int:
@@ -15,7 +15,7 @@ def _pool_threads() -> int:
 
 
 def test_close_stops_the_worlds_threads_and_the_env_still_steps(monkeypatch):
-    monkeypatch.setattr("uavspoof_env.world.MIN_UAVS_PER_THREAD", 1)  # threads for a small batch
+    monkeypatch.setattr("uavspoof_env.sim.world.MIN_UAVS_PER_THREAD", 1)  # threads for a small batch
     before = _pool_threads()
     env = UAVSpoofVecEnv(n_worlds=4, num_threads=2, seed=0)
     assert env.world.num_threads == 2

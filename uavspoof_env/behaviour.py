@@ -1,10 +1,10 @@
-"""Behaviour versions: the numbers a stored episode is keyed by (``baselines/store.py``).
+"""Behaviour versions: the numbers a stored episode is keyed by (``uavspoof_env/harness/store.py``).
 
 :data:`ENV` is the version of the environment: the kernel, the world, the sensors, the spoofers,
 the monitor, the scenario presets and the random scenario generator, and the suites' mission
 definitions. :data:`BEHAVIOUR_VERSIONS` gives each policy's: ``bilevel``, ``pd_only`` and
 ``pd_detect`` (the scripted policies), ``learned`` (the code that turns a learned model's output
-into actions: ``agents/policy.py``'s ``LearnedPolicy``, ``agents/residual.py``; a learned policy over
+into actions: ``uavspoof_env/agents/policy.py``'s ``LearnedPolicy``, ``uavspoof_env/agents/residual.py``; a learned policy over
 the baseline flies ``bilevel`` as well). A policy of the base class ``uavspoof_env.policy.Policy``
 is versioned here, by its name, rather than by an attribute of its own.
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from uavspoof_env.observation import config_layout
+from uavspoof_env.sim.observation import config_layout
 
 
 class Policy:
@@ -71,7 +71,7 @@ class Policy:
 
     #: flies many worlds at once (:meth:`~uavspoof_env.policy.Policy.set_missions`,
     #: :meth:`~uavspoof_env.policy.Policy.act_batch`); a policy that does not
-    #: is flown world by world (:class:`baselines.batch_rollout.PerWorld`), to the same episodes
+    #: is flown world by world (:class:`uavspoof_env.harness.batch_rollout.PerWorld`), to the same episodes
     batched = False
 
     def set_missions(self, missions: list) -> None:

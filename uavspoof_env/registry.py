@@ -76,6 +76,9 @@ class _Names:
             return self._added[name]
         if name not in self._loaded:
             ep = _entry_points(self.group).get(name)
+            if ep is None:  # installed since the names were read (a pip install in a running notebook)?
+                refresh()
+                ep = _entry_points(self.group).get(name)
             if ep is None:
                 raise ValueError(f"{label}: unknown {self.what} {name!r}; registered: {self.names()}. {_HINTS[self.group]}")
             obj = ep.load()
@@ -154,7 +157,8 @@ def unregister_command(name: str) -> None:
 
 
 def refresh() -> None:
-    """Read the installed entry points again (after a ``pip install`` in the running process)."""
+    """Read the installed entry points again (after a ``pip install`` in the running process; a
+    lookup of an unknown name does it before it gives up)."""
     _entry_points.cache_clear()
     _policies._loaded.clear()
     _commands._loaded.clear()

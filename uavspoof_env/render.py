@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from uavspoof_env import kernel
 from uavspoof_env.core import bezier
+from uavspoof_env.sim import kernel
 
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan")
 LEGEND_UAVS = len(COLORS)  # up to this many UAVs are named in the legend; beyond, the colours repeat
@@ -47,7 +47,7 @@ def alarm_words(alarm: np.ndarray, names: list[str] | None = None, most: int = 4
 
 
 class Renderer:
-    """Draws env 0 of a :class:`~uavspoof_env.world.World`: the plot on the left, the legend to its
+    """Draws env 0 of a :class:`~uavspoof_env.sim.world.World`: the plot on the left, the legend to its
     right (off the data, whatever the UAVs' positions)."""
 
     def __init__(self, world, human: bool = False):

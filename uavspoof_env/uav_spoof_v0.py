@@ -11,8 +11,8 @@ from typing import Any
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from uavspoof_env import actions as act
-from uavspoof_env.env import UAVSpoofParallelEnv
+from uavspoof_env.sim import actions as act
+from uavspoof_env.views.pettingzoo_env import UAVSpoofParallelEnv
 
 raw_env = UAVSpoofParallelEnv
 
@@ -22,7 +22,7 @@ class UAVSpoofAECEnv(parallel_to_aec_wrapper):
 
     The plain conversion stores actions until the last agent's turn, so a bad one surfaced only
     there, naming nobody, and stayed stored: every later ``step`` raised until ``reset``. Here a
-    bad action raises at its own agent's ``step`` (as :func:`uavspoof_env.actions.as_array`)
+    bad action raises at its own agent's ``step`` (as :func:`uavspoof_env.sim.actions.as_array`)
     and is not stored, so the same agent can step again; only checked copies reach the world.
     After ``close()`` every turn raises ``RuntimeError``.
     """

@@ -605,7 +605,7 @@ class ScenarioConfig:
         return replace_settings(self, overrides)
 
     def world_differences(self, world: ScenarioConfig) -> list[str]:
-        """This mission's settings that a :class:`~uavspoof_env.world.World` built from ``world``
+        """This mission's settings that a :class:`~uavspoof_env.sim.world.World` built from ``world``
         compiles for all its envs and that differ from ``world``'s, as ``"field: value (world's
         value)"``: every field but :data:`MISSION_FIELDS` and those its coordination mode does not
         use (``k_e``, ``k_s`` in ``"policy"``); graphs compare as adjacency."""

@@ -13,6 +13,8 @@ The same checks as rules (:class:`Real`, :class:`Integer`, :class:`Choice`, ...)
 from __future__ import annotations
 
 import numbers
+import warnings
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -379,3 +381,36 @@ class Setting:
     def check(self, value: Any, cfg: Any = None) -> Any:
         """``value`` normalised, or ``TypeError``/``ValueError`` naming the setting."""
         return self.rule.check(self, value, cfg)
+
+
+def _kind(value: Any) -> str:
+    return f"{type(value).__name__} {show_value(value)}"
+
+
+def check_seed(seed: Any, name: str = "seed") -> int | None:
+    """A reset seed: None, or an int >= 0 (numpy's ints too). A bool is refused (``True`` is not
+    meant as seed 1), and the message says ``name``, which numpy's does not."""
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)):
+        raise TypeError(f"{name}: expected an int >= 0 or None, got {seed!r} (a bool is not a seed)")
+    if not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"{name}: expected an int >= 0 or None, got {_kind(seed)}")
+    if seed < 0:
+        raise ValueError(f"{name}: expected an int >= 0 or None, got {seed}")
+    return int(seed)
+
+
+def check_options(options: Any, known: tuple[str, ...] = ()) -> dict:
+    """Reset options: None or a dict (else ``TypeError``). A key outside ``known`` (none here) is
+    ignored with a warning naming it, not refused: PettingZoo's API test passes one to check that
+    ``reset`` takes ``options``, and a misspelt option is still seen."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise TypeError(f"options: expected a dict or None, got {_kind(options)}")
+    for key in options:
+        if key not in known:
+            took = f"takes only {list(known)}" if known else "takes no options"
+            warnings.warn(f"options: unknown key {key!r} ignored; reset() {took}", UserWarning, stacklevel=3)
+    return dict(options)

@@ -1,5 +1,5 @@
 """The paper's math in its notation (numpy/scipy; the per-axis forms are ``register_jitable``, so
-the compiled world step in :mod:`uavspoof_env.kernel` runs exactly these functions).
+the compiled world step in :mod:`uavspoof_env.sim.kernel` runs exactly these functions).
 
 Nothing in this package imports gymnasium, pettingzoo, casadi or torch. The matrix forms work on
 arrays with arbitrary leading batch dimensions ``(..., )``; the per-axis forms on scalars or

@@ -50,7 +50,7 @@ denied; ``q_r, q_v`` the diagonal of ``Sigma_w``) and Eq. (7) to
 
 (expand ``F = A - KM``, ``G = I - K``; still the Joseph form, valid for any gain). The estimate is
 ``r^+ = r^- + k_r (y^G - r^-)``, ``v^+ = v^- + k_v (y^G - r^-) + kappa (y^I - dt u)``. These
-``axis_*`` functions work on scalars (the compiled step, :mod:`uavspoof_env.kernel`) or elementwise
+``axis_*`` functions work on scalars (the compiled step, :mod:`uavspoof_env.sim.kernel`) or elementwise
 on arrays; the 4x4 matrix functions below are the general form they are tested against and what
 the offline tools use.
 """
@@ -85,6 +85,13 @@ def axis_imu_gain(q_v, sigma_I):
 
 
 @register_jitable
+def axis_velocity_noise(kappa, q_v, sigma_I):
+    """``q_c = (1-kappa)^2 q_v + kappa^2 sigma_I``: what the IMU-propagated velocity adds to its own
+    variance each step, the GPS-independent part of ``c^+`` in Eq. (7) (and all of it while GPS is denied)."""
+    return (1.0 - kappa) ** 2 * q_v + kappa**2 * sigma_I
+
+
+@register_jitable
 def axis_update_covariance(alpha, beta, c, k_r, k_v, kappa, q_r, q_v, sigma_G, sigma_I):
     """``(a, b, c)`` of ``P_k`` per axis (Eq. (7), Joseph form, any gain)."""
     m = alpha + q_r
@@ -92,7 +99,7 @@ def axis_update_covariance(alpha, beta, c, k_r, k_v, kappa, q_r, q_v, sigma_G, s
     kg = k_r * sigma_G
     a_new = e * e * m + k_r * kg
     b_new = e * (beta - k_v * m) + k_v * kg
-    c_new = c + k_v * (k_v * (m + sigma_G) - 2.0 * beta) + ((1.0 - kappa) ** 2 * q_v + kappa**2 * sigma_I)
+    c_new = c + k_v * (k_v * (m + sigma_G) - 2.0 * beta) + axis_velocity_noise(kappa, q_v, sigma_I)
     return a_new, b_new, c_new
 
 
@@ -114,7 +121,7 @@ def covariance_from_axes(abc):
     """The 4x4 ``P`` (state order ``[r^x, r^y, v^x, v^y]``) of each row of per-axis entries
     ``abc = [a_x, a_y, b_x, b_y, c_x, c_y]``, shape ``(n, 6)`` -> ``(n, 4, 4)``: ``blockdiag`` over
     the axes of ``[[a, b], [b, c]]`` (position ax, velocity ax + 2; the axes never couple).
-    :func:`uavspoof_env.kernel.covariance_matrices` is the compiled call."""
+    :func:`uavspoof_env.sim.kernel.covariance_matrices` is the compiled call."""
     P = np.zeros((abc.shape[0], 4, 4))
     for j in range(abc.shape[0]):
         for ax in range(2):

@@ -23,7 +23,7 @@ D       ``D``      4x4        blockdiag(0, I) on the stacked measurement space
 ======  =========  =========  ======
 
 The ``axis_*`` functions are the same equations per axis, on scalars (what the compiled world
-step runs, :mod:`uavspoof_env.kernel`) or elementwise on arrays; the matrix functions are the
+step runs, :mod:`uavspoof_env.sim.kernel`) or elementwise on arrays; the matrix functions are the
 general form they are tested against. Functions marked ``register_jitable`` are plain Python when
 called from Python and are compiled into the step kernel when called from it.
 """

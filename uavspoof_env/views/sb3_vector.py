@@ -1,0 +1,119 @@
+"""Stable-Baselines3 ``VecEnv`` over one batched world: parameter sharing across UAVs.
+
+Every UAV of every environment is one sub-environment, so ``num_envs = n_worlds * num_agents``
+and one SB3 policy flies all of them. Episodes end per world; a finished world is reset in the
+same step and ``infos[i]["terminal_observation"]`` carries the last observation, SB3's convention;
+``infos[i]["cost"]`` is the safety cost. The Gymnasium ``VectorEnv`` with the same semantics is
+:class:`uavspoof_env.views.gymnasium_vector.UAVSpoofVectorEnv` with ``autoreset_mode="same_step"``.
+
+Requires ``stable-baselines3`` (the ``train`` extra); ``import uavspoof_env`` does not import this.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv
+
+from uavspoof_env.config import ScenarioConfig
+from uavspoof_env.sim import actions as act
+from uavspoof_env.sim.batch import BatchedWorlds
+
+
+class SharedWorldVecEnv(VecEnv):
+    """The plumbing every SB3 view shares: one sub-environment per UAV of every world of a batch
+    (``num_envs = n_worlds * n_agents``), the seed SB3 hands to the next ``reset``, actions checked
+    and owned in ``step_async``, and the attribute methods, which see one env for all indices.
+
+    A view sets ``batch`` (its batch of worlds) and ``worlds`` (the
+    :class:`~uavspoof_env.sim.batch.BatchedWorlds` under it), then calls :meth:`_open`; it
+    implements :meth:`_step` (the checked actions -> SB3's step tuple)."""
+
+    batch: Any
+    worlds: BatchedWorlds
+
+    def _open(self, observation_space: spaces.Box, action_dim: int) -> None:
+        b = self.batch
+        self.config, self.world = b.config, b.world
+        self.n_worlds, self.n_agents = b.n_worlds, b.n_agents
+        self.render_mode = None  # before VecEnv.__init__, which warns when it is missing
+        super().__init__(b.num_envs, observation_space, spaces.Box(-1.0, 1.0, (action_dim,), np.float32))
+        self._actions: np.ndarray | None = None
+        self._action_dim = action_dim
+
+    @property
+    def missions(self) -> list[ScenarioConfig]:
+        return self.batch.missions
+
+    def seed(self, seed: int | None = None):
+        self.world.seed(seed)
+        return [seed] * self.num_envs
+
+    def reset(self) -> np.ndarray:
+        obs = self.batch.reset(self._seeds[0])
+        self._reset_seeds()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self.worlds.check_started()  # refuse here, not in step_wait: a refused action must not stay stored
+        dim = self._action_dim
+        a = act.as_array(actions, self.batch.agent_names, dim, (self.num_envs, dim))
+        # the caller's buffer may change before step_wait, and only checked actions may fly: own them
+        self._actions = a.copy() if a is actions or a.base is not None else a
+
+    def step_wait(self):
+        if self._actions is None:
+            raise RuntimeError("step_wait(): no actions to step with; call step_async(actions) first")
+        actions, self._actions = self._actions, None
+        return self._step(actions)
+
+    def _step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict]]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Stop the world's worker threads (``num_threads > 1``); the env still steps, serially."""
+        self.world.close()
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(self, attr_name)] * len(list(self._get_indices(indices)))
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs) -> list[Any]:
+        return [getattr(self, method_name)(*method_args, **method_kwargs) for _ in self._get_indices(indices)]
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False] * len(list(self._get_indices(indices)))
+
+
+class UAVSpoofVecEnv(SharedWorldVecEnv):
+    """``n_worlds`` missions stepped together; ``scenario_sampler(rng) -> ScenarioConfig`` (optional)
+    draws a new mission (paths, spoofer, ``rho``, step limit) for each world at every reset."""
+
+    def __init__(
+        self,
+        n_worlds: int = 1,
+        scenario: str | ScenarioConfig = "paper",
+        scenario_sampler: Callable[[np.random.Generator], ScenarioConfig] | None = None,
+        seed: int | None = None,
+        num_threads: int = 1,
+        **overrides: Any,
+    ):
+        self.batch = self.worlds = b = BatchedWorlds(n_worlds, scenario, scenario_sampler, seed, num_threads, **overrides)
+        self._open(spaces.Box(-np.inf, np.inf, (b.obs_dim,), np.float32), b.action_dim)
+
+    def _step(self, actions: np.ndarray):
+        obs, out, done_w, final = self.batch.step_array(actions)  # checked in step_async
+        rewards = out["reward"].reshape(-1).astype(np.float32)
+        dones = np.repeat(done_w, self.n_agents)
+        infos = [{"cost": c} for c in out["cost"].reshape(-1).tolist()]
+        if final is not None:
+            trunc = np.repeat(out["truncated"], self.n_agents)
+            for i, last in zip(np.flatnonzero(dones).tolist(), final.reshape(-1, final.shape[-1])):
+                infos[i]["terminal_observation"] = last
+                infos[i]["TimeLimit.truncated"] = bool(trunc[i])
+        return obs, rewards, dones, infos
