@@ -38,10 +38,10 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.train import DECISION_INTERVAL  # control periods per decision, as the reference rows train
-from baselines.bilevel import BiLevel
-from baselines.esc import ESCWeights
-from uavspoof_env.learning_batch import residual_action
+from uavspoof_env.agents.train import DECISION_INTERVAL  # control periods per decision, as the reference rows train
+from uavspoof_env.baselines.bilevel import BiLevel
+from uavspoof_env.baselines.esc import ESCWeights
+from uavspoof_env.learning.batch import residual_action
 
 EPSILONS = (0.01, 0.05, 0.2)
 SUITES = (("heldout", 100), ("hard", 50))
@@ -119,7 +119,7 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.perf_counter()
     names = [f"benchmarks.bilevel_variants:{v}" for v in VARIANTS]
-    rows, lines = [], []
+    rows = []
     for suite, n in SUITES:
         out = Path(args.out) / suite
         cmd = [sys.executable, "-m", "uavspoof_env", "evaluate", "--policy", "bilevel"]
@@ -130,20 +130,33 @@ def main() -> None:
         for v, name in zip(VARIANTS, names):
             paired = summary[name]["paired_vs_bilevel"]
             rows.append({"suite": suite, "episodes": n, "variant": v, "paired_vs_bilevel": paired})
-            lines.append(f"| {suite} | {v} | " + " | ".join(_cell(paired.get(m), f) for m, _, f in METRICS) + " |")
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    head = [
-        "Variants of `bilevel` against `bilevel` on the same missions (100 of `heldout`, 50 of `hard`): paired "
-        "difference, variant minus `bilevel`, mean [95 % bootstrap interval]. `eps_*`: a random shielded "
-        "correction of that standard deviation (the floor of a shielded residual); `margin_20`: the escape "
-        "controller's margin at 20 m instead of 10 m; `held`: the held escape of several zones with the one zone.",
-        "",
-        "| suite | variant | " + " | ".join(label for _, label, _ in METRICS) + " |",
-        "|---|---|" + "---|" * len(METRICS),
-    ]
-    foot = ["", f"`python benchmarks/bilevel_variants.py --workers {args.workers}` ({wall:.0f} s), {machine}."]
-    write("bilevel_variants", {"rows": rows, "wall_s": wall, "machine": machine}, head + lines + foot)
+    data = {"rows": rows, "wall_s": wall, "machine": machine, "workers": args.workers}
+    write("bilevel_variants", data, render)
+
+
+def render(data: dict) -> str:
+    """``bilevel_variants.md`` from ``bilevel_variants.json``."""
+    from _results import table
+
+    episodes = {r["suite"]: r["episodes"] for r in data["rows"]}
+    rows = [[r["suite"], r["variant"], *(_cell(r["paired_vs_bilevel"].get(m), f) for m, _, f in METRICS)] for r in data["rows"]]
+    return (
+        "\n\n".join(
+            [
+                "Variants of `bilevel` against `bilevel` on the same missions "
+                f"({', '.join(f'{n} of `{s}`' for s, n in episodes.items())}): paired difference, variant minus `bilevel`, "
+                "mean [95 % bootstrap interval]. `eps_*`: a random shielded correction of that standard deviation (the floor "
+                "of a shielded residual); `margin_20`: the escape controller's margin at 20 m instead of 10 m; `held`: the "
+                "held escape of several zones with the one zone.",
+                table(["suite", "variant", *(label for _, label, _ in METRICS)], rows),
+                f"`python benchmarks/bilevel_variants.py --workers {data.get('workers', 2)}` ({data['wall_s']:.0f} s), "
+                f"{data['machine']}.",
+            ]
+        )
+        + "\n"
+    )
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@
    made (the default), and built at the first escape instead (the program cache emptied after
    construction). The control period is ``dt`` = 100 ms; the aim is every ``act()`` within 50 ms.
 
-Configurations: the earlier controller (``baselines/esc.py`` at commit 16883fa, read from
+Configurations: the earlier controller (``uavspoof_env/baselines/esc.py`` at commit 16883fa, read from
 git: Ipopt on Program III.1 at every step, a hard speed bound; it times the solver call only);
 Ipopt on the same program in the current code (``stages = N``, the reference: same options, a
 speed bound that equals ``v_max`` unless the estimate is faster); FATROP on it; and both on ``M``
@@ -38,13 +38,13 @@ import types
 from pathlib import Path
 
 import numpy as np
+from _results import section, table
 
-import baselines
-from baselines import esc as esc_mod
-from baselines.esc import EscapeController
-from baselines.rollout import run_episode
-from uavspoof_env import uav_spoof_v0
+from uavspoof_env import baselines, uav_spoof_v0
+from uavspoof_env.baselines import esc as esc_mod
+from uavspoof_env.baselines.esc import EscapeController
 from uavspoof_env.core import model
+from uavspoof_env.harness.rollout import run_episode
 
 OUT = Path(__file__).parent / "results"
 REFERENCE = "ipopt, every step"
@@ -229,58 +229,58 @@ def _fresh_act_here(r_effect: float, seed: int, build: str) -> dict:
     }
 
 
-def markdown(res: dict) -> str:
+def render(res: dict) -> str:
+    """``esc_speed.md`` from ``esc_speed.json``: the replayed problems, the closed loop, and every
+    ``act()`` in a fresh process (older result files lack it)."""
     f = lambda s: f"{s['median']:.2f} / {s['p95']:.2f} / {s['max']:.2f}"  # noqa: E731
     g = lambda d: "-" if d is None else f"{d['median']:.1e} / {d['max']:.1e}"  # noqa: E731
     ref = res["replay"][REFERENCE]["warm_ms"]["median"]
-    lines = [
-        f"ESC solves on the {res['problems']} problems (in {res['escapes']} escape{'s' if res['escapes'] > 1 else ''}) that `bilevel` solves in closed loop "
-        f"({res['scenario']}, horizon N = k_esc + 50 = {res['horizon_N']}), one process, alternating order. Times are whole "
-        "`EscapeController.solve` calls; cold: every problem from the coasting guess; warm: the sequence, each solve from "
-        "the previous plan (the first of each escape left out). Reference: Ipopt on Program III.1 at every step; "
-        f"'earlier controller' is the controller at commit {BEFORE_COMMIT} (it times its solver call only).",
-        "",
-        "| solver, stages | cold median / p95 / max (ms) | warm median / p95 / max (ms) | iterations cold / warm "
-        "| warm median vs reference | failed / finished by Ipopt | first control vs reference, median / max (m/s^2) "
-        "| vs Ipopt on the same stages (m/s^2) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for k, r in res["replay"].items():
-        lines.append(
-            f"| {k} | {f(r['cold_ms'])} | {f(r['warm_ms'])} | {r['iterations_cold_median']:.0f} / {r['iterations_warm_median']:.0f} | "
-            f"{ref / r['warm_ms']['median']:.1f}x | {r['failures']} / {r['ipopt_finished']} | {g(r['du_vs_reference_m_s2'])} | "
-            f"{g(r['du_vs_ipopt_same_program_m_s2'])} |"
-        )
-    lines += [
-        "",
-        f"Closed loop, the episode flown by each ({res['scenario']}):",
-        "",
-        "| solver, stages | solves | first (cold) solve (ms) | all solves median / p95 / max (ms) | failed / finished by Ipopt "
-        "| exit / deadline step | in time, no re-entry |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for k, r in res["closed_loop"].items():
-        lines.append(
-            f"| {k} | {r['solves']} | {r['first_ms']:.2f} | {f(r['ms'])} | {r['failures']} / {r['ipopt_finished']} | "
-            f"{r['exit_step']} / {r['deadline_step']} | {'yes' if r['escaped_in_time'] and not r['reentered'] else 'no'} |"
-        )
-    lines += [
-        "",
-        f"Every `act()` of `bilevel` over the same episode, in a fresh process (control period "
-        f"{res['fresh_act'][0]['control_period_ms']:.0f} ms; aim: every `act()` within 50 ms):",
-        "",
-        "| escape program built | making the policy (ms) | first act (ms) | act at the first detection (ms) "
-        "| all acts median / p95 / max (ms) | acts over 50 ms |",
-        "|---|---|---|---|---|---|",
-    ]
-    for r in res["fresh_act"]:
-        lines.append(
-            f"| {r['build']} | {r['policy_made_ms']:.0f} | {r['first_act_ms']:.2f} | "
-            f"{r['first_escape_act_ms']:.2f} (step {r['first_escape_step']}) | {f(r['act_ms'])} | "
-            f"{r['acts_over_50_ms']} of {r['acts']} |"
-        )
-    lines += ["", f"`{res['command']}` ({res['wall_s']:.0f} s), {res['machine']}."]
-    return "\n".join(lines) + "\n"
+    replay = table(
+        ["solver, stages", "cold median / p95 / max (ms)", "warm median / p95 / max (ms)", "iterations cold / warm",
+         "warm median vs reference", "failed / finished by Ipopt", "first control vs reference, median / max (m/s²)",
+         "vs Ipopt on the same stages (m/s²)"],
+        [[k, f(r["cold_ms"]), f(r["warm_ms"]), f"{r['iterations_cold_median']:.0f} / {r['iterations_warm_median']:.0f}",
+          f"{ref / r['warm_ms']['median']:.1f}x", f"{r['failures']} / {r['ipopt_finished']}", g(r["du_vs_reference_m_s2"]),
+          g(r["du_vs_ipopt_same_program_m_s2"])]
+         for k, r in res["replay"].items()],
+    )  # fmt: skip
+    loop = table(
+        ["solver, stages", "solves", "first (cold) solve (ms)", "all solves median / p95 / max (ms)",
+         "failed / finished by Ipopt", "exit / deadline step", "in time, no re-entry"],
+        [[k, r["solves"], f"{r['first_ms']:.2f}", f(r["ms"]), f"{r['failures']} / {r['ipopt_finished']}",
+          f"{r['exit_step']} / {r['deadline_step']}", "yes" if r["escaped_in_time"] and not r["reentered"] else "no"]
+         for k, r in res["closed_loop"].items()],
+    )  # fmt: skip
+    blocks = [replay, f"The closed loop, the episode flown by each ({res['scenario']}):", loop]
+    runs = res.get("fresh_act")
+    if runs:
+        blocks += [
+            "Every `act()` of `bilevel` over the same episode in a fresh Python process, the first detection included "
+            f"(control period {runs[0]['control_period_ms']:.0f} ms; aim: every `act()` within 50 ms): with the escape "
+            "program built when the policy is made (the default), and built at the first escape instead:",
+            table(
+                ["escape program built", "making the policy (ms)", "first act (ms)", "act at the first detection (ms)",
+                 "all acts median / p95 / max (ms)", "acts over 50 ms"],
+                [[r["build"], f"{r['policy_made_ms']:.0f}", f"{r['first_act_ms']:.2f}",
+                  f"{r['first_escape_act_ms']:.2f} (step {r['first_escape_step']})", f(r["act_ms"]),
+                  f"{r['acts_over_50_ms']} of {r['acts']}"]
+                 for r in runs],
+            ),
+        ]  # fmt: skip
+    escapes = res.get("escapes", 1)
+    return section(
+        "esc_speed",
+        f"The {res['problems']} problems (in {escapes} escape{'s' if escapes > 1 else ''}) that `bilevel` solves in "
+        f"closed loop ({res['scenario']}, horizon `N = k_esc + 50 = {res['horizon_N']}`), one process, alternating "
+        "order. Times are whole `EscapeController.solve` calls. Cold: every problem from the coasting guess; warm: the "
+        "sequence, each solve from the previous plan (the first of each escape left out). Reference: Ipopt on Program "
+        f"III.1 at every step; the earlier controller is the controller at commit {BEFORE_COMMIT} (it times its solver "
+        "call only).",
+        res["command"],
+        res.get("machine"),
+        *blocks,
+        wall_s=res.get("wall_s"),
+    )
 
 
 def main() -> None:
@@ -321,9 +321,11 @@ def main() -> None:
     }
     res["wall_s"] = time.perf_counter() - t0
     OUT.mkdir(exist_ok=True)
-    (OUT / "esc_speed.json").write_text(json.dumps(res, indent=2))
-    (OUT / "esc_speed.md").write_text(markdown(res))
-    print(markdown(res))
+    text = json.dumps(res, indent=2)
+    (OUT / "esc_speed.json").write_text(text)
+    md = render(json.loads(text))  # from the file's text, as a re-render reads it
+    (OUT / "esc_speed.md").write_text(md)
+    print(md)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Evaluation speed: the held-out suite flown one episode at a time through the PettingZoo API
-(:func:`baselines.rollout.run_episode`, what ``uavspoof evaluate`` did) and as batched worlds
-(:func:`baselines.batch_rollout.fly_batch`), per policy, in the same process, one core each, the
+(:func:`uavspoof_env.harness.rollout.run_episode`, what ``uavspoof evaluate`` did) and as batched worlds
+(:func:`uavspoof_env.harness.batch_rollout.fly_batch`), per policy, in the same process, one core each, the
 two paths alternating over rounds. Also checks that both give the same records, and gives the
 escape controller's share of ``bilevel``'s batched time (its solves are the floor: they run one
 UAV at a time). Writes ``results/evaluate_speed.json`` and ``.md``.
@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _results import write
+from _results import table, write
 
 ROOT = Path(__file__).resolve().parent.parent
 POLICIES = (
@@ -37,9 +37,9 @@ def _same(a: list[dict], b: list[dict]) -> bool:
 
 
 def per_episode(policy: str, missions: list[dict]) -> tuple[float, list[dict]]:
-    from agents.evaluate import _make
-    from baselines.rollout import run_episode
     from uavspoof_env import uav_spoof_v0
+    from uavspoof_env.agents.evaluate import _make
+    from uavspoof_env.harness.rollout import run_episode
 
     t0, out = time.perf_counter(), []
     for m in missions:
@@ -50,9 +50,9 @@ def per_episode(policy: str, missions: list[dict]) -> tuple[float, list[dict]]:
 
 def batched(policy: str, missions: list[dict]) -> tuple[float, list[dict], float]:
     """Wall time, records, and the escape solves' time (``bilevel`` and policies flown over it)."""
-    from agents.evaluate import _make
-    from baselines.batch_rollout import fly_batch
-    from uavspoof_env.batch import scenario_config
+    from uavspoof_env.agents.evaluate import _make
+    from uavspoof_env.harness.batch_rollout import fly_batch
+    from uavspoof_env.sim.batch import scenario_config
 
     built: list = []
 
@@ -74,7 +74,7 @@ def batched(policy: str, missions: list[dict]) -> tuple[float, list[dict], float
 def main() -> None:
     import torch
 
-    from agents.evaluate import suite_missions
+    from uavspoof_env.agents.evaluate import suite_missions
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--episodes", type=int, default=100)
@@ -112,22 +112,33 @@ def main() -> None:
             "runs": runs,
         }
         print(name, res[name], flush=True)
-    rows = [
-        "| policy | agent-steps | per episode (s) | batched (s) | speed-up | ESC solves' share of batched | records equal |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for name, r in res.items():
-        esc = f"{r['esc_share_of_batched']:.0%}" if r["esc_share_of_batched"] else "-"
-        rows.append(
-            f"| `{name}` | {r['agent_steps']:,} | {r['per_episode_s']:.1f} | {r['batched_s']:.1f} | "
-            f"{r['speed_up']:.1f}x | {esc} | {'yes' if r['records_equal'] else 'NO'} |"
-        )
     meta = {
         "command": "python benchmarks/evaluate_speed.py " + " ".join(sys.argv[1:]),
         "suite": "heldout",
         "episodes": args.episodes,
     }
-    write("evaluate_speed", {"meta": meta, "results": res}, rows)
+    data = {"meta": meta, "results": res}
+    write("evaluate_speed", data, render)
+
+
+def render(data: dict) -> str:
+    """``evaluate_speed.md`` from ``evaluate_speed.json``: the table alone (the performance page
+    describes the run around it)."""
+    rows = [
+        [f"`{name}`", f"{r['agent_steps']:,}", f"{r['per_episode_s']:.1f}", f"{r['batched_s']:.1f}", f"{r['speed_up']:.1f}x",
+         f"{r['esc_share_of_batched']:.0%}" if r["esc_share_of_batched"] else "-", "yes" if r["records_equal"] else "NO"]
+        for name, r in data["results"].items()
+    ]  # fmt: skip
+    header = [
+        "policy",
+        "agent-steps",
+        "per episode (s)",
+        "batched (s)",
+        "speed-up",
+        "ESC solves' share of batched",
+        "records equal",
+    ]
+    return table(header, rows) + "\n"
 
 
 if __name__ == "__main__":

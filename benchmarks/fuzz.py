@@ -2,7 +2,7 @@
 of bad actions (seeded), each of which must be refused with a ``ValueError``/``TypeError`` naming
 the agent or the input, leave the state bit-identical, and leave the trajectory that of a clean
 run. Also runs the per-world vector views (``CentralizedVectorEnv``, ``SingleAgentVectorEnv``)
-where :mod:`uavspoof_env.gym_vector` has them, and adds to the test's bad actions array-likes numpy
+where :mod:`uavspoof_env.views.gymnasium_vector` has them, and adds to the test's bad actions array-likes numpy
 cannot read (torch tensors that need grad, of bfloat16 or on the meta device, when torch is
 installed; an object whose ``__array__`` raises), whole and as entries.
 
@@ -89,7 +89,7 @@ class CentralizedVector(harness.GymVector):
     shape = (2, 9)
 
     def make(self):
-        from uavspoof_env.gym_vector import CentralizedVectorEnv
+        from uavspoof_env.views.gymnasium_vector import CentralizedVectorEnv
 
         return CentralizedVectorEnv(num_envs=2, max_steps=harness.MAX_STEPS)
 
@@ -100,13 +100,13 @@ class SingleAgentVector(harness.GymVector):
     shape = (2, 3)
 
     def make(self):
-        from uavspoof_env.gym_vector import SingleAgentVectorEnv
+        from uavspoof_env.views.gymnasium_vector import SingleAgentVectorEnv
 
         return SingleAgentVectorEnv(num_envs=2, max_steps=harness.MAX_STEPS)
 
 
 def forms() -> list[type]:
-    from uavspoof_env import gym_vector
+    from uavspoof_env.views import gymnasium_vector as gym_vector
 
     extra = [f for f in (CentralizedVector, SingleAgentVector) if hasattr(gym_vector, f.name.split(".")[1])]
     return harness.FORMS + extra
@@ -173,50 +173,67 @@ def main() -> None:
     args = p.parse_args()
     _results.OUT = args.out
     command = "python benchmarks/fuzz.py " + " ".join(sys.argv[1:])
-    columns = ["form", "bad actions", "refused as promised", *harness.FAILURES, "s"]
-    results, rows = {}, ["| " + " | ".join(columns) + " |", "|---" * len(columns) + "|"]
+    results = {}
     for form in forms():
         t0 = time.perf_counter()
         r = harness.fuzz(form, args.seed, args.steps, args.bad_per_step)
         r["seconds"] = round(time.perf_counter() - t0, 1)
         r["tried"] = sum(r["kinds"].values())
         results[form.name] = r
-        cells = [form.name, r["tried"], *(r["counts"].get(k, 0) for k in ("refused", *harness.FAILURES)), r["seconds"]]
-        rows.append("| " + " | ".join(map(str, cells)) + " |")
-        print(rows[-1], file=sys.stderr, flush=True)  # progress; the table comes at the end
+        print(f"{form.name}: {r['tried']} bad actions, {dict(r['counts'])}", file=sys.stderr, flush=True)  # progress
     total = sum(r["tried"] for r in results.values())
     failures = sum(r["counts"].get(k, 0) for r in results.values() for k in harness.FAILURES)
-    rows += [
-        "",
-        f"{total} bad actions over {len(results)} env forms, {failures} failures (`{command.strip()}`, numpy {np.__version__}).",
-        "",
-        "| form | bad resets | refused as promised | " + " | ".join(RESET_FAILURES[:-1]) + " | copies | copy_differs | s |",
-        "|---" * (len(RESET_FAILURES) + 5) + "|",
-    ]
     resets = {}
     for form in (harness.Parallel, harness.AEC):
         t0 = time.perf_counter()
         r = fuzz_resets(form, args.seed, args.steps, args.bad_per_step)
         r["seconds"] = round(time.perf_counter() - t0, 1)
         resets[form.name] = r
-        c = r["counts"]
-        tried = sum(c.get(k, 0) for k in ("refused", *RESET_FAILURES[:-1]))
-        cells = [
-            form.name,
-            tried,
-            *(c.get(k, 0) for k in ("refused", *RESET_FAILURES[:-1], "copies", "copy_differs")),
-            r["seconds"],
-        ]
-        rows.append("| " + " | ".join(map(str, cells)) + " |")
-        print(rows[-1], file=sys.stderr, flush=True)
-    reset_failures = sum(r["counts"].get(k, 0) for r in resets.values() for k in RESET_FAILURES)
-    rows += ["", f"Bad resets and mid-episode copies of the PettingZoo forms: {reset_failures} failures."]
-    failures += reset_failures
+        print(f"{form.name}: bad resets and copies, {dict(r['counts'])}", file=sys.stderr, flush=True)
+    failures += sum(r["counts"].get(k, 0) for r in resets.values() for k in RESET_FAILURES)
     meta = {"command": command.strip(), "seed": args.seed, "steps": args.steps, "bad_per_step": args.bad_per_step}
     meta["torch"] = None if torch is None else torch.__version__
+    meta["numpy"] = np.__version__
     data = {"meta": meta, "total_bad_actions": total, "failures": failures, "forms": results, "resets_and_copies": resets}
-    _results.write("fuzz", data, rows)
+    _results.write("fuzz", data, render)
     sys.exit(1 if failures else 0)
+
+
+def render(data: dict) -> str:
+    """``fuzz.md`` from ``fuzz.json``: the bad actions per env form, then the bad resets and copies."""
+    m, forms = data["meta"], data["forms"]
+    rows = [[form, q["tried"], *(q["counts"].get(k, 0) for k in ("refused", *harness.FAILURES)), q["seconds"]]
+            for form, q in forms.items()]  # fmt: skip
+    action_failures = sum(q["counts"].get(k, 0) for q in forms.values() for k in harness.FAILURES)
+    versions = ", ".join(f"{lib} {m[lib]}" for lib in ("numpy", "torch") if m.get(lib))
+    blocks = [
+        _results.table(["form", "bad actions", "refused as promised", *harness.FAILURES, "s"], rows),
+        f"{data['total_bad_actions']:,} bad actions over {len(forms)} env forms, {action_failures} failures"
+        + (f" ({versions})." if versions else "."),
+    ]
+    resets = data.get("resets_and_copies", {})
+    if resets:
+        kinds = RESET_FAILURES[:-1]
+        rows = [[form, sum(r["counts"].get(k, 0) for k in ("refused", *kinds)),
+                 *(r["counts"].get(k, 0) for k in ("refused", *kinds, "copies", "copy_differs")), r["seconds"]]
+                for form, r in resets.items()]  # fmt: skip
+        failed = sum(r["counts"].get(k, 0) for r in resets.values() for k in RESET_FAILURES)
+        blocks += [
+            "Bad resets (a negative, bool or non-int seed, options that are not a dict) and copies in mid-episode "
+            "(`copy.deepcopy`, `pickle`) of the PettingZoo forms:",
+            _results.table(["form", "bad resets", "refused as promised", *kinds, "copies", "copy_differs", "s"], rows),
+            f"Bad resets and mid-episode copies of the PettingZoo forms: {failed} failures.",
+        ]
+    return _results.section(
+        "fuzz",
+        f"Seeded random bad actions (seed {m['seed']}) over every env form: wrong shapes and types, NaN/inf, strings, "
+        "complex numbers, dates, `None`, ragged lists, bools, and array-likes numpy cannot read. Each must be refused "
+        "with a `ValueError` or `TypeError` naming the agent, change no state, and leave the run what it would have "
+        "been with a good action.",
+        m["command"],
+        m.get("machine"),
+        *blocks,
+    )
 
 
 if __name__ == "__main__":

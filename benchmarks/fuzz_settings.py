@@ -21,7 +21,7 @@ from hypothesis import HealthCheck, given, seed, settings
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import test_settings as harness  # noqa: E402
-from _results import write  # noqa: E402
+from _results import section, table, write  # noqa: E402
 
 KINDS = {  # kind: (strategy, check, share of the cases)
     "keyword settings": (harness.setting_cases(), harness.check, 0.5),
@@ -69,22 +69,33 @@ def main() -> int:
         "python": platform.python_version(),
         "machine": platform.machine(),
     }
-    rows = [
-        f"`{meta['command']}`",
-        "",
-        "| cases | drawn | refused (ValueError / TypeError, naming the field) | flown (finite) | failed | seconds |",
-        "|---|---|---|---|---|---|",
-    ]
-    for kind, r in results.items():
-        rows.append(
-            f"| {kind} | {r['cases']:,} | {r.get('refused', 0):,} ({r.get('ValueError', 0):,} / {r.get('TypeError', 0):,}) | "
-            f"{r.get('flown', 0):,} | {r.get('failed', 0)} | {r['seconds']} |"
-        )
-    write("fuzz_settings", {"meta": meta, "results": results}, rows)
+    data = {"meta": meta, "results": results}
+    write("fuzz_settings", data, render)
     for kind, r in results.items():
         for f in r["failures"]:
             print(f"{kind}: {f}")
     return 1 if any(r.get("failed") for r in results.values()) else 0
+
+
+def render(data: dict) -> str:
+    """``fuzz_settings.md`` from ``fuzz_settings.json``."""
+    m = data["meta"]
+    rows = [
+        [kind, f"{r['cases']:,}", f"{r.get('refused', 0):,} ({r.get('ValueError', 0):,} / {r.get('TypeError', 0):,})",
+         f"{r.get('flown', 0):,}", r.get("failed", 0), r["seconds"]]
+        for kind, r in data["results"].items()
+    ]  # fmt: skip
+    return section(
+        "fuzz_settings",
+        "Random keyword settings, random-generator arguments and TOML files, drawn good or bad by construction: each bad "
+        "one must be refused naming the field and the value (and, for a file, the file), each good one must build an "
+        "env that flies with finite observations, rewards and `pd_detect` actions.",
+        m["command"],
+        ", ".join(x for x in (m.get("machine"), m.get("python") and f"Python {m['python']}") if x),
+        table(
+            ["cases", "drawn", "refused (ValueError / TypeError, naming the field)", "flown (finite)", "failed", "seconds"], rows
+        ),
+    )
 
 
 if __name__ == "__main__":

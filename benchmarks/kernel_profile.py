@@ -13,7 +13,7 @@ import argparse
 import time
 
 import numpy as np
-from _results import write
+from _results import section, table, write
 
 
 def _best(fn, steps: int, repeats: int = 7) -> float:
@@ -28,9 +28,9 @@ def _best(fn, steps: int, repeats: int = 7) -> float:
 
 
 def profile(n_worlds: int) -> dict[str, float]:
-    from uavspoof_env import kernel, normals
-    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
-    from uavspoof_env.world import _NO_STATE
+    from uavspoof_env.sim import kernel, normals
+    from uavspoof_env.sim.world import _NO_STATE
+    from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
 
     vec = UAVSpoofVectorEnv(n_worlds=n_worlds, seed=0)
     vec.reset(seed=0)
@@ -73,12 +73,24 @@ def main() -> None:
     ap.add_argument("--worlds", type=int, nargs="+", default=[1, 1024, 8192])
     args = ap.parse_args()
     res = {str(n): profile(n) for n in args.worlds}
-    names = list(next(iter(res.values())))
-    head = "| stage | " + " | ".join(f"{n} worlds (µs)" for n in res) + " |"
-    rows = [head, "|---" * (len(res) + 1) + "|"]
-    rows += ["| " + name + " | " + " | ".join(f"{res[n][name]:,.1f}" for n in res) + " |" for name in names]
     meta = {"command": "python benchmarks/kernel_profile.py --worlds " + " ".join(map(str, args.worlds)), "agents": 3}
-    write("kernel_profile", {"meta": meta, "results": res}, rows)
+    data = {"meta": meta, "results": res}
+    write("kernel_profile", data, render)
+
+
+def render(data: dict) -> str:
+    """``kernel_profile.md`` from ``kernel_profile.json``."""
+    res = data["results"]
+    worlds = list(res)
+    stages = list(res[worlds[0]])
+    return section(
+        "kernel_profile",
+        f"Stage timings of one vector step ({data['meta']['agents']} UAVs per world), in microseconds: the best of "
+        "repeated blocks of steps (the machine is shared).",
+        data["meta"]["command"],
+        data["meta"].get("machine"),
+        table(["stage"] + [f"{w} worlds (µs)" for w in worlds], [[s] + [f"{res[w][s]:,.1f}" for w in worlds] for s in stages]),
+    )
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+from _results import section, table  # noqa: E402
 
 OUT = Path(__file__).parent / "results"
 ESC_KEYS = ("esc_solves", "esc_failures", "esc_solve_ms_median", "esc_solve_ms_p95", "esc_solve_ms_max")
@@ -40,8 +41,7 @@ ESC_KEYS = ("esc_solves", "esc_failures", "esc_solve_ms_median", "esc_solve_ms_p
 
 def fly(num_agents: int, scenario_seed: int, graph: str, policy_name: str = "bilevel", seed: int = 0) -> dict:
     """One mission to the end; its metrics."""
-    import baselines
-    from uavspoof_env import random_scenario, uav_spoof_v0
+    from uavspoof_env import baselines, random_scenario, uav_spoof_v0
 
     t0 = time.perf_counter()
     random_scenario(scenario_seed, num_agents, graph=graph)  # timed alone (the env builds its own)
@@ -156,33 +156,33 @@ def _fmt(v, spec: str = "") -> str:
 
 def write(runs: list[dict], meta: dict, out: Path) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    (out / "large_teams.json").write_text(json.dumps({"meta": meta, "missions": runs}, indent=1))
-    lines = [
-        "# Large teams: random missions flown by `bilevel`",
-        "",
-        f"`{meta['command']}` (one process; {meta['machine']}, {meta['cpu_count']} CPUs; commit "
-        f"`{meta['git_commit']}`; package at `{meta['uavspoof_env']}`)",
-        *(["", f"{meta['note']}"] if meta.get("note") else []),
-        "",
-        "| N | graph | scenario seed | steps | max steps | all arrived | arrived | spread (s) | mission time (s) "
-        "| rho / k_e (m) | k_s | UAVs in zone | ESC solves (failures) | wall (s) | env step / policy (s) "
-        "| env-steps/s | agent-steps/s | generate (ms) |",
-        "|" + "---|" * 18,
-    ]
-    for r in runs:
-        lines.append(
-            f"| {r['num_agents']} | {r['graph']} | {r['scenario_seed']} | {r['steps']:,} | {r['max_steps']:,} "
-            f"| {_fmt(r['all_arrived'])} | {r['arrived']} | {_fmt(r['arrival_spread_s'], '.1f')} "
-            f"| {_fmt(r['mission_time_s'], '.1f')} | {r['rho_over_k_e_m']:.1f} | {r['k_s']:.3g} | {r['uavs_in_zone']} "
-            f"| {_fmt(r['esc_solves'])} ({_fmt(r['esc_failures'])}) | {r['wall_s']:.1f} "
-            f"| {r['env_step_s']:.1f} / {r['policy_act_s']:.1f} | {r['env_steps_per_s']:,.0f} "
-            f"| {r['agent_steps_per_s']:,.0f} | {1e3 * r['generate_s']:.1f} |"
-        )
+    text = json.dumps({"meta": meta, "missions": runs}, indent=1)
+    (out / "large_teams.json").write_text(text)
+    (out / "large_teams.md").write_text(render(json.loads(text)))  # from the file's text, as a re-render reads it
+
+
+def render(data: dict) -> str:
+    """``large_teams.md`` from ``large_teams.json``."""
+    meta, runs = data["meta"], data["missions"]
+    rows = [
+        [r["num_agents"], r["graph"], r["scenario_seed"], f"{r['steps']:,}", f"{r['max_steps']:,}", _fmt(r["all_arrived"]),
+         r["arrived"], _fmt(r["arrival_spread_s"], ".1f"), _fmt(r["mission_time_s"], ".1f"), f"{r['rho_over_k_e_m']:.1f}",
+         f"{r['k_s']:.3g}", r["uavs_in_zone"], f"{_fmt(r['esc_solves'])} ({_fmt(r['esc_failures'])})", f"{r['wall_s']:.1f}",
+         f"{r['env_step_s']:.1f} / {r['policy_act_s']:.1f}", f"{r['env_steps_per_s']:,.0f}", f"{r['agent_steps_per_s']:,.0f}",
+         f"{1e3 * r['generate_s']:.1f}"]
+        for r in runs
+    ]  # fmt: skip
+    missions = table(
+        ["N", "graph", "scenario seed", "steps", "max steps", "all arrived", "arrived", "spread (s)", "mission time (s)",
+         "rho / k_e (m)", "k_s", "UAVs in zone", "ESC solves (failures)", "wall (s)", "env step / policy (s)", "env-steps/s",
+         "agent-steps/s", "generate (ms)"],
+        rows,
+    )  # fmt: skip
     done = [r for r in runs if r["all_arrived"]]
-    lines += ["", f"{len(done)} of {len(runs)} missions: every UAV arrived."]
+    after = [f"{len(done)} of {len(runs)} missions: every UAV arrived."]
     missed = [r for r in runs if r.get("not_arrived")]
     if missed:
-        lines += ["", "UAVs that did not arrive (arrival radius 5 m), where they ended:", ""]
+        lines = []
         for r in missed:
             where = "; ".join(
                 f"UAV {m['uav']}: s = {m['final_s']:.3f}, {m['distance_to_goal_m']:.1f} m from its goal, "
@@ -190,7 +190,26 @@ def write(runs: list[dict], meta: dict, out: Path) -> None:
                 for m in r["not_arrived"]
             )
             lines.append(f"- N = {r['num_agents']}, {r['graph']}, scenario seed {r['scenario_seed']}: {where}")
-    (out / "large_teams.md").write_text("\n".join(lines) + "\n")
+        after.append("UAVs that did not arrive (arrival radius 5 m), where they ended:\n\n" + "\n".join(lines))
+    sizes = sorted({r["num_agents"] for r in runs})
+    policies = sorted({r["policy"] for r in runs})
+    what = (
+        f"Random missions of {sizes[0]:,} to {sizes[-1]:,} UAVs flown to the end by "
+        f"{', '.join(f'`{p}`' for p in policies)}, one process."
+        if runs
+        else "No mission flown yet."
+    )
+    if meta.get("note"):
+        what += f" {meta['note']}"
+    commit = f"; commit `{meta['git_commit'][:7]}`" if meta.get("git_commit") else ""
+    return section(
+        "large_teams",
+        what,
+        meta["command"],
+        f"{meta['machine']}, {meta['cpu_count']} CPUs, Python {meta['python']}, numpy {meta['numpy']}{commit}",
+        missions,
+        *after,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

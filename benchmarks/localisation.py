@@ -22,7 +22,7 @@ import platform
 import time
 
 import numpy as np
-from _results import OUT, escape_rate, write
+from _results import OUT, escape_rate, rate_cell, section, table, write
 
 RADII = (30.0, 50.0)
 RANDOM_BASE = 5 * 10**9
@@ -36,9 +36,9 @@ def mission(family: str, r_effect: float, seed: int) -> tuple[str, dict]:
 
 
 def episode(task: tuple[str, float, int, str, float]) -> dict:
-    import baselines
-    from baselines.rollout import attack_metrics
-    from uavspoof_env import kernel, uav_spoof_v0
+    from uavspoof_env import baselines, uav_spoof_v0
+    from uavspoof_env.harness.rollout import attack_metrics
+    from uavspoof_env.sim import kernel
 
     family, r_effect, seed, mode, shadowing = task
     scenario, kw = mission(family, r_effect, seed)
@@ -78,7 +78,7 @@ def episode(task: tuple[str, float, int, str, float]) -> dict:
 
 
 def main() -> None:
-    from baselines.rollout import worker_pool
+    from uavspoof_env.harness.rollout import worker_pool
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=20, help="missions per radius (paper) and twice as many random (default 20)")
@@ -90,17 +90,16 @@ def main() -> None:
     tasks = [(f, r, s, m, args.shadowing) for f, r, s in cases for m in ("revealed", "estimated")]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
-    table, lines, rates = [], [], {}
+    rows, rates = [], {}
     for mode in ("revealed", "estimated"):
         mine = [e for e in eps if e["mode"] == mode]
         seen = [a for e in mine for a in e["attacked"] if a["k_a"] >= 0]
         ok = sum(a["escaped_in_time"] and not a["reentered"] for a in seen)
-        rate, cell = escape_rate(ok, len(seen))
+        rate, _ = escape_rate(ok, len(seen))
         arrived = float(np.mean([e["arrived"] for e in mine]))
         rates[mode] = float("nan") if rate["escape_rate"] is None else rate["escape_rate"]
-        table.append({"mode": mode, "missions": len(mine), "detected": len(seen), "escaped_in_time": ok, **rate,
-                      "missions_all_arrived": arrived})  # fmt: skip
-        lines.append(f"| {mode} | {len(mine)} | {len(seen)} | {cell} | {arrived:.2f} |")
+        rows.append({"mode": mode, "missions": len(mine), "detected": len(seen), "escaped_in_time": ok, **rate,
+                     "missions_all_arrived": arrived})  # fmt: skip
     ratio = rates["estimated"] / rates["revealed"]
     curve = []
     for since in SINCE_S:
@@ -112,36 +111,40 @@ def main() -> None:
                           "widening_median_m": wq})  # fmt: skip
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    head = [
-        f"`bilevel` with the spoofer's centre revealed at detection and estimated from signal strength "
-        f"(shadowing {args.shadowing:g} dB, path-loss exponent 2): the `paper` mission (r_effect "
-        f"{', '.join(f'{r:g}' for r in RADII)} m, {args.seeds} seeds each) and {2 * args.seeds} random missions "
-        "(3 or 5 UAVs), each flown in both modes on the same seed. Escape: out of the zone by k_a + k_esc and "
-        "never back in, over the attacked UAVs detected inside (Wilson 95 % interval).",
-        "",
-        "| location | missions | detected inside | of those, escaped in time, no re-entry | missions all arrived |",
-        "|---|---|---|---|---|",
-    ]
-    mid = [
-        "",
-        f"Escape rate, estimated over revealed: {ratio:.3f}.",
-        "",
-        "Localisation error against the time since the zone's first detection (estimated location):",
-        "",
-        "| since detection (s) | missions | error, median [quartiles] (m) | radius widened by, median (m) |",
-        "|---|---|---|---|",
-    ]
-    mid += [
-        f"| {c['since_s']:g} | {c['n']} | {c['error_median_m']:.1f} [{c['error_q25_m']:.1f}, {c['error_q75_m']:.1f}] | "
-        f"{c['widening_median_m']:.1f} |"
-        for c in curve
-    ]
-    foot = ["", f"`python benchmarks/localisation.py --seeds {args.seeds} --shadowing {args.shadowing:g} --workers "
-            f"{args.workers}` ({wall:.0f} s), {machine}."]  # fmt: skip
-    data = {"rows": table, "ratio": ratio, "curve": curve, "episodes": eps, "wall_s": wall, "machine": machine,
-            "seeds": args.seeds, "shadowing_db": args.shadowing}  # fmt: skip
-    write("localisation", data, head + lines + mid + foot)
+    data = {"rows": rows, "ratio": ratio, "curve": curve, "episodes": eps, "wall_s": wall, "machine": machine,
+            "seeds": args.seeds, "shadowing_db": args.shadowing, "workers": args.workers}  # fmt: skip
+    write("localisation", data, render)
     plot(curve)
+
+
+def render(data: dict) -> str:
+    """``localisation.md`` from ``localisation.json`` (the figure is ``plot``'s)."""
+    modes = table(
+        ["location", "missions", "detected inside", "of those, escaped in time, no re-entry", "missions all arrived"],
+        [[r["mode"], r["missions"], r["detected"], rate_cell(r["escape_rate"], r["escape_rate_ci95"]),
+          f"{r['missions_all_arrived']:.2f}"] for r in data["rows"]],
+    )  # fmt: skip
+    curve = table(
+        ["since detection (s)", "missions", "error, median [quartiles] (m)", "radius widened by, median (m)"],
+        [[f"{c['since_s']:g}", c["n"], f"{c['error_median_m']:.1f} [{c['error_q25_m']:.1f}, {c['error_q75_m']:.1f}]",
+          f"{c['widening_median_m']:.1f}"] for c in data["curve"]],
+    )  # fmt: skip
+    seeds, shadowing = data["seeds"], data["shadowing_db"]
+    return section(
+        "localisation",
+        "`bilevel` with the zone's centre revealed at detection, and estimated from the signal strength the team pools "
+        f"(docs/decisions.md#estimated-location; shadowing {shadowing:g} dB, path-loss exponent 2), on the same missions "
+        f"and seeds: the `paper` mission at r_effect {' and '.join(f'{r:g}' for r in RADII)} m ({seeds} seeds each) and "
+        f"{2 * seeds} random missions of 3 or 5 UAVs, each flown in both modes. Escape: out of the zone by k_a + k_esc "
+        "and never back in, over the attacked UAVs detected inside (Wilson 95 % interval).",
+        f"python benchmarks/localisation.py --seeds {seeds} --shadowing {shadowing:g} --workers {data.get('workers', 2)}",
+        data.get("machine"),
+        modes,
+        f"Escape rate, estimated over revealed: {data['ratio']:.3f}.",
+        "Localisation error against the time since the zone's first detection (estimated location):",
+        curve,
+        wall_s=data.get("wall_s"),
+    )
 
 
 def plot(curve: list[dict]) -> None:

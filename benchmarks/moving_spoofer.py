@@ -24,7 +24,7 @@ import platform
 import time
 
 import numpy as np
-from _results import OUT, escape_rate, write
+from _results import OUT, escape_rate, rate_cell, section, table, write
 
 FRACTIONS = (0.0, 0.1, 0.25, 0.5, 0.75, 1.0, 1.25)
 RADII = (30.0, 50.0)
@@ -39,9 +39,8 @@ def mission(family: str, r_effect: float, seed: int) -> tuple[str, dict]:
 
 
 def episode(task: tuple[str, float, float, int]) -> dict:
-    import baselines
-    from baselines.rollout import run_episode
-    from uavspoof_env import make_scenario, uav_spoof_v0
+    from uavspoof_env import baselines, make_scenario, uav_spoof_v0
+    from uavspoof_env.harness.rollout import run_episode
 
     family, fraction, r_effect, seed = task
     scenario, kw = mission(family, r_effect, seed)
@@ -61,7 +60,7 @@ def episode(task: tuple[str, float, float, int]) -> dict:
 
 
 def main() -> None:
-    from baselines.rollout import worker_pool
+    from uavspoof_env.harness.rollout import worker_pool
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=10, help="missions per speed and radius (default 10)")
@@ -72,15 +71,15 @@ def main() -> None:
     tasks += [("random", f, 0.0, s) for f in FRACTIONS for s in range(2 * args.seeds)]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
-    rows, table = [], []
+    rows = []
     for f in FRACTIONS:
         att = [a for e in eps if e["fraction"] == f for a in e["attacked"]]
         seen = [a for a in att if a["k_a"] >= 0]
         n = detected = len(seen)
         ok = sum(a["escaped_in_time"] and not a["reentered"] for a in seen)
-        rate, cell = escape_rate(ok, n)
+        rate, _ = escape_rate(ok, n)
         arrived = np.mean([e["arrived"] for e in eps if e["fraction"] == f])
-        table.append(
+        rows.append(
             {
                 "fraction_of_v_max": f,
                 "attacked_uavs": len(att),
@@ -90,26 +89,37 @@ def main() -> None:
                 "missions_all_arrived": float(arrived),
             }
         )
-        rows.append(f"| {f:g} | {f * 5.0:.2f} | {len(att)} | {detected} | {cell} | {arrived:.2f} |")
     wall = time.perf_counter() - t0
-    head = [
-        f"`bilevel` against a moving spoofer: the `paper` mission (r_effect {', '.join(f'{r:g}' for r in RADII)} m, "
-        f"{args.seeds} seeds per speed and radius) and {2 * args.seeds} random missions per speed (3 or 5 UAVs), a heading "
-        "drawn per seed. Escape: out of the zone by k_a + k_esc and "
-        "never back in, over the attacked UAVs detected inside (Wilson 95 % interval).",
-        "",
-        "| speed / v_max | speed (m/s) | attacked UAVs | detected inside | of those, escaped in time, no re-entry | missions all arrived |",
-        "|---|---|---|---|---|---|",
-    ]
-    foot = [
-        "",
-        f"`python benchmarks/moving_spoofer.py --seeds {args.seeds} --workers {args.workers}` ({wall:.0f} s), "
-        f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}.",
-    ]
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    data = {"rows": table, "episodes": eps, "wall_s": wall, "seeds": args.seeds, "machine": machine}
-    write("moving_spoofer", data, head + rows + foot)
-    plot(table)
+    data = {"rows": rows, "episodes": eps, "wall_s": wall, "seeds": args.seeds, "workers": args.workers, "machine": machine}
+    write("moving_spoofer", data, render)
+    plot(rows)
+
+
+def render(data: dict) -> str:
+    """``moving_spoofer.md`` from ``moving_spoofer.json`` (the figure is ``plot``'s)."""
+    rows = [
+        [f"{r['fraction_of_v_max']:g}", f"{r['fraction_of_v_max'] * 5.0:.2f}", r["attacked_uavs"], r["detected"],
+         rate_cell(r["escape_rate"], r["escape_rate_ci95"]), f"{r['missions_all_arrived']:.2f}"]
+        for r in data["rows"]
+    ]  # fmt: skip
+    seeds = data["seeds"]
+    return section(
+        "moving_spoofer",
+        "`bilevel` against a zone whose centre moves at a constant velocity (docs/decisions.md#moving-spoofer): the "
+        f"`paper` mission at r_effect {' and '.join(f'{r:g}' for r in RADII)} m ({seeds} seeds per speed and radius) and "
+        f"{2 * seeds} random missions of 3 or 5 UAVs per speed, a heading drawn per seed. Escape: out of the zone by "
+        "k_a + k_esc and never back in, over the attacked UAVs detected inside (Wilson 95 % interval). The static row "
+        "is the baseline's own rate.",
+        f"python benchmarks/moving_spoofer.py --seeds {seeds} --workers {data.get('workers', 2)}",
+        data.get("machine"),
+        table(
+            ["speed / v_max", "speed (m/s)", "attacked UAVs", "detected inside", "of those, escaped in time, no re-entry",
+             "missions all arrived"],
+            rows,
+        ),
+        wall_s=data.get("wall_s"),
+    )  # fmt: skip
 
 
 def plot(table: list[dict]) -> None:

@@ -43,7 +43,7 @@ import platform
 import time
 
 import numpy as np
-from _results import escape_rate, write
+from _results import escape_rate, rate_cell, section, table, write
 
 COUNTS = (1, 2, 3)
 RANDOM_BASE = 4 * 10**9
@@ -104,9 +104,9 @@ def dash_steps(x: np.ndarray, centre: np.ndarray, r: float, config, n_dir: int =
 
 
 def episode(task: tuple[int, int, float, str, float, float]) -> dict:
-    import baselines
-    from baselines.esc import ESCWeights
-    from uavspoof_env import kernel, uav_spoof_v0
+    from uavspoof_env import baselines, uav_spoof_v0
+    from uavspoof_env.baselines.esc import ESCWeights
+    from uavspoof_env.sim import kernel
 
     count, seed, margin, escape, ramps, speed = task
     kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": ramps}
@@ -155,7 +155,7 @@ def episode(task: tuple[int, int, float, str, float, float]) -> dict:
 
 
 def main() -> None:
-    from baselines.rollout import worker_pool
+    from uavspoof_env.harness.rollout import worker_pool
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=100, help="random missions per spoofer count (default 100)")
@@ -182,17 +182,17 @@ def main() -> None:
     tasks = [(c, s, m, e, *family) for m, e, c in cases for s in range(args.seeds)]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
-    table, lines = [], []
+    rows = []
     for m, esc, c in cases:
         mine = [e for e in eps if e["spoofers"] == c and e["esc_margin_m"] == m and e["escape"] == esc]
         vis = [v for e in mine for v in e["visits"]]
         seen = [v for v in vis if v["detected"]]
         ok = sum(v["escaped_in_time"] for v in seen)
-        rate, cell = escape_rate(ok, len(seen))
+        rate, _ = escape_rate(ok, len(seen))
         dashed = all(v["dash_steps"] is not None for v in seen)  # (not against moving zones)
         # the visits where a dash with the truth known is out in time
         reach = [v for v in seen if v["dash_steps"] <= v["steps_left"]] if dashed else []
-        rate_reach, cell_reach = (
+        rate_reach, _ = (
             escape_rate(sum(v["escaped_in_time"] for v in reach), len(reach))
             if dashed
             else ({"escape_rate": None, "escape_rate_ci95": None}, "-")
@@ -201,7 +201,7 @@ def main() -> None:
         reentries = sum(v["failure"] == "re-entry" for v in seen)
         late = sum(e["late_zone_steps"] > 0 for e in mine)
         arrived = float(np.mean([e["arrived"] for e in mine]))
-        table.append(
+        rows.append(
             {
                 "esc_margin_m": m,
                 "escape": esc,
@@ -220,53 +220,71 @@ def main() -> None:
                 "missions_all_arrived": arrived,
             }
         )
-        lines.append(
-            f"| {m:g} | {esc} | {c} | {len(mine)} | {len(vis)} | {len(seen)} | {cell} | {late_exits} | {reentries} "
-            f"| {'-' if args.attacker_speed_max else len(seen) - len(reach)} | {cell_reach} | {late} | {arrived:.2f} |"
-        )
     wall = time.perf_counter() - t0
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    bias = "constant biases" if not args.ramp_probability else f"a ramped bias in {args.ramp_probability:.0%} of spoofers"
-    if args.attacker_speed_max:
-        bias += f", each spoofer moving at U(0, {args.attacker_speed_max:g}) m/s"
-    head = [
-        f"`bilevel` against 1-3 {'moving' if args.attacker_speed_max else 'static'} spoofers: {args.seeds} random missions per count (3 or 5 UAVs, {bias}), the same missions for every escape rule and ESC margin (`auto` and 10 m: the baseline's; `held`: "
-        "the held escape with one spoofer too; with several `auto` is the held escape). A visit is one UAV in one zone; "
-        "escaped in time: out of that zone by the deadline of its detection and never back in (Wilson 95 % "
-        "interval over the detected visits); a failed visit is a late exit (out after the deadline, or never) or a "
-        "re-entry (out in time, then back in). Beyond a dash: detected visits that a dash knowing the truth (from the "
-        "true state at detection, full acceleration in the best fixed direction, no noise) cannot leave by the deadline"
-        + (" (not computed against moving zones: both dash columns are '-')." if args.attacker_speed_max else "."),
-        "",
-        "| ESC margin (m) | escape | spoofers | missions | zone visits | detected inside | of those, escaped in time, no re-entry "
-        "| late exits | re-entries | beyond a dash | escaped in time, of those within a dash | missions with a late zone "
-        "step | missions all arrived |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    margins = " ".join(f"{m:g}" for m in args.margins)
-    escapes = " ".join(args.escapes)
-    ramps = f" --ramp-probability {args.ramp_probability:g}" if args.ramp_probability else ""
-    ramps += f" --attacker-speed-max {args.attacker_speed_max:g}" if args.attacker_speed_max else ""
-    foot = [
-        "",
-        f"`python benchmarks/multi_spoofer.py --seeds {args.seeds} --workers {args.workers} --margins {margins} "
-        f"--escapes {escapes}{ramps}` ({wall:.0f} s), {machine}.",
-    ]
-    write(
-        "multi_spoofer" + ("_ramps" if args.ramp_probability else "") + ("_moving" if args.attacker_speed_max else ""),
-        {
-            "rows": table,
-            "episodes": eps,
-            "wall_s": wall,
-            "seeds": args.seeds,
-            "margins": args.margins,
-            "escapes": args.escapes,
-            "ramp_probability": args.ramp_probability,
-            "attacker_speed_max_m_s": args.attacker_speed_max,
-            "machine": machine,
-        },
-        head + lines + foot,
+    data = {
+        "rows": rows,
+        "episodes": eps,
+        "wall_s": wall,
+        "seeds": args.seeds,
+        "workers": args.workers,
+        "margins": args.margins,
+        "escapes": args.escapes,
+        "ramp_probability": args.ramp_probability,
+        "attacker_speed_max_m_s": args.attacker_speed_max,
+        "machine": machine,
+    }
+    write(result_name(data), data, render)
+
+
+def result_name(data: dict) -> str:
+    """``multi_spoofer``, ``multi_spoofer_ramps`` (ramped biases) or ``multi_spoofer_moving`` (moving spoofers)."""
+    ramps, moving = data.get("ramp_probability", 0.0), data.get("attacker_speed_max_m_s", 0.0)
+    return "multi_spoofer" + ("_ramps" if ramps else "") + ("_moving" if moving else "")
+
+
+def render(data: dict) -> str:
+    """``multi_spoofer*.md`` from its JSON."""
+    ramps, moving = data.get("ramp_probability", 0.0), data.get("attacker_speed_max_m_s", 0.0)
+    rows = [
+        [f"{r['esc_margin_m']:g}", r.get("escape", "auto"), r["spoofers"], r["missions"], r["zone_visits"], r["detected"],
+         rate_cell(r["escape_rate"], r["escape_rate_ci95"]), r["late_exits"], r["reentries"],
+         "-" if moving or r["beyond_a_dash"] is None else r["beyond_a_dash"],
+         rate_cell(r["escape_rate_within_a_dash"], r["escape_rate_within_a_dash_ci95"]), r["missions_with_late_zone_steps"],
+         f"{r['missions_all_arrived']:.2f}"]
+        for r in data["rows"]
+    ]  # fmt: skip
+    bias = "constant biases" if not ramps else f"a ramped bias in {ramps:.0%} of spoofers"
+    if moving:
+        bias += f", each spoofer moving at U(0, {moving:g}) m/s"
+    flags = f" --ramp-probability {ramps:g}" if ramps else ""
+    flags += f" --attacker-speed-max {moving:g}" if moving else ""
+    margins = " ".join(f"{m:g}" for m in data["margins"])
+    cmd = (
+        f"python benchmarks/multi_spoofer.py --seeds {data['seeds']} --workers {data.get('workers', 2)} --margins {margins} "
+        f"--escapes {' '.join(data.get('escapes', ['auto']))}{flags}"
     )
+    return section(
+        result_name(data),
+        f"`bilevel` against 1-3 {'moving' if moving else 'static'} spoofers (docs/decisions.md#spoofer-list): "
+        f"{data['seeds']} random missions per count (3 or 5 UAVs, {bias}; zones that may overlap or chain), the same "
+        "missions for every escape rule and ESC margin (`auto` and 10 m: the baseline's, so the one-spoofer `auto` row "
+        "is the baseline's own rate; `held`: the held escape with one spoofer too; with several `auto` is the held "
+        "escape). A visit is one UAV in one zone; escaped in time: out of that zone by the deadline of its detection and "
+        "never back in (Wilson 95 % interval over the detected visits); a failed visit is a late exit (out after the "
+        "deadline, or never) or a re-entry (out in time, then back in). Beyond a dash: detected visits that a dash "
+        "knowing the truth (from the true state at detection, full acceleration in the best fixed direction, no noise) "
+        "cannot leave by the deadline" + (" (not computed against moving zones: both dash columns are '-')." if moving else "."),
+        cmd,
+        data.get("machine"),
+        table(
+            ["ESC margin (m)", "escape", "spoofers", "missions", "zone visits", "detected inside",
+             "of those, escaped in time, no re-entry", "late exits", "re-entries", "beyond a dash",
+             "escaped in time, of those within a dash", "missions with a late zone step", "missions all arrived"],
+            rows,
+        ),
+        wall_s=data.get("wall_s"),
+    )  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """The same evaluation sweep on the process pool and on Ray, with 1 and 2 workers, side by side.
 
-``uavspoof evaluate``'s code path (:func:`agents.evaluate.evaluate`), a fresh output folder each
+``uavspoof evaluate``'s code path (:func:`uavspoof_env.agents.evaluate.evaluate`), a fresh output folder each
 time (nothing reused), rounds interleaved over the four set-ups; medians. Ray's instance is
 started before the timed sweep (its start-up is reported on its own), so the difference from the
 process pool at the same worker count is Ray's overhead per episode. Needs the ``ray`` extra.
@@ -18,7 +18,7 @@ import statistics
 import tempfile
 import time
 
-from _results import write
+from _results import section, table, write
 
 SETUPS = (("process", 1), ("process", 2), ("ray", 1), ("ray", 2))
 
@@ -27,7 +27,7 @@ def sweep(backend: str, workers: int, policy: str, episodes: int) -> tuple[float
     """(Ray start-up s, sweep s) of one evaluation in a fresh folder."""
     import ray
 
-    from agents.evaluate import evaluate
+    from uavspoof_env.agents.evaluate import evaluate
 
     t0 = time.perf_counter()
     if backend == "ray":
@@ -58,23 +58,33 @@ def main() -> None:
             runs[f"{b}/{w}"].append(sweep(b, w, args.policy, args.episodes))
             print(b, w, runs[f"{b}/{w}"][-1], flush=True)
     med = {k: (statistics.median(s for s, _ in v), statistics.median(t for _, t in v)) for k, v in runs.items()}
-    rows = [
-        f"`{args.policy}` on the held-out suite, {args.episodes} episodes per sweep, medians of {args.rounds} interleaved rounds (2-core machine).",
-        "",
-        "| backend | workers | sweep (s) | episodes/s | vs process pool, same workers | Ray start-up (s) | Ray overhead per episode (ms) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for b, w in SETUPS:
-        start, t = med[f"{b}/{w}"]
-        base = med[f"process/{w}"][1]
-        over = f"{(t - base) / args.episodes * 1e3:.0f}" if b == "ray" else "-"
-        rows.append(
-            f"| {b} | {w} | {t:.1f} | {args.episodes / t:.2f} | {base / t:.2f}x | {start:.1f} |"
-            if b == "ray"
-            else f"| {b} | {w} | {t:.1f} | {args.episodes / t:.2f} | 1.00x | - |"
-        )
-        rows[-1] += f" {over} |"
-    write("ray_scaling", {"args": vars(args), "runs": runs, "medians": med}, rows)
+    data = {"args": vars(args), "runs": runs, "medians": med}
+    write("ray_scaling", data, render)
+
+
+def render(data: dict) -> str:
+    """``ray_scaling.md`` from ``ray_scaling.json``."""
+    a, med = data["args"], data["medians"]
+    rows = []
+    for key, (start, t) in med.items():
+        backend, workers = key.split("/")
+        base = med[f"process/{workers}"][1]
+        ray = backend == "ray"
+        rows.append([backend, workers, f"{t:.1f}", f"{a['episodes'] / t:.2f}", f"{base / t:.2f}x" if ray else "1.00x",
+                     f"{start:.1f}" if ray else "-", f"{(t - base) / a['episodes'] * 1e3:.0f}" if ray else "-"])  # fmt: skip
+    return section(
+        "ray_scaling",
+        f"`{a['policy']}` on the held-out suite, {a['episodes']} episodes per sweep, medians of {a['rounds']} interleaved "
+        "rounds, on the process pool and on a local Ray instance (in the `ray` environment). Ray's start-up is timed "
+        "apart, so the difference from the process pool at the same worker count is Ray's overhead per episode.",
+        f"python benchmarks/ray_scaling.py --episodes {a['episodes']} --policy {a['policy']} --rounds {a['rounds']}",
+        data.get("machine"),
+        table(
+            ["backend", "workers", "sweep (s)", "episodes/s", "vs process pool, same workers", "Ray start-up (s)",
+             "Ray overhead per episode (ms)"],
+            rows,
+        ),
+    )  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -16,10 +16,10 @@ import time
 import traceback
 
 import numpy as np
-from _results import write
+from _results import section, table, write
 
 from uavspoof_env.config import random_scenario
-from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
 
 
 def rss_mb() -> float:
@@ -51,15 +51,8 @@ def main() -> None:
     def report(final: bool = False) -> None:
         s = stats | {"rss_start_mb": rss_start, "rss_now_mb": rss_mb(), "wall_s": time.perf_counter() - t0}
         s["agent_steps_per_s"] = s["agent_steps"] / max(s["wall_s"], 1e-9)
-        rows = [
-            f"Soak ({'finished' if final else 'in progress'}): `python benchmarks/soak.py --agent-steps {args.agent_steps} --worlds {args.worlds} --seed {args.seed}`",
-            "",
-            "| agent-steps | episodes | RSS start / end (MB) | non-finite obs / rewards | P checks (UAV-steps) | P not positive definite | min eigenvalue of P | exceptions | wall (s) |",
-            "|---|---|---|---|---|---|---|---|---|",
-            f"| {s['agent_steps']:,} | {s['episodes']:,} | {s['rss_start_mb']:.0f} / {s['rss_now_mb']:.0f} | {s['nonfinite_obs']} / {s['nonfinite_reward']} "
-            f"| {s['P_checks']:,} | {s['P_not_pd']} | {s['min_P_eigenvalue']:.3g} | {len(s['exceptions'])} | {s['wall_s']:.0f} |",
-        ]
-        write("soak", {"args": vars(args), "result": s}, rows)
+        data = {"args": vars(args), "result": s}
+        write("soak", data, render)
 
     while stats["agent_steps"] < args.agent_steps:
         actions = rng.uniform(-1.1, 1.1, env.action_space.shape)
@@ -84,6 +77,28 @@ def main() -> None:
         if stats["steps"] % args.report_every == 0:
             report()
     report(final=True)
+
+
+def render(data: dict) -> str:
+    """``soak.md`` from ``soak.json`` (finished once its agent-steps reach ``--agent-steps``)."""
+    a, r = data["args"], data["result"]
+    done = r["agent_steps"] >= a["agent_steps"]
+    rss = "-" if r["rss_start_mb"] is None else f"{r['rss_start_mb']:.0f} / {r['rss_now_mb']:.0f}"
+    row = [f"{r['agent_steps']:,}", f"{r['episodes']:,}", rss, f"{r['nonfinite_obs']} / {r['nonfinite_reward']}",
+           f"{r['P_checks']:,}", r["P_not_pd"], f"{r['min_P_eigenvalue']:.3g}", len(r["exceptions"]), f"{r['wall_s']:.0f}"]  # fmt: skip
+    return section(
+        "soak",
+        f"The Gymnasium vector env ({a['worlds']} worlds of 3 UAVs, next-step autoreset) on random missions resampled at "
+        "every reset with step limits of 100-600, random actions up to 1.1 times the action box, `P` of every UAV "
+        f"checked every {a['check_every']} steps; {'finished' if done else 'in progress'}.",
+        f"python benchmarks/soak.py --agent-steps {a['agent_steps']} --worlds {a['worlds']} --seed {a['seed']}",
+        data.get("machine"),
+        table(
+            ["agent-steps", "episodes", "RSS start / end (MB)", "non-finite obs / rewards", "P checks (UAV-steps)",
+             "P not positive definite", "min eigenvalue of P", "exceptions", "wall (s)"],
+            [row],
+        ),
+    )  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -14,12 +14,12 @@ import platform
 import time
 
 import numpy as np
-from _results import write
+from _results import section, table, write
 
 
 def world(n: int, spoofers: int):
     from uavspoof_env import make_scenario
-    from uavspoof_env.world import World
+    from uavspoof_env.sim.world import World
 
     c = make_scenario("random", scenario_seed=1, num_agents=n, graph="ring", num_spoofers=spoofers)
     w = World(c)
@@ -34,7 +34,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--steps", type=int, default=300)
     args = ap.parse_args()
-    rows, table = [], []
+    rows = []
     rng = np.random.default_rng(0)
     for n in args.sizes:
         worlds = {k: world(n, k) for k in (1, 3)}
@@ -52,18 +52,31 @@ def main() -> None:
         med = {k: float(np.median(v)) for k, v in times.items()}
         ratio = float(np.median(np.array(times[1]) / np.array(times[3])))
         rows.append({"num_agents": n, "ns_per_agent_step": med, "one_over_three_median_of_rounds": ratio})
-        table.append(f"| {n} | {med[1]:.0f} | {med[3]:.0f} | {ratio:.2f}x |")
     machine = f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
-    head = [
-        "`World.step` per agent-step, random missions on the ring graph with one spoofer and with three (scenario "
-        f"seed 1), random actions; medians of {args.rounds} alternating rounds of {args.steps} steps.",
-        "",
-        "| UAVs | one spoofer (ns per agent-step) | three spoofers (ns per agent-step) | one / three (median of rounds) |",
-        "|---|---|---|---|",
-    ]
-    foot = ["", f"`python benchmarks/spoofer_scaling.py --sizes {' '.join(map(str, args.sizes))} --rounds {args.rounds} "
-            f"--steps {args.steps}`, {machine}."]  # fmt: skip
-    write("spoofer_scaling", {"rows": rows, "machine": machine, "rounds": args.rounds, "steps": args.steps}, head + table + foot)
+    data = {"rows": rows, "machine": machine, "rounds": args.rounds, "steps": args.steps}
+    write("spoofer_scaling", data, render)
+
+
+def render(data: dict) -> str:
+    """``spoofer_scaling.md`` from ``spoofer_scaling.json``."""
+    rows = [
+        [r["num_agents"], f"{r['ns_per_agent_step']['1']:.0f}", f"{r['ns_per_agent_step']['3']:.0f}",
+         f"{r['one_over_three_median_of_rounds']:.2f}x"]
+        for r in data["rows"]
+    ]  # fmt: skip
+    sizes = " ".join(str(r["num_agents"]) for r in data["rows"])
+    return section(
+        "spoofer_scaling",
+        "`World.step` per agent-step with one spoofer and with three: random missions on the ring graph (scenario seed "
+        f"1), one world, random actions; medians of {data['rounds']} alternating rounds of {data['steps']} steps in one "
+        "process. The cost per agent-step still falls with the team as with one spoofer.",
+        f"python benchmarks/spoofer_scaling.py --sizes {sizes} --rounds {data['rounds']} --steps {data['steps']}",
+        data.get("machine"),
+        table(
+            ["UAVs", "one spoofer (ns per agent-step)", "three spoofers (ns per agent-step)", "one / three (median of rounds)"],
+            rows,
+        ),
+    )
 
 
 if __name__ == "__main__":

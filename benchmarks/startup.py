@@ -14,7 +14,7 @@ import subprocess
 import sys
 import tempfile
 
-from _results import write
+from _results import section, table, write
 
 PROBE = """
 import time
@@ -52,10 +52,25 @@ def main() -> None:
     names = ["import uavspoof_env", "make env + reset", "first step", "second step"]
     med = lambda runs, j: statistics.median(r[j] for r in runs)  # noqa: E731
     res = {name: {"cold_s": med(cold, j), "cached_s": med(warm, j)} for j, name in enumerate(names)}
-    rows = ["| stage (new process) | empty numba cache (s) | cache exists (s) |", "|---|---|---|"]
-    rows += [f"| {n} | {v['cold_s']:.3f} | {v['cached_s']:.3f} |" for n, v in res.items()]
     meta = {"command": "python benchmarks/startup.py --repeats %d" % args.repeats, "repeats": args.repeats, "python": sys.version}
-    write("startup", {"meta": meta, "results": res, "cold": cold, "cached": warm}, rows)
+    data = {"meta": meta, "results": res, "cold": cold, "cached": warm}
+    write("startup", data, render)
+
+
+def render(data: dict) -> str:
+    """``startup.md`` from ``startup.json``."""
+    m = data["meta"]
+    return section(
+        "startup",
+        f"Each stage in a new process, median of {m['repeats']} (the PettingZoo env): with numba's on-disk cache empty, "
+        "and with it filled.",
+        m["command"],
+        f"Python {m['python'].split()[0]} (nothing else)",
+        table(
+            ["stage (new process)", "empty numba cache (s)", "cache exists (s)"],
+            [[k, f"{q['cold_s']:.3f}", f"{q['cached_s']:.3f}"] for k, q in data["results"].items()],
+        ),
+    )
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ import gc
 import time
 
 import numpy as np
-from _results import write
+from _results import section, table, write
 
 
 class _GCTimer:
@@ -71,23 +71,40 @@ def main() -> None:
         for n in args.sizes if r % 2 == 0 else args.sizes[::-1]:
             for collector in (True, False):
                 runs.setdefault(f"{n}/{'on' if collector else 'off'}", []).append(measure(*envs[n], args.seconds, collector))
-    base = args.sizes[0]
-    rows = [
-        f"| agents | µs per agent-step, collector on | of which garbage collection | full collections per 1000 steps | µs per agent-step, collector off | on / N={base} | off / N={base} |",
-        "|---|---|---|---|---|---|---|",
-    ]
     res = {}
     med = lambda key, j: float(np.median([x[j] for x in runs[key]]))  # noqa: E731
     for n in args.sizes:
         on, gc_us, full, off = med(f"{n}/on", 0), med(f"{n}/on", 1), med(f"{n}/on", 2), med(f"{n}/off", 0)
         res[n] = {"on_us": on, "gc_us": gc_us, "full_per_1000_steps": full, "off_us": off}
-        rows.append(
-            f"| {n} | {on:.2f} | {gc_us:.2f} | {full:.1f} | {off:.2f} | {on / med(f'{base}/on', 0):.2f}x | {off / med(f'{base}/off', 0):.2f}x |"
-        )
     import sys
 
     meta = {"command": "python benchmarks/team_size.py " + " ".join(sys.argv[1:]), "tracked_objects": len(gc.get_objects())}
-    write("team_size", {"meta": meta, "results": res, "runs": runs}, rows)
+    data = {"meta": meta, "results": res, "runs": runs}
+    write("team_size", data, render)
+
+
+def render(data: dict) -> str:
+    """``team_size.md`` from ``team_size.json``: each size against the first."""
+    res = data["results"]
+    base = next(iter(res))
+    on0, off0 = res[base]["on_us"], res[base]["off_us"]
+    rows = [
+        [n, f"{q['on_us']:.2f}", f"{q['gc_us']:.2f}", f"{q['full_per_1000_steps']:.1f}", f"{q['off_us']:.2f}",
+         f"{q['on_us'] / on0:.2f}x", f"{q['off_us'] / off0:.2f}x"]
+        for n, q in res.items()
+    ]  # fmt: skip
+    return section(
+        "team_size",
+        "The PettingZoo env on a ring, cost per agent-step with CPython's cyclic garbage collector on and off, and the "
+        "collector's own time (`gc.callbacks`); medians of rounds, sizes alternating.",
+        data["meta"]["command"],
+        data["meta"].get("machine"),
+        table(
+            ["agents", "µs per agent-step, collector on", "of which garbage collection", "full collections per 1000 steps",
+             "µs per agent-step, collector off", f"on / N={base}", f"off / N={base}"],
+            rows,
+        ),
+    )  # fmt: skip
 
 
 if __name__ == "__main__":

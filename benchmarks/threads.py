@@ -16,7 +16,7 @@ import sys
 import time
 
 import numpy as np
-from _results import write
+from _results import section, table, write
 
 
 def rate(vec, acts, seconds: float) -> float:
@@ -29,7 +29,7 @@ def rate(vec, acts, seconds: float) -> float:
 
 
 def main() -> None:
-    from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+    from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
 
     ap = argparse.ArgumentParser()
     ap.add_argument("--worlds", type=int, nargs="+", default=[1024, 2048, 8192])
@@ -61,10 +61,6 @@ def main() -> None:
                     hog.kill()
                     hog.wait()
         print(f"round {r} done", flush=True)
-    rows = [
-        f"| worlds | condition | serial (world-steps/s) | num_threads={args.threads} (world-steps/s) | threads used | threaded / serial |",
-        "|---|---|---|---|---|---|",
-    ]
     res = {}
     for n in args.worlds:
         for cond in ("idle", "busy"):
@@ -72,10 +68,33 @@ def main() -> None:
             ratio = float(np.median(p / s))
             used = envs[(n, args.threads)][0].batch.world.num_threads  # fewer than asked for small batches
             res[f"{n}/{cond}"] = {"serial": s.tolist(), "threaded": p.tolist(), "threads_used": used, "ratio_median": ratio}
-            label = "idle" if cond == "idle" else "another process busy-loops on a core"
-            rows.append(f"| {n} | {label} | {np.median(s):,.0f} | {np.median(p):,.0f} | {used} | {ratio:.2f}x |")
     meta = {"command": "python benchmarks/threads.py " + " ".join(sys.argv[1:]), "threads": args.threads, "rounds": args.rounds}
-    write("threads", {"meta": meta, "results": res}, rows)
+    data = {"meta": meta, "results": res}
+    write("threads", data, render)
+
+
+def render(data: dict) -> str:
+    """``threads.md`` from ``threads.json``."""
+    m = data["meta"]
+    rows = []
+    for key, q in data["results"].items():
+        n, cond = key.split("/")
+        label = "idle" if cond == "idle" else "another process busy-loops on a core"
+        rows.append([n, label, f"{np.median(q['serial']):,.0f}", f"{np.median(q['threaded']):,.0f}", q["threads_used"],
+                     f"{q['ratio_median']:.2f}x"])  # fmt: skip
+    return section(
+        "threads",
+        f"The Gymnasium vector env, serial against `num_threads={m['threads']}`, medians of {m['rounds']} rounds, with "
+        "the machine idle and with another process busy on one core. Threads used: fewer than asked for where the "
+        "batch is small.",
+        m["command"],
+        m.get("machine"),
+        table(
+            ["worlds", "condition", "serial (world-steps/s)", f"num_threads={m['threads']} (world-steps/s)", "threads used",
+             "threaded / serial"],
+            rows,
+        ),
+    )  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -28,6 +28,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import shlex
 import subprocess
 import sys
@@ -38,6 +39,7 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+from _results import section, table
 
 OUT = Path(__file__).parent / "results"
 WARMUP_STEPS = 3  # untimed steps after building (a JIT compiles here, not in the first round)
@@ -124,12 +126,12 @@ def ours_ring(n_agents: int) -> tuple:
 def ours_vector(n_worlds: int, kind: str = "gym", num_threads: int | None = None) -> tuple:
     threads = {} if num_threads is None else {"num_threads": num_threads}
     if kind == "gym":
-        from uavspoof_env.gym_vector import UAVSpoofVectorEnv
+        from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
 
         vec = UAVSpoofVectorEnv(n_worlds=n_worlds, seed=0, **threads)
         reset = lambda: vec.reset(seed=0)  # noqa: E731
     else:
-        from uavspoof_env.vector import UAVSpoofVecEnv
+        from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
         vec = UAVSpoofVecEnv(n_worlds=n_worlds, seed=0, **threads)
         reset = vec.reset
@@ -183,27 +185,25 @@ class Contestant:
 
 def _cases(args, spread: str) -> dict[str, dict[str, Contestant]]:
     """Each case: contestants measured in turn (order reversed every other round); ``peer`` last."""
+    meta = {"mpe2_env": spread}
     cases = {
         "parallel": {
-            "ours": Contestant(ours_parallel, 3, "PettingZoo parallel env, paper, 3 agents"),
-            "peer": Contestant(lambda: mpe2_parallel(spread), 3, f"mpe2 {spread} (3 agents)"),
+            "ours": Contestant(ours_parallel, 3, _label("parallel", "ours", meta)),
+            "peer": Contestant(lambda: mpe2_parallel(spread), 3, _label("parallel", "peer", meta)),
         }
     }
-    cases["ring"] = {
-        f"N{n}": Contestant(lambda n=n: ours_ring(n), n, f"PettingZoo parallel env, ring, {n} agents") for n in args.team_sizes
-    }
+    cases["ring"] = {f"N{n}": Contestant(lambda n=n: ours_ring(n), n, _label("ring", f"N{n}", meta)) for n in args.team_sizes}
     for n in args.counts:
+        key = f"vector_{n}"
         c = {
-            "ours": Contestant(lambda n=n: ours_vector(n, "gym"), 3, f"Gymnasium VectorEnv, {n} worlds"),
-            "ours_sb3": Contestant(lambda n=n: ours_vector(n, "sb3"), 3, f"SB3 VecEnv, {n} worlds"),
+            "ours": Contestant(lambda n=n: ours_vector(n, "gym"), 3, _label(key, "ours", meta)),
+            "ours_sb3": Contestant(lambda n=n: ours_vector(n, "sb3"), 3, _label(key, "ours_sb3", meta)),
         }
         if n in args.threaded_counts:
             for t in (t for t in args.threads if t > 1):
-                c[f"ours_t{t}"] = Contestant(
-                    lambda n=n, t=t: ours_vector(n, "gym", t), 3, f"Gymnasium VectorEnv, {n} worlds, {t} threads"
-                )
-        c["peer"] = Contestant(lambda n=n: vmas_vector(n), 3, f"VMAS simple_spread ({n} envs)")
-        cases[f"vector_{n}"] = c
+                c[f"ours_t{t}"] = Contestant(lambda n=n, t=t: ours_vector(n, "gym", t), 3, _label(key, f"ours_t{t}", meta))
+        c["peer"] = Contestant(lambda n=n: vmas_vector(n), 3, _label(key, "peer", meta))
+        cases[key] = c
     return cases
 
 
@@ -332,10 +332,6 @@ def _fmt(x: float | None, spec: str = ",.0f", suffix: str = "") -> str:
 
 def _write(runs, cases, skipped, meta, out: Path) -> None:
     rows: dict[str, dict] = {}
-    table = [
-        "| case | ours env-steps/s | ours agent-steps/s | µs per agent-step | peer | peer env-steps/s | ratio to peer (median of rounds) | other ratio (median of rounds) |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
     ring = runs.get("ring", {})
     sizes = [int(name[1:]) for name in ring]
     measured = [n for n in sizes if _median(ring[f"N{n}"]) is not None]
@@ -347,70 +343,103 @@ def _write(runs, cases, skipped, meta, out: Path) -> None:
                 if o is None:
                     continue
                 n = cases[key][name].agents
-                cost = _cost_ratio(r, n, ref) if ref is not None else None
                 rows[f"ring_{n}"] = {
                     "agents": n,
                     "ours": values,
                     "ours_median": o,
                     "agent_steps_median": _median([None if v is None else v * n for v in values]),
                     "us_per_agent_step_median": _median([None if v is None else 1e6 / (v * n) for v in values]),
-                    f"cost_per_agent_step_vs_N{ref}_median": cost,
+                    f"cost_per_agent_step_vs_N{ref}_median": _cost_ratio(r, n, ref) if ref is not None else None,
                 }
-                us = rows[f"ring_{n}"]["us_per_agent_step_median"]
-                table.append(
-                    f"| {cases[key][name].label} | {o:,.0f} | {o * n:,.0f} | {us:.3f} | none | — | — | cost per agent-step / N={ref}: {_fmt(cost, '.2f', 'x')} |"
-                )
             continue
         peer = r["peer"]
-        p = _median(peer)
-        rows[key] = {"peer": peer, "peer_median": p}
+        rows[key] = {"peer": peer, "peer_median": _median(peer)}
         for name in (k for k in r if k != "peer"):
             o = _median(r[name])
             if o is None:
                 continue
-            ratio = _ratio(r[name], peer)
             rows[key][name] = r[name]
             rows[key][f"{name}_median"] = o
-            rows[key][f"{name}_ratio_median"] = ratio
+            rows[key][f"{name}_ratio_median"] = _ratio(r[name], peer)
+            if name.startswith("ours_t"):
+                rows[key][f"{name}_vs_serial_ratio_median"] = _ratio(r[name], r["ours"])
+    payload = {"meta": meta, "results": rows, "skipped": skipped, "goals": _goals(rows, runs, skipped, ref)}
+    out.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(payload, indent=2)
+    (out / "throughput.json").write_text(text)
+    (out / "throughput.md").write_text(render(json.loads(text)))  # from the file's text, as a re-render reads it
+
+
+def _label(key: str, name: str, meta: dict) -> str:
+    """The table's name of contestant ``name`` of case ``key`` (``ring``'s are ``N<agents>``)."""
+    if key == "parallel":
+        return "PettingZoo parallel env, paper, 3 agents" if name == "ours" else f"mpe2 {meta['mpe2_env']} (3 agents)"
+    if key == "ring":
+        return f"PettingZoo parallel env, ring, {name[1:]} agents"
+    n = key.removeprefix("vector_")
+    if name == "peer":
+        return f"VMAS simple_spread ({n} envs)"
+    if name == "ours_sb3":
+        return f"SB3 VecEnv, {n} worlds"
+    if name.startswith("ours_t"):
+        return f"Gymnasium VectorEnv, {n} worlds, {name[6:]} threads"
+    return f"Gymnasium VectorEnv, {n} worlds"
+
+
+def render(data: dict) -> str:
+    """``throughput.md`` from ``throughput.json``: the docs section, its table of every case and
+    the goals."""
+    meta, res = data["meta"], data["results"]
+    v = meta["versions"]
+    ref = next(
+        (m.group(1) for q in res.values() for k in q if (m := re.match(r"cost_per_agent_step_vs_N(\d+)_median$", k))), "30"
+    )
+    rows = []
+    for key, q in res.items():
+        if key.startswith("ring_"):
+            n, o = q["agents"], q["ours_median"]
+            cost = q[f"cost_per_agent_step_vs_N{ref}_median"]
+            rows.append([_label("ring", f"N{n}", meta), f"{o:,.0f}", f"{o * n:,.0f}", f"{q['us_per_agent_step_median']:.3f}",
+                         "none", "—", "—", f"cost per agent-step / N={ref}: {_fmt(cost, '.2f', 'x')}"])  # fmt: skip
+            continue
+        peer, p = _label(key, "peer", meta), q["peer_median"]
+        for name in (k for k, x in q.items() if k != "peer" and isinstance(x, list)):
+            o = q[f"{name}_median"]
             other = ""
             if name.startswith("ours_t"):
-                vs = _ratio(r[name], r["ours"])
-                rows[key][f"{name}_vs_serial_ratio_median"] = vs
-                other = f"{name[6:]} threads / serial: {_fmt(vs, '.2f', 'x')}"
-            c = cases[key][name]
-            table.append(
-                f"| {c.label} | {o:,.0f} | {o * c.agents:,.0f} | {1e6 / (o * c.agents):.3f} | {cases[key]['peer'].label} | {_fmt(p)} | {_fmt(ratio, '.2f', 'x')} | {other} |"
-            )
-    goals = _goals(rows, runs, skipped, ref)
-    lines = [
-        "# Throughput",
-        "",
-        f"Medians of {meta['rounds']} round(s) of {meta['seconds_per_measurement']} s per measurement, contestants alternating in one "
-        f"process; each ratio is the median of the per-round ratios. mpe2 env: `{meta['mpe2_env']}`. Machine: {meta['machine']}, "
-        f"{meta['cpu_count']} CPUs, Python {meta['python']}, numpy {meta['versions']['numpy']}, numba {meta['versions']['numba']}, "
-        f"torch {meta['versions']['torch']} (1 thread). Command: `{meta['command']}`.",
-        "",
-        *table,
-        "",
-    ]
-    if skipped:
-        lines += ["Skipped:", ""]
-        lines += [f"- {cases[k][n].label}: {_short(why)}" for k, s in skipped.items() for n, why in s.items()]
-        lines += [""]
-    lines += [
-        "## Goals",
-        "",
-        "| goal | measured | must | met? | aim | aim reached? |",
-        "|---|---|---|---|---|---|",
-        *(f"| {g['goal']} | {g['measured']} | {g['must']} | {g['met']} | {g['aim']} | {g['aim_reached']} |" for g in goals),
-        "",
-        "The must of the vector-env goals is judged on the serial env; the aim on the best of serial and threaded.",
-        "",
-    ]
-    out.mkdir(parents=True, exist_ok=True)
-    payload = {"meta": meta, "results": rows, "skipped": skipped, "goals": goals}
-    (out / "throughput.json").write_text(json.dumps(payload, indent=2))
-    (out / "throughput.md").write_text("\n".join(lines))
+                other = f"{name[6:]} threads / serial: {_fmt(q[f'{name}_vs_serial_ratio_median'], '.2f', 'x')}"
+            rows.append([_label(key, name, meta), f"{o:,.0f}", f"{o * 3:,.0f}", f"{1e6 / (o * 3):.3f}", peer, _fmt(p),
+                         _fmt(q[f"{name}_ratio_median"], ".2f", "x"), other])  # fmt: skip
+    cases = table(
+        ["case", "ours env-steps/s", "ours agent-steps/s", "µs per agent-step", "peer", "peer env-steps/s",
+         "ratio to peer (median of rounds)", "other ratio (median of rounds)"],
+        rows,
+    )  # fmt: skip
+    skipped = [f"- {_label(k, n, meta)}: {_short(why)}" for k, s in data["skipped"].items() for n, why in s.items()]
+    goals = table(
+        ["goal", "measured", "must", "met?", "aim", "aim reached?"],
+        [[g["goal"], g["measured"], g["must"], g["met"], g["aim"], g["aim_reached"]] for g in data["goals"]],
+    )
+    commit = f"; commit `{meta['git_commit'][:7]}`" if meta.get("git_commit") else ""
+    machine = (
+        f"{meta['machine']}, {meta['processor']}, {meta['cpu_count']} CPUs, Python {meta['python']}, numpy {v['numpy']}, "
+        f"numba {v['numba']}, torch {v['torch']} ({meta['torch_threads']} thread), vmas {v['vmas']}, mpe2 {v['mpe2']}{commit}"
+    )
+    return section(
+        "throughput",
+        f"Random actions, pre-generated; the peers in the same process, contestants alternating, order reversed every "
+        f"other round; medians of {meta['rounds']} rounds of {meta['seconds_per_measurement']:g} s per measurement, and each "
+        "ratio the median of the per-round ratios. An env-step steps every agent of every world once. The ring rows fly "
+        f"random missions of `N` UAVs on a ring and have no peer: their other ratio is the cost per agent-step against "
+        f"`N = {ref}`. mpe2 env: `{meta['mpe2_env']}`.",
+        meta["command"],
+        machine,
+        cases,
+        "\n".join(["Skipped:", "", *skipped]) if skipped else "",
+        "Goals set for the step, judged on this run (the musts of the vector-env goals on the serial env, their aims on "
+        "the best of serial and threaded):",
+        goals,
+    )
 
 
 def _goals(rows, runs, skipped, ref) -> list[dict]:

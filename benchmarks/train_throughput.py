@@ -1,6 +1,7 @@
 """Environment steps per second during SB3 PPO training: the project's vector env against the
 SuperSuit route (``pettingzoo_env_to_vec_env_v1`` + ``concat_vec_envs_v1``), same PPO settings,
-same number of agent-environments, alternating rounds in one process.
+same number of agent-environments, alternating rounds in one process. Writes
+``results/train_throughput.json`` and ``.md``.
 
     python benchmarks/train_throughput.py [--worlds 8] [--steps 24576] [--rounds 3]
 """
@@ -8,14 +9,11 @@ same number of agent-environments, alternating rounds in one process.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 import warnings
-from pathlib import Path
 
 import numpy as np
-
-OUT = Path(__file__).parent / "results"
+from _results import section, table, write
 
 
 def _ppo(env):
@@ -27,7 +25,7 @@ def _ppo(env):
 
 
 def ours(worlds: int, steps: int) -> float:
-    from uavspoof_env.vector import UAVSpoofVecEnv
+    from uavspoof_env.views.sb3_vector import UAVSpoofVecEnv
 
     model = _ppo(UAVSpoofVecEnv(n_worlds=worlds, seed=0))
     t0 = time.perf_counter()
@@ -75,9 +73,28 @@ def main() -> None:
         "ratio_median": float(np.median(np.array(a) / np.array(b))),
         "algorithm": "PPO n_steps=256 batch 2048 5 epochs [64,64]",
     }
-    OUT.mkdir(exist_ok=True)
-    (OUT / "train_throughput.json").write_text(json.dumps(res, indent=2))
-    print(json.dumps(res, indent=2))
+    write("train_throughput", res, render)
+
+
+def render(data: dict) -> str:
+    """``train_throughput.md`` from ``train_throughput.json``."""
+    cmd = f"python benchmarks/train_throughput.py --worlds {data['worlds']} --steps {data['steps_per_round']} --rounds {len(data['ours'])}"
+    return section(
+        "train_throughput",
+        f"The same SB3 PPO ({data['algorithm']}) on {data['agent_envs']} agent-environments, through the project's vector "
+        f"env and through the SuperSuit route, {data['steps_per_round']:,} agent-steps a round, alternating rounds; "
+        "agent-steps per second of the whole training loop, PPO's update included.",
+        cmd,
+        data.get("machine"),
+        table(
+            ["route", "agent-steps/s (median of rounds)"],
+            [
+                ["`uavspoof_env.views.sb3_vector.UAVSpoofVecEnv`", f"{data['ours_median']:,.0f}"],
+                ["SuperSuit", f"{data['supersuit_median']:,.0f}"],
+                ["ratio (median of per-round ratios)", f"{data['ratio_median']:.1f}x"],
+            ],
+        ),
+    )
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 """Sphinx configuration of the uavspoof-env documentation (MyST Markdown, furo).
 
 Build: ``sphinx-build -W --keep-going -n -b html docs docs/_build/html`` (``pip install -e
-".[docs]"``). The environment card's tables and the performance and reliability pages are
-generated at build time by ``docs/_ext/uavspoof_docs.py`` into ``docs/_generated/``.
+".[docs]"``). The environment card's tables, the API page and the committed result tables
+are generated at build time by ``docs/_ext/uavspoof_docs.py`` into ``docs/_generated/``; the
+benchmark tables are the files the benchmarks write (``benchmarks/results/*.md``), included as they are.
 """
 
 from __future__ import annotations

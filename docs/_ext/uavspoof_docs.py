@@ -4,25 +4,25 @@ On ``builder-inited`` it writes Markdown fragments to ``docs/_generated/`` (not 
 the pages pull in with MyST's ``{include}`` directive:
 
 - ``observation.md``: the observation table of the environment card, from
-  :data:`uavspoof_env.observation.FIELDS` (:func:`uavspoof_env.observation.markdown_table`), and
+  :data:`uavspoof_env.sim.observation.FIELDS` (:func:`uavspoof_env.sim.observation.markdown_table`), and
   the ``obs_dim`` formula counted from the same fields;
 - ``settings.md``: the settings table, from :func:`uavspoof_env.config.settings_markdown`;
 - ``reproduction.md``, ``evaluation.md``, ``evaluation_hard.md`` and ``seeds.md``: the committed
   result tables of ``reference/reproduce/metrics.md`` and of ``reference/learning/`` (the held-out
   suite, its hard tier, the table over seeds);
 - ``api.md``: an ``automodule`` directive for every public module of ``uavspoof_env``,
-  ``baselines`` and ``agents``, found by walking the packages (so a new or moved module is
+  one group per part, found by walking the packages (so a new or moved module is
   documented without editing the page);
-- ``performance.md``, ``reliability.md`` and ``integrations.md``: one table per benchmark, the latest run only, from
-  the scripts' result files ``benchmarks/results/*.json``, with the command that produced it and
-  the machine as the file records it.
+- ``training_times.md``: the budgets and wall times of the reference learning runs.
+
+The benchmark tables are not made here: each benchmark script renders its own
+``benchmarks/results/NAME.md`` from its results, and the docs pages include those files as they are.
 
 A missing generator or result file is a build error naming what is missing.
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import re
 from pathlib import Path
@@ -32,7 +32,6 @@ from sphinx.util import logging as sphinx_logging
 
 DOCS = Path(__file__).resolve().parent.parent
 ROOT = DOCS.parent
-RESULTS = ROOT / "benchmarks" / "results"
 OUT = DOCS / "_generated"
 
 # the environment cites the decisions by their number; the page's anchors, in the same order
@@ -79,7 +78,7 @@ def _decision_links(text: str) -> str:
 
 
 def observation_fragment() -> str:
-    from uavspoof_env import observation
+    from uavspoof_env.sim import observation
 
     fixed = sum(size for _, size, _ in observation.FIELDS if isinstance(size, int))
     per_slot = sum(1 for _, size, _ in observation.FIELDS if size == "M")
@@ -134,11 +133,14 @@ def committed_fragment(relpath: str) -> str:
 
 # --- the API reference -------------------------------------------------------------------------
 
+_UPPER = ("uavspoof_env.baselines", "uavspoof_env.harness", "uavspoof_env.benchmarks", "uavspoof_env.agents")
 API_GROUPS = (
-    ("The environment", "uavspoof_env", ("uavspoof_env.core",)),
+    ("The environment", "uavspoof_env", ("uavspoof_env.core", *_UPPER)),
     ("The paper's math", "uavspoof_env.core", ()),
-    ("Scripted policies", "baselines", ()),
-    ("Learned policies", "agents", ()),
+    ("Scripted policies", "uavspoof_env.baselines", ()),
+    ("The experiment harness", "uavspoof_env.harness", ()),
+    ("The detection benchmark", "uavspoof_env.benchmarks", ()),
+    ("Learned policies", "uavspoof_env.agents", ()),
 )
 
 
@@ -169,671 +171,13 @@ def api_fragment() -> str:
     return "\n".join(out)
 
 
-# --- benchmarks --------------------------------------------------------------------------------
-
-
-def _load(name: str) -> dict:
-    path = RESULTS / f"{name}.json"
-    if not path.exists():
-        raise ExtensionError(f"docs/_ext/uavspoof_docs.py: {path.relative_to(ROOT)} is missing (written by benchmarks/{name}.py)")
-    return json.loads(path.read_text())
-
-
-def _command(cmd: str) -> str:
-    """A recorded command as run from the repository root."""
-    cmd = " ".join(cmd.split())
-    return re.sub(r"^python (?!benchmarks/)(\w+\.py)", r"python benchmarks/\1", cmd)
+# --- the reference learning runs ----------------------------------------------------------------
 
 
 def _table(header: list[str], rows: list[list]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
     return "\n".join(lines)
-
-
-def _section(title: str, name: str, what: str, command: str, machine: str | None, table: str, after: str = "") -> str:
-    parts = [
-        f"## {title}\n",
-        what + "\n",
-        f"Command: `{_command(command)}` (results: `benchmarks/results/{name}.json`). "
-        + (f"Machine, as the file records it: {machine}\n" if machine else f"Machine: {UNRECORDED}\n"),
-        table + "\n",
-    ]
-    if after:
-        parts.append(after + "\n")
-    return "\n".join(parts)
-
-
-UNRECORDED = "not recorded in the file (the shared 2-core x86_64 VM on which the other benchmarks ran)."
-
-
-def _throughput() -> str:
-    d = _load("throughput")
-    m, r = d["meta"], d["results"]
-    v = m["versions"]
-    machine = (
-        f"{m['machine']}, {m['processor']}, {m['cpu_count']} CPUs, Python {m['python']}, numpy {v['numpy']}, "
-        f"numba {v['numba']}, torch {v['torch']} ({m['torch_threads']} thread), vmas {v['vmas']}, mpe2 {v['mpe2']}; "
-        f"commit `{m['git_commit'][:7]}`."
-    )
-    rows = []
-    p = r["parallel"]
-    rows.append(
-        [
-            "PettingZoo parallel env, `paper`, 3 agents",
-            f"{p['ours_median']:,.0f}",
-            f"mpe2 `{m['mpe2_env']}`",
-            f"{p['peer_median']:,.0f}",
-            f"{p['ours_ratio_median']:.2f}x",
-        ]
-    )
-    for n in m["team_sizes"]:
-        q = r[f"ring_{n}"]
-        rows.append(
-            [
-                f"PettingZoo parallel env, ring, {n} agents",
-                f"{q['ours_median']:,.0f}",
-                "cost per agent-step / N = 30",
-                "-",
-                f"{q['cost_per_agent_step_vs_N30_median']:.2f}x",
-            ]
-        )
-    for n in m["counts"]:
-        q = r[f"vector_{n}"]
-        peer = f"VMAS `simple_spread` ({n} envs)"
-        rows.append(
-            [
-                f"Gymnasium VectorEnv, {n} worlds",
-                f"{q['ours_median']:,.0f}",
-                peer,
-                f"{q['peer_median']:,.0f}",
-                f"{q['ours_ratio_median']:.2f}x",
-            ]
-        )
-        rows.append(
-            [
-                f"SB3 VecEnv, {n} worlds",
-                f"{q['ours_sb3_median']:,.0f}",
-                peer,
-                f"{q['peer_median']:,.0f}",
-                f"{q['ours_sb3_ratio_median']:.2f}x",
-            ]
-        )
-        if "ours_t2_median" in q:
-            rows.append(
-                [
-                    f"Gymnasium VectorEnv, {n} worlds, 2 threads",
-                    f"{q['ours_t2_median']:,.0f}",
-                    peer,
-                    f"{q['peer_median']:,.0f}",
-                    f"{q['ours_t2_ratio_median']:.2f}x ({q['ours_t2_vs_serial_ratio_median']:.2f}x serial)",
-                ]
-            )
-    table = _table(["case", "ours (env-steps/s)", "against", "peer (env-steps/s)", "ratio (median of rounds)"], rows)
-    goals = _table(
-        ["goal", "measured", "must", "met?", "aim", "aim reached?"],
-        [[g["goal"], g["measured"], g["must"], g["met"], g["aim"], g["aim_reached"]] for g in d["goals"]],
-    )
-    return _section(
-        "Throughput",
-        "throughput",
-        f"Random actions, pre-generated; peers in the same process, contestants alternating, order reversed every "
-        f"other round; medians of {m['rounds']} rounds of {m['seconds_per_measurement']:g} s, and each ratio the "
-        "median of the per-round ratios. An env-step steps every agent of every world once. The ring rows fly "
-        "random missions of `N` UAVs on a ring: their ratio is the cost per agent-step against `N = 30`.",
-        m["command"],
-        machine,
-        table,
-        "Goals set for the step, judged on this run (the vector-env musts on the serial env):\n\n" + goals,
-    )
-
-
-def _kernel_profile() -> str:
-    d = _load("kernel_profile")
-    res = d["results"]
-    worlds = list(res)
-    stages = list(res[worlds[0]])
-    rows = [[s] + [f"{res[w][s]:,.1f}" for w in worlds] for s in stages]
-    return _section(
-        "Where the step's time goes",
-        "kernel_profile",
-        f"Stage timings of one vector step ({d['meta']['agents']} UAVs per world), in microseconds.",
-        d["meta"]["command"],
-        None,
-        _table(["stage"] + [f"{w} worlds (µs)" for w in worlds], rows),
-    )
-
-
-def _threads() -> str:
-    d = _load("threads")
-    rows = []
-    for key, q in d["results"].items():
-        n, cond = key.split("/")
-        label = "idle" if cond == "idle" else "another process busy-loops on a core"
-        s = sorted(q["serial"])[len(q["serial"]) // 2]
-        t = sorted(q["threaded"])[len(q["threaded"]) // 2]
-        rows.append([n, label, f"{s:,.0f}", f"{t:,.0f}", q["threads_used"], f"{q['ratio_median']:.2f}x"])
-    return _section(
-        "Threads",
-        "threads",
-        f"The Gymnasium vector env, serial against `num_threads={d['meta']['threads']}`, medians of "
-        f"{d['meta']['rounds']} rounds, with the machine idle and with another process busy on one core.",
-        d["meta"]["command"],
-        None,
-        _table(
-            [
-                "worlds",
-                "condition",
-                "serial (world-steps/s)",
-                f"num_threads={d['meta']['threads']} (world-steps/s)",
-                "threads used",
-                "threaded / serial",
-            ],
-            rows,
-        ),
-    )
-
-
-def _team_size() -> str:
-    d = _load("team_size")
-    res = d["results"]
-    base_on, base_off = res["30"]["on_us"], res["30"]["off_us"]
-    rows = [
-        [
-            n,
-            f"{q['on_us']:.2f}",
-            f"{q['gc_us']:.2f}",
-            f"{q['full_per_1000_steps']:.1f}",
-            f"{q['off_us']:.2f}",
-            f"{q['on_us'] / base_on:.2f}x",
-            f"{q['off_us'] / base_off:.2f}x",
-        ]
-        for n, q in res.items()
-    ]
-    return _section(
-        "Team size and the garbage collector",
-        "team_size",
-        "The PettingZoo env on a ring, cost per agent-step with CPython's cyclic garbage collector on and off.",
-        d["meta"]["command"],
-        None,
-        _table(
-            [
-                "agents",
-                "µs per agent-step, collector on",
-                "of which garbage collection",
-                "full collections per 1000 steps",
-                "µs per agent-step, collector off",
-                "on / N=30",
-                "off / N=30",
-            ],
-            rows,
-        ),
-    )
-
-
-def _startup() -> str:
-    d = _load("startup")
-    rows = [[k, f"{q['cold_s']:.3f}", f"{q['cached_s']:.3f}"] for k, q in d["results"].items()]
-    return _section(
-        "Start-up",
-        "startup",
-        f"Each stage in a new process, median of {d['meta']['repeats']} (the PettingZoo env): with numba's on-disk cache empty, and with it filled.",
-        d["meta"]["command"],
-        f"Python {d['meta']['python'].split()[0]} (nothing else).",
-        _table(["stage (new process)", "empty numba cache (s)", "cache exists (s)"], rows),
-    )
-
-
-def _esc_speed() -> str:
-    d = _load("esc_speed")
-
-    def trio(q: dict) -> str:
-        return f"{q['median']:.2f} / {q['p95']:.2f} / {q['max']:.2f}"
-
-    ref = d["replay"]["ipopt, every step"]["warm_ms"]["median"]
-    rows = []
-    for k, q in d["replay"].items():
-        same = q["du_vs_ipopt_same_program_m_s2"]
-        rows.append(
-            [
-                k,
-                trio(q["cold_ms"]),
-                trio(q["warm_ms"]),
-                f"{ref / q['warm_ms']['median']:.1f}x",
-                f"{q['failures']} / {q['ipopt_finished']}",
-                f"{q['du_vs_reference_m_s2']['median']:.1e} / {q['du_vs_reference_m_s2']['max']:.1e}",
-                "-" if same is None else f"{same['median']:.1e} / {same['max']:.1e}",
-            ]
-        )
-    replay = _table(
-        [
-            "solver, stages",
-            "cold median / p95 / max (ms)",
-            "warm median / p95 / max (ms)",
-            "warm median vs reference",
-            "failed / finished by Ipopt",
-            "first control vs reference, median / max (m/s²)",
-            "vs Ipopt on the same stages (m/s²)",
-        ],
-        rows,
-    )
-    loop = _table(
-        [
-            "solver, stages",
-            "solves",
-            "first (cold) solve (ms)",
-            "all solves median / p95 / max (ms)",
-            "failed / finished by Ipopt",
-            "exit / deadline step",
-            "in time, no re-entry",
-        ],
-        [
-            [
-                k,
-                q["solves"],
-                f"{q['first_ms']:.2f}",
-                trio(q["ms"]),
-                f"{q['failures']} / {q['ipopt_finished']}",
-                f"{q['exit_step']} / {q['deadline_step']}",
-                "yes" if q["escaped_in_time"] and not q["reentered"] else "no",
-            ]
-            for k, q in d["closed_loop"].items()
-        ],
-    )
-    return _section(
-        "Escape controller in real time",
-        "esc_speed",
-        f"The {d['problems']} problems that `bilevel` solves in closed loop ({d['scenario']}, horizon "
-        f"`N = k_esc + 50 = {d['horizon_N']}`), one process, alternating order. Times are whole "
-        "`EscapeController.solve` calls. Cold: every problem from the coasting guess; warm: the sequence, "
-        "each solve from the previous plan. Reference: Ipopt on Program III.1 at every step.",
-        d["command"],
-        f"{d['machine']}.",
-        replay,
-        "The closed loop, the episode flown by each:\n\n" + loop + _fresh_act(d),
-    )
-
-
-def _fresh_act(d: dict) -> str:
-    """Every ``act()`` of the closed loop in a fresh process (older result files lack it)."""
-    runs = d.get("fresh_act")
-    if not runs:
-        return ""
-    table = _table(
-        [
-            "escape program built",
-            "making the policy (ms)",
-            "first act (ms)",
-            "act at the first detection (ms)",
-            "all acts median / p95 / max (ms)",
-            "acts over 50 ms",
-        ],
-        [
-            [
-                r["build"],
-                f"{r['policy_made_ms']:.0f}",
-                f"{r['first_act_ms']:.2f}",
-                f"{r['first_escape_act_ms']:.2f} (step {r['first_escape_step']})",
-                f"{r['act_ms']['median']:.2f} / {r['act_ms']['p95']:.2f} / {r['act_ms']['max']:.2f}",
-                f"{r['acts_over_50_ms']} of {r['acts']}",
-            ]
-            for r in runs
-        ],
-    )
-    return (
-        "\n\nEvery `act()` of `bilevel` over the same episode in a fresh Python process, the first detection "
-        f"included (control period {runs[0]['control_period_ms']:.0f} ms): with the escape program built when the "
-        "policy is made (the default), and built at the first escape instead:\n\n" + table
-    )
-
-
-def _moving_spoofer() -> str:
-    d = _load("moving_spoofer")
-    rows = [
-        [
-            f"{r['fraction_of_v_max']:g}",
-            f"{r['fraction_of_v_max'] * 5.0:.2f}",
-            r["attacked_uavs"],
-            r["detected"],
-            "-"
-            if r["escape_rate"] is None
-            else f"{r['escape_rate']:.2f} [{r['escape_rate_ci95'][0]:.2f}, {r['escape_rate_ci95'][1]:.2f}]",
-            f"{r['missions_all_arrived']:.2f}",
-        ]
-        for r in d["rows"]
-    ]
-    table = _table(
-        [
-            "speed / v_max",
-            "speed (m/s)",
-            "attacked UAVs",
-            "detected inside",
-            "of those, out in time, no re-entry",
-            "missions all arrived",
-        ],
-        rows,
-    )
-    return _section(
-        "A moving spoofer",
-        "moving_spoofer",
-        f"`bilevel` against a zone whose centre moves at a constant velocity (docs/decisions.md#moving-spoofer): the "
-        f"`paper` mission at r_effect 30 and 50 m ({d['seeds']} seeds each) and {2 * d['seeds']} random missions of 3 or "
-        "5 UAVs per speed, a heading drawn per seed. The static row is the baseline's own rate.",
-        f"python benchmarks/moving_spoofer.py --seeds {d['seeds']}",
-        d.get("machine"),
-        table,
-        "The figure (`benchmarks/results/moving_spoofer.png`) is on the [environment card](environment.md#threat-families).",
-    )
-
-
-def _rate(r: dict) -> str:
-    if r["escape_rate"] is None:
-        return "-"
-    return f"{r['escape_rate']:.2f} [{r['escape_rate_ci95'][0]:.2f}, {r['escape_rate_ci95'][1]:.2f}]"
-
-
-def _multi_spoofer() -> str:
-    d = _load("multi_spoofer")
-    rows = [
-        [f"{r['esc_margin_m']:g}", r.get("escape", "auto"), r["spoofers"], r["missions"], r["zone_visits"], r["detected"], _rate(r),
-         r["late_exits"], r["reentries"], r["beyond_a_dash"],
-         _rate({"escape_rate": r["escape_rate_within_a_dash"], "escape_rate_ci95": r["escape_rate_within_a_dash_ci95"]}),
-         r["missions_with_late_zone_steps"], f"{r['missions_all_arrived']:.2f}"]
-        for r in d["rows"]
-    ]  # fmt: skip
-    table = _table(
-        ["ESC margin (m)", "escape", "spoofers", "missions", "zone visits", "detected inside", "of those, out in time, no re-entry",
-         "late exits", "re-entries", "beyond a dash", "out in time, of those within a dash",
-         "missions with a late zone step", "missions all arrived"],
-        rows,
-    )  # fmt: skip
-    return _section(
-        "Several spoofers",
-        "multi_spoofer",
-        f"`bilevel` against 1, 2 and 3 static spoofers (docs/decisions.md#spoofer-list): {d['seeds']} random missions of "
-        "3 or 5 UAVs per count, constant biases, zones that may overlap or chain. A visit is one UAV in one zone; out "
-        "in time: out of that zone by the deadline of its detection and never back in. The one-spoofer row is the "
-        "baseline's own rate. Beyond a dash: detected visits that a dash knowing the truth (full acceleration from "
-        "the true state at the detection, the best fixed direction, no noise) cannot leave by the deadline.",
-        f"python benchmarks/multi_spoofer.py --seeds {d['seeds']} --margins {' '.join(f'{m:g}' for m in d['margins'])}",
-        d.get("machine"),
-        table,
-    )
-
-
-def _spoofer_scaling() -> str:
-    d = _load("spoofer_scaling")
-    rows = [
-        [r["num_agents"], f"{r['ns_per_agent_step']['1']:.0f}", f"{r['ns_per_agent_step']['3']:.0f}",
-         f"{r['one_over_three_median_of_rounds']:.2f}x"]
-        for r in d["rows"]
-    ]  # fmt: skip
-    return _section(
-        "Several spoofers in large teams",
-        "spoofer_scaling",
-        "The world step's cost per agent-step with one spoofer and with three, random missions on the ring graph, "
-        "one world, random actions, alternating rounds in one process: the cost per agent-step still falls with the "
-        "team as with one spoofer.",
-        f"python benchmarks/spoofer_scaling.py --sizes {' '.join(str(r['num_agents']) for r in d['rows'])} --rounds "
-        f"{d['rounds']} --steps {d['steps']}",
-        d.get("machine"),
-        _table(
-            ["UAVs", "one spoofer (ns per agent-step)", "three spoofers (ns per agent-step)", "one / three (median of rounds)"],
-            rows,
-        ),
-    )
-
-
-def _localisation() -> str:
-    d = _load("localisation")
-    rows = [[r["mode"], r["missions"], r["detected"], _rate(r), f"{r['missions_all_arrived']:.2f}"] for r in d["rows"]]
-    table = _table(
-        ["location", "missions", "detected inside", "of those, out in time, no re-entry", "missions all arrived"], rows
-    )
-    curve = _table(
-        ["since detection (s)", "missions", "error, median [quartiles] (m)", "radius widened by, median (m)"],
-        [
-            [f"{c['since_s']:g}", c["n"], f"{c['error_median_m']:.1f} [{c['error_q25_m']:.1f}, {c['error_q75_m']:.1f}]",
-             f"{c['widening_median_m']:.1f}"]
-            for c in d["curve"]
-        ],
-    )  # fmt: skip
-    return _section(
-        "An estimated location",
-        "localisation",
-        "`bilevel` with the zone's centre revealed at detection, and estimated from the signal strength the team "
-        "pools (docs/decisions.md#estimated-location), on the same missions and seeds: the `paper` mission at r_effect "
-        "30 and 50 m and random missions of 3 or 5 UAVs.",
-        f"python benchmarks/localisation.py --seeds {d['seeds']} --shadowing {d['shadowing_db']:g}",
-        d.get("machine"),
-        table,
-        f"Escape rate, estimated over revealed: {d['ratio']:.3f}. The estimate's error against the time since the "
-        "zone's first detection:\n\n" + curve + "\n\n![localisation error](../benchmarks/results/localisation.png)",
-    )
-
-
-def _large_teams() -> str:
-    d = _load("large_teams")
-    m = d["meta"]
-
-    def yes(b: bool) -> str:
-        return "yes" if b else "no"
-
-    rows = [
-        [
-            r["num_agents"],
-            r["graph"],
-            r["scenario_seed"],
-            f"{r['steps']:,}",
-            f"{r['max_steps']:,}",
-            yes(r["all_arrived"]),
-            r["arrived"],
-            f"{r['arrival_spread_s']:.1f}",
-            r["uavs_in_zone"],
-            f"{r['esc_solves']} ({r['esc_failures']})",
-            f"{r['wall_s']:.1f}",
-            f"{r['agent_steps_per_s']:,.0f}",
-        ]
-        for r in d["missions"]
-    ]
-    done = sum(r["all_arrived"] for r in d["missions"])
-    return _section(
-        "Large teams",
-        "large_teams",
-        "Random missions of 30 to 1,000 UAVs flown to the end by `bilevel`, one process.",
-        m["command"],
-        f"{m['machine']}, {m['cpu_count']} CPUs, Python {m['python']}, numpy {m['numpy']}; commit `{m['git_commit'][:7]}`.",
-        _table(
-            [
-                "N",
-                "graph",
-                "scenario seed",
-                "steps",
-                "max steps",
-                "all arrived",
-                "arrived",
-                "spread (s)",
-                "UAVs in zone",
-                "ESC solves (failures)",
-                "wall (s)",
-                "agent-steps/s",
-            ],
-            rows,
-        ),
-        f"{done} of {len(d['missions'])} missions: every UAV arrived.",
-    )
-
-
-def _train_throughput() -> str:
-    d = _load("train_throughput")
-    cmd = f"python benchmarks/train_throughput.py --worlds {d['worlds']} --steps {d['steps_per_round']} --rounds {len(d['ours'])}"
-    return _section(
-        "Training throughput",
-        "train_throughput",
-        f"The same SB3 PPO ({d['algorithm']}) on {d['agent_envs']} agent-environments, through the project's "
-        "vector env and through the SuperSuit route, alternating rounds; agent-steps per second of the whole "
-        "training loop, PPO's update included.",
-        cmd,
-        None,
-        _table(
-            ["route", "agent-steps/s (median of rounds)"],
-            [
-                ["`uavspoof_env.vector.UAVSpoofVecEnv`", f"{d['ours_median']:,.0f}"],
-                ["SuperSuit", f"{d['supersuit_median']:,.0f}"],
-                ["ratio (median of per-round ratios)", f"{d['ratio_median']:.1f}x"],
-            ],
-        ),
-    )
-
-
-def _ray_scaling() -> str:
-    d = _load("ray_scaling")
-    a, med = d["args"], d["medians"]
-    rows = []
-    for key, (start, t) in med.items():
-        backend, workers = key.split("/")
-        base = med[f"process/{workers}"][1]
-        rows.append(
-            [
-                backend,
-                workers,
-                f"{t:.1f}",
-                f"{a['episodes'] / t:.2f}",
-                f"{base / t:.2f}x",
-                f"{start:.1f}" if backend == "ray" else "-",
-                f"{(t - base) / a['episodes'] * 1e3:.0f}" if backend == "ray" else "-",
-            ]
-        )
-    return _section(
-        "Ray sweeps",
-        "ray_scaling",
-        f"`{a['policy']}` on the held-out suite, {a['episodes']} episodes per sweep, medians of {a['rounds']} "
-        "interleaved rounds, on the process pool and on a local Ray instance (in the `ray` environment).",
-        f"python benchmarks/ray_scaling.py --episodes {a['episodes']} --policy {a['policy']} --rounds {a['rounds']}",
-        "a 2-core machine (the script's own note).",
-        _table(
-            [
-                "backend",
-                "workers",
-                "sweep (s)",
-                "episodes/s",
-                "vs process pool, same workers",
-                "Ray start-up (s)",
-                "Ray overhead per episode (ms)",
-            ],
-            rows,
-        ),
-    )
-
-
-def _fuzz() -> str:
-    d = _load("fuzz")
-    m = d["meta"]
-    keys = ("accepted", "wrong_error", "unnamed", "state_changed", "trajectory_differs")
-    rows = []
-    for form, q in d["forms"].items():
-        c = q["counts"]
-        rows.append([form, q["tried"], c.get("refused", 0)] + [c.get(k, 0) for k in keys] + [f"{q['seconds']:.1f}"])
-    return _section(
-        "Bad actions",
-        "fuzz",
-        f"Seeded random bad actions (seed {m['seed']}) over every env form: wrong shapes and types, NaN/inf, "
-        "strings, complex numbers, dates, `None`, ragged lists, bools. Each must be refused with a "
-        "`ValueError` or `TypeError` naming the agent, change no state, and leave the run what it would "
-        "have been with a good action.",
-        m["command"],
-        None,
-        _table(["form", "bad actions", "refused as promised"] + list(keys) + ["s"], rows),
-        f"{d['total_bad_actions']:,} bad actions over {len(d['forms'])} env forms, {d['failures']} failures.",
-    )
-
-
-def _fuzz_settings() -> str:
-    d = _load("fuzz_settings")
-    m = d["meta"]
-    rows = [
-        [
-            k,
-            f"{q['cases']:,}",
-            f"{q['refused']:,} ({q['ValueError']:,} / {q['TypeError']:,})",
-            f"{q['flown']:,}",
-            len(q["failures"]),
-            f"{q['seconds']:.1f}",
-        ]
-        for k, q in d["results"].items()
-    ]
-    return _section(
-        "Bad settings",
-        "fuzz_settings",
-        "Random keyword settings, random-generator arguments and TOML files: each must be refused naming "
-        "the field and the value, or build an env that flies with finite observations.",
-        m["command"],
-        f"{m['machine']}, Python {m['python']}.",
-        _table(
-            ["cases", "drawn", "refused (ValueError / TypeError, naming the field)", "flown (finite)", "failed", "seconds"], rows
-        ),
-    )
-
-
-def _soak() -> str:
-    d = _load("soak")
-    a, r = d["args"], d["result"]
-    cmd = f"python benchmarks/soak.py --agent-steps {a['agent_steps']} --worlds {a['worlds']} --seed {a['seed']}"
-    return _section(
-        "Soak",
-        "soak",
-        f"The Gymnasium vector env ({a['worlds']} worlds of 3 UAVs, next-step autoreset) on random missions "
-        "resampled at every reset with step limits of 100-600, random actions up to 1.1 times the action box, "
-        f"`P` of every UAV checked every {a['check_every']} steps.",
-        cmd,
-        None,
-        _table(
-            [
-                "agent-steps",
-                "episodes",
-                "RSS start / end (MB)",
-                "non-finite obs / rewards",
-                "P checks (UAV-steps)",
-                "P not positive definite",
-                "min eigenvalue of P",
-                "exceptions",
-                "wall (s)",
-            ],
-            [
-                [
-                    f"{r['agent_steps']:,}",
-                    f"{r['episodes']:,}",
-                    f"{r['rss_start_mb']:.0f} / {r['rss_now_mb']:.0f}",
-                    f"{r['nonfinite_obs']} / {r['nonfinite_reward']}",
-                    f"{r['P_checks']:,}",
-                    r["P_not_pd"],
-                    f"{r['min_P_eigenvalue']:.4f}",
-                    len(r["exceptions"]),
-                    f"{r['wall_s']:.0f}",
-                ]
-            ],
-        ),
-    )
-
-
-PAGES = {
-    "performance.md": (
-        _throughput,
-        _kernel_profile,
-        _threads,
-        _team_size,
-        _startup,
-        _esc_speed,
-        _moving_spoofer,
-        _multi_spoofer,
-        _localisation,
-        _spoofer_scaling,
-        _large_teams,
-        _train_throughput,
-        _ray_scaling,
-    ),
-    "reliability.md": (_fuzz, _fuzz_settings, _soak),
-}
 
 
 def training_times_fragment() -> str:
@@ -879,17 +223,19 @@ def fragments() -> dict[str, str]:
     out = {"observation.md": observation_fragment(), "settings.md": settings_fragment(), "api.md": api_fragment()}
     out["training_times.md"] = training_times_fragment()
     out.update({name: committed_fragment(rel) for name, rel in COMMITTED.items()})
-    for page, sections in PAGES.items():
-        out[page] = "\n".join(f() for f in sections)
     return out
 
 
 def generate(app=None) -> None:
     OUT.mkdir(exist_ok=True)
-    for name, text in fragments().items():
+    texts = fragments()
+    for name, text in texts.items():
         path = OUT / name
         if not path.exists() or path.read_text() != text:  # unchanged files keep their time: no needless rebuild
             path.write_text(text)
+    for path in OUT.glob("*.md"):  # one no longer made (a page still including it fails the build)
+        if path.name not in texts:
+            path.unlink()
 
 
 # --- references through a package's re-exports -----------------------------------------------------
@@ -897,16 +243,20 @@ def generate(app=None) -> None:
 
 def _resolve_reexport(app, env, node, contnode):
     """``uavspoof_env.config.ScenarioConfig`` (a name the package re-exports) -> the object where
-    it is defined and documented (``uavspoof_env.config.settings.ScenarioConfig``)."""
+    it is defined and documented (``uavspoof_env.config.settings.ScenarioConfig``); a bare name in
+    a package's docstring (``LearningReward``) is read as that package's."""
     import importlib
     import sys
 
     if node.get("refdomain") != "py":
         return None
-    parts = node.get("reftarget", "").split(".")
+    target = node.get("reftarget", "")
+    if "." not in target and node.get("py:module"):
+        target = f"{node['py:module']}.{target}"
+    parts = target.split(".")
     for i in range(len(parts) - 1, 0, -1):
         module_name = ".".join(parts[:i])
-        if module_name not in sys.modules and not module_name.startswith(("uavspoof_env", "baselines", "agents")):
+        if module_name not in sys.modules and not module_name.startswith("uavspoof_env"):
             continue
         try:
             module = importlib.import_module(module_name)
