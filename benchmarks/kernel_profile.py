@@ -44,7 +44,7 @@ def profile(n_worlds: int) -> dict[str, float]:
     obs = np.empty((E, N, w.obs_dim), dtype=np.float32)
     state = (w.fields, w.flags, w.counters, w.k, w.terminated, w.paths, w.mission, w.zones, w.zone_uav, w.history)
     state += (w.max_steps, w.params)
-    state += (w.K_gps, w.neighbours)
+    state += (w.K_gps, w.neighbours, w.gps)
     st = normals.get_state(np.random.default_rng(1))
     steps = max(5, 20_000 // (n_worlds * N))
     rows = {

@@ -30,6 +30,7 @@ PAGES = {
         "multi_spoofer",
         "localisation",
         "spoofer_scaling",
+        "ranging_cost",
         "large_teams",
         "train_throughput",
         "ray_scaling",

@@ -85,12 +85,20 @@ def observation_fragment() -> str:
     n3 = observation.obs_dim(3)
     assert n3 == fixed + per_slot * 2, (n3, fixed, per_slot)
     assert observation.obs_dim(3, None, 3) == n3 + 8
+    ranging_fixed = sum(size for _, size, _ in observation.RANGING_FIELDS if isinstance(size, int))
+    ranging_per_slot = sum({"M": 1, "2M": 2}.get(size, 0) for _, size, _ in observation.RANGING_FIELDS)
+    assert observation.obs_dim(3, None, 1, True) == n3 + ranging_fixed + 2 * ranging_per_slot
+    table = observation.markdown_table(3, ranging=True).splitlines()
+    ranging_rows = "\n".join(table[:2] + table[2 + len(observation.FIELDS) :])
     return (
         f"`obs_dim = {fixed} + {per_slot} M + 4 (K - 1)`, where `M` is the communication graph's maximum degree: "
         f"`N - 1` on the complete graph (the paper's), so {n3} for `N = 3`; 2 on a ring of any size, "
         f"so {fixed + per_slot * 2} there; and `K` the zone slots, 1 with the paper's one spoofer. The indices "
         "below are those of the complete graph of `N = 3` and one spoofer; each neighbour block has `M` "
-        "entries.\n\n" + _decision_links(observation.markdown_table(3)) + "\n"
+        "entries.\n\n" + _decision_links(observation.markdown_table(3)) + "\n\n"
+        f"With `ranging=True` ([inter-UAV ranging](#inter-uav-ranging)) the ranging fields follow, "
+        f"`{ranging_fixed} + {ranging_per_slot} M` more, so {observation.obs_dim(3, None, 1, True)} for `N = 3` on the "
+        "complete graph:\n\n" + ranging_rows + "\n"
     )
 
 

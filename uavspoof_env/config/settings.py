@@ -308,6 +308,33 @@ SETTINGS: dict[str, Setting] = _table(
         "UAVs within this many r_effect of a transmitting spoofer read its signal strength (estimated location): a "
         "signal is heard far beyond the range where it captures a receiver.",
     ),
+    # inter-UAV ranging (docs/environment.md#inter-uav-ranging), off in the paper
+    Setting(
+        "ranging",
+        "bool",
+        False,
+        Flag(),
+        "",
+        "Each UAV measures its range to each neighbour on the communication graph (UWB two-way ranging, which the "
+        "spoofer does not touch) and receives their broadcast GPS readings; adds the observation's ranging fields.",
+    ),
+    Setting(
+        "range_noise",
+        "float",
+        0.1,
+        Real(0.0, 10.0),
+        "m",
+        "Standard deviation of each range measurement (ranging): a UWB radio's, about 0.1 m line of sight.",
+    ),
+    Setting("range_max", "float", 300.0, Real(0.0, LENGTH_MAX, "(]"), "m", "Links longer than this measure nothing (ranging)."),
+    Setting(
+        "range_drop",
+        "float",
+        0.0,
+        Real(0.0, 1.0, "[)"),
+        "",
+        "Probability that a link's exchange (range and broadcast GPS) is lost in a control period (ranging).",
+    ),
     Setting(
         "arrival_radius",
         "float",
@@ -550,6 +577,10 @@ class ScenarioConfig:
     rss_shadowing: float = _default(SETTINGS, "rss_shadowing")
     path_loss_exponent: float = _default(SETTINGS, "path_loss_exponent")
     rss_range: float = _default(SETTINGS, "rss_range")
+    ranging: bool = _default(SETTINGS, "ranging")
+    range_noise: float = _default(SETTINGS, "range_noise")
+    range_max: float = _default(SETTINGS, "range_max")
+    range_drop: float = _default(SETTINGS, "range_drop")
     coordination: str = _default(SETTINGS, "coordination")
     arrival_radius: float = _default(SETTINGS, "arrival_radius")
     max_steps: int = _default(SETTINGS, "max_steps")

@@ -89,7 +89,9 @@ Q_R, Q_V, SIGMA_G, SIGMA_I, KAPPA, Q_C = range(17, 29, 2)
 ZETA = 29  # 4 entries (position test: the first 2)
 NOISE_SCALE = 33  # 8 entries: w (4), v^G (2), v^I (2)
 LOCATE = 41  # 1: the zones' centres are estimated (the zones table's estimate columns), 0: revealed
-N_PARAMS = 42
+# ranging: its settings, and where its observation fields start (0 with ranging off, unread)
+RANGE_NOISE, RANGE_MAX, RANGE_DROP, O_GPS, O_RANGE, O_NEIGHBOUR_GPS, O_RANGE_MASK = range(42, 49)
+N_PARAMS = 49
 # out: per-UAV step outcome
 REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
@@ -180,7 +182,7 @@ def _in_known_zone(zones, zone_uav, e, i, kk, dt, px, py, radius_col, locate, un
 
 @_compiled
 def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
-                 max_steps, params, K_gps, neighbours, out, truncated):  # fmt: skip
+                 max_steps, params, K_gps, neighbours, gps, out, truncated):  # fmt: skip
     """One step of the worlds ``[e0, e1)`` (see the module docstring for the arrays). Each UAV's
     state is read from the arrays into local values named after the paper's symbols, passed
     through the stages, and written back.
@@ -199,8 +201,10 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
     strongest signal); an alarm reveals every zone the UAV is inside; GPS is distrusted inside any
     known zone's deny radius, and the zone cost counts a step inside any known zone. ``history (E,
     N, H, 2)`` is a ring of each UAV's true positions (step ``k`` at ``k % H``) for the meaconing
-    law, empty (``H = 0``) where no zone replays."""
+    law, empty (``H = 0``) where no zone replays. ``gps (E, N, 2)`` receives each UAV's GPS position
+    reading ``y^G_k`` with ranging on (what it broadcasts), and is empty (``E = 0``) otherwise."""
     N, K, H = fields.shape[1], zones.shape[1], history.shape[2]
+    keep_gps = gps.shape[0] > 0
     dt, v_max, u_max, delta, threshold = params[DT], params[V_MAX], params[U_MAX], params[DELTA], params[THRESHOLD]
     q_r, q_v = (params[Q_R], params[Q_R + 1]), (params[Q_V], params[Q_V + 1])
     sigma_G, sigma_I = (params[SIGMA_G], params[SIGMA_G + 1]), (params[SIGMA_I], params[SIGMA_I + 1])
@@ -292,6 +296,8 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
                 d = stages.stealthy(x, d, v_G, x_hat, u, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta,
                                     zones[e, best, Z_STEALTH])  # fmt: skip
             y_G, innov_I = stages.sensors(x, x_prev, d, u, v_G, v_I, dt)
+            if keep_gps:  # ranging on: the reading each UAV broadcasts to its neighbours
+                gps[e, i, 0], gps[e, i, 1] = y_G
             # monitor: detector, GPS-trust gate, the resilient estimator and Est. 1
             prior, AP, d_hat, S = stages.detect(x_hat, u, y_G, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta)
             alarm = S > threshold
@@ -443,16 +449,70 @@ def write_observations(e0, e1, fields, flags, counters, k, paths, zones, zone_ua
 
 @_compiled
 def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
-                max_steps, params, K_gps, neighbours, out, truncated, obs):  # fmt: skip
+                max_steps, params, K_gps, neighbours, gps, range_st, out, truncated, obs):  # fmt: skip
     """The world step for worlds ``[e0, e1)``, then their observations, a chunk of worlds at a time
     (so the observations are written while the chunk's state is still in cache). The noise: drawn
-    inline from the PCG64 state ``st`` (advanced in place), or read from ``noise`` (``st`` empty)."""
+    inline from the PCG64 state ``st`` (advanced in place), or read from ``noise`` (``st`` empty).
+    With ranging on, the ranging fields too, from the states ``range_st`` (none: not written here)."""
     chunk = max(1, CHUNK_UAVS // fields.shape[1])
     for c0 in range(e0, e1, chunk):
         c1 = min(c0 + chunk, e1)
         _step_worlds(c0, c1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
-                     max_steps, params, K_gps, neighbours, out, truncated)  # fmt: skip
+                     max_steps, params, K_gps, neighbours, gps, out, truncated)  # fmt: skip
         write_observations(c0, c1, fields, flags, counters, k, paths, zones, zone_uav, params, neighbours, obs)
+        if range_st.shape[0] > 0:
+            write_ranging(c0, c1, range_st, fields, gps, neighbours, params, obs)
+
+
+@_compiled
+def write_ranging(e0, e1, range_st, fields, gps, neighbours, params, obs):
+    """Inter-UAV ranging of worlds ``[e0, e1)`` into ``obs``: each UAV's GPS reading (``gps``, what it
+    broadcasts), and for each neighbour slot ``m`` the range it measures, ``|r_i - r_j| + range_noise
+    n``, the neighbour's broadcast and 1 in the mask; a link longer than ``range_max`` or lost (``u <
+    range_drop``) gives zeros (offsets and settings in ``params``). The numbers ``n ~ N(0, 1)`` and
+    ``u ~ U[0, 1)`` (drawn only when ``range_drop > 0``) come from the PCG64 states ``range_st``:
+    one row for all worlds, or one per world (``(E, 4)``), advanced in place, link by link in world,
+    UAV and slot order."""
+    N, M = fields.shape[1], neighbours.shape[1]
+    noise_sd, range_max, drop = params[RANGE_NOISE], params[RANGE_MAX], params[RANGE_DROP]
+    o_gps, o_range, o_ngps, o_mask = (
+        int(params[O_GPS]),
+        int(params[O_RANGE]),
+        int(params[O_NEIGHBOUR_GPS]),
+        int(params[O_RANGE_MASK]),
+    )
+    per_world = range_st.shape[0] > 1
+    r = 0
+    hi, lo, inc_hi, inc_lo = range_st[0, 0], range_st[0, 1], range_st[0, 2], range_st[0, 3]
+    for e in range(e0, e1):
+        if per_world:
+            r = e
+            hi, lo, inc_hi, inc_lo = range_st[r, 0], range_st[r, 1], range_st[r, 2], range_st[r, 3]
+        for i in range(N):
+            obs[e, i, o_gps], obs[e, i, o_gps + 1] = gps[e, i, 0], gps[e, i, 1]
+            x, y = fields[e, i, POS], fields[e, i, POS + 1]
+            for m in range(M):
+                j = neighbours[i, m]
+                live, measured = False, 0.0
+                if j >= 0:
+                    n, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
+                    u = 1.0
+                    if drop > 0.0:
+                        u, hi, lo = normals.next_double(hi, lo, inc_hi, inc_lo)
+                    dx, dy = x - fields[e, j, POS], y - fields[e, j, POS + 1]
+                    distance = np.sqrt(dx * dx + dy * dy)
+                    live = distance <= range_max and u >= drop
+                    measured = distance + noise_sd * n
+                if live:
+                    obs[e, i, o_range + m], obs[e, i, o_mask + m] = measured, 1.0
+                    obs[e, i, o_ngps + 2 * m], obs[e, i, o_ngps + 2 * m + 1] = gps[e, j, 0], gps[e, j, 1]
+                else:
+                    obs[e, i, o_range + m], obs[e, i, o_mask + m] = 0.0, 0.0
+                    obs[e, i, o_ngps + 2 * m], obs[e, i, o_ngps + 2 * m + 1] = 0.0, 0.0
+        if per_world:
+            range_st[r, 0], range_st[r, 1] = hi, lo
+    if not per_world:
+        range_st[0, 0], range_st[0, 1] = hi, lo
 
 
 @_compiled

@@ -50,15 +50,27 @@ FIELDS: tuple[tuple[str, int | str, str], ...] = (
 )
 
 
+# with ranging on (``ranging=True``), after every field above (so no other field moves with them);
+# written by the world after each step, not by the kernel. "M" as above
+RANGING_FIELDS: tuple[tuple[str, int | str, str], ...] = (
+    ("gps", 2, "own GPS position reading y^G_k = r_k + d_k + v^G_k (m), Eq. (1b): what the UAV broadcasts"),
+    ("neighbour_range", "M", "measured range to each neighbour slot's UAV (m); 0 where no measurement"),
+    ("neighbour_gps", "2M", "each neighbour slot's broadcast GPS reading, x then y per slot (m); 0 where none"),
+    ("range_mask", "M", "1 where the slot's range and broadcast arrived this control period"),
+)
+
+
 @functools.lru_cache(maxsize=64)
-def layout(num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1) -> dict[str, slice]:
+def layout(num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1, ranging: bool = False) -> dict[str, slice]:
     """Slices of each field in the observation vector; ``num_neighbours`` is the number of
     neighbour slots (default ``num_agents - 1``, the complete graph; else
-    the config's ``max_degree``; :func:`config_layout`), ``zone_slots`` the number of zone slots."""
+    the config's ``max_degree``; :func:`config_layout`), ``zone_slots`` the number of zone slots,
+    ``ranging`` whether the ranging fields follow."""
     M = num_agents - 1 if num_neighbours is None else num_neighbours
+    sizes = {"M": M, "2M": 2 * M, "Z": 4 * (zone_slots - 1)}
     out, start = {}, 0
-    for name, size, _ in FIELDS:
-        n = size if isinstance(size, int) else M if size == "M" else 4 * (zone_slots - 1)
+    for name, size, _ in FIELDS + (RANGING_FIELDS if ranging else ()):
+        n = size if isinstance(size, int) else sizes[size]
         out[name] = slice(start, start + n)
         start += n
     return out
@@ -79,20 +91,21 @@ def field_offset(name: str) -> tuple[int, int]:
     raise KeyError(f"{name!r}: not an observation field; the fields are {[f[0] for f in FIELDS]}")
 
 
-def obs_dim(num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1) -> int:
-    return layout(num_agents, num_neighbours, zone_slots)[FIELDS[-1][0]].stop
+def obs_dim(num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1, ranging: bool = False) -> int:
+    return max(s.stop for s in layout(num_agents, num_neighbours, zone_slots, ranging).values())
 
 
 def config_layout(config) -> dict[str, slice]:
     """:func:`layout` of a :class:`~uavspoof_env.config.ScenarioConfig`."""
-    return layout(config.num_agents, config.max_degree, config.zone_slots)
+    return layout(config.num_agents, config.max_degree, config.zone_slots, config.ranging)
 
 
-def markdown_table(num_agents: int = 3) -> str:
-    """The fields of ``num_agents`` UAVs on the complete graph as a Markdown table (index, name, meaning)."""
-    lay = layout(num_agents)
+def markdown_table(num_agents: int = 3, ranging: bool = False) -> str:
+    """The fields of ``num_agents`` UAVs on the complete graph as a Markdown table (index, name,
+    meaning); with ``ranging``, the ranging fields after them."""
+    lay = layout(num_agents, ranging=ranging)
     rows = ["| index | field | meaning |", "|---|---|---|"]
-    for name, _, desc in FIELDS:
+    for name, _, desc in FIELDS + (RANGING_FIELDS if ranging else ()):
         sl = lay[name]
         idx = f"{sl.start}" if sl.stop - sl.start == 1 else f"{sl.start}-{sl.stop - 1}"
         rows.append(f"| {idx} | `{name}` | {desc} |")

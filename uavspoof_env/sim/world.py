@@ -34,11 +34,13 @@ from uavspoof_env.core import bezier, consensus, detector, estimator, localise, 
 from uavspoof_env.core.estimator import axis_gain, axis_prior, axis_update_covariance
 from uavspoof_env.sim import kernel, normals
 from uavspoof_env.sim.actions import action_dim, kernel_ready
-from uavspoof_env.sim.observation import obs_dim
+from uavspoof_env.sim.observation import RANGING_FIELDS, config_layout, obs_dim
 
 assert kernel.W_MAX >= MAX_WAYPOINTS, "the kernel's zones table holds fewer waypoints than a setting may give"
 RSS_POWER_DB = 30.0  # P_0: a spoofer's received power at 1 m (dB); the estimate does not depend on it
 RSS_STREAM = 0x525353  # the readings' generators: seeded apart from the noise stream
+RANGE_STREAM = 0x55574221  # the range measurements' generators, apart from the other streams
+_NO_RANGING = np.zeros((0, 4), dtype=np.uint64)  # the step writes no ranging fields
 
 # below this many normals per step numpy's call is cheaper than the compiled draw (same stream)
 COMPILED_NOISE_MIN = 2048
@@ -146,7 +148,7 @@ class World:
         self.P0_scale = np.sqrt(p0)
         self.threshold = detector.cusum_threshold(c.alpha, c.delta, df=2)
         self.neighbours = consensus.neighbour_lists(c.adjacency)  # (N, max degree), padded with -1
-        self.obs_dim = obs_dim(N, self.neighbours.shape[1], c.zone_slots)
+        self.obs_dim = obs_dim(N, self.neighbours.shape[1], c.zone_slots, c.ranging)
         self.K_gps = self._gps_gain_table()
         self.params = self._parameters()
         self.rng = np.random.default_rng()
@@ -170,6 +172,13 @@ class World:
         self.rss = np.zeros((E, self.K, 3, 7))  # per zone: F (3 x 3), g (3), M (3 x 3) as columns
         self.rss_rng = np.random.default_rng()
         self.rss_rngs: list[np.random.Generator] | None = None
+        # ranging: each UAV's GPS reading, which the kernel writes (empty when off: the kernel skips it),
+        # and the range measurements' own generators
+        self.ranging = c.ranging
+        self.gps = np.zeros((E if c.ranging else 0, N, 2))
+        self._ranging_slices = [config_layout(c)[name] for name, _, _ in RANGING_FIELDS] if c.ranging else []
+        # (the PCG64 states of numpy generators seeded [seed, RANGE_STREAM]; one row, or one per world)
+        self.range_states = normals.get_state(np.random.default_rng())[None]
         self.max_steps = np.zeros(E, dtype=np.int64)
         self.ctrl = np.zeros((E, N, 4, 2))
         self._noise = np.empty((E, N, 8))
@@ -221,7 +230,15 @@ class World:
             kernel.K_S: c.k_s,
             kernel.ENV_COORD: c.coordination == "env",
             kernel.LOCATE: c.attacker_location == "estimated",
+            kernel.RANGE_NOISE: c.range_noise,
+            kernel.RANGE_MAX: c.range_max,
+            kernel.RANGE_DROP: c.range_drop,
         }
+        if c.ranging:
+            lay = config_layout(c)
+            for col, name in ((kernel.O_GPS, "gps"), (kernel.O_RANGE, "neighbour_range"), (kernel.O_NEIGHBOUR_GPS, "neighbour_gps"),
+                              (kernel.O_RANGE_MASK, "range_mask")):  # fmt: skip
+                scalars[col] = lay[name].start
         vectors = {  # per axis (x, y); the noise's standard deviations w (4), v^G (2), v^I (2)
             kernel.Q_R: self.q_r,
             kernel.Q_V: self.q_v,
@@ -438,12 +455,16 @@ class World:
             self.rngs = [np.random.default_rng(s) for s in seed]
             self.rng = self.rngs[0]
             self.rss_rngs = [np.random.default_rng([int(s), RSS_STREAM]) for s in seed]
+            self.range_states = np.stack([normals.get_state(np.random.default_rng([int(s), RANGE_STREAM])) for s in seed])
         else:
             seed = check_seed(seed)
             self.rngs = None
             self.rng = np.random.default_rng(seed)
             self.rss_rngs = None
             self.rss_rng = np.random.default_rng(None if seed is None else [int(seed), RSS_STREAM])
+            self.range_states = normals.get_state(np.random.default_rng(None if seed is None else [int(seed), RANGE_STREAM]))[
+                None
+            ]
 
     def _normals(self, out: np.ndarray, ids: np.ndarray) -> None:
         """Standard normals for the worlds ``ids`` into ``out`` (``(len(ids), N, m)``), from each world's
@@ -487,6 +508,8 @@ class World:
         f[..., kernel.VEL_HAT : kernel.VEL_HAT + 2] = f[..., kernel.VEL_GPS : kernel.VEL_GPS + 2] = e[..., 2:]
         f[..., kernel.P_RR : kernel.P_RR + 2], f[..., kernel.P_VV : kernel.P_VV + 2] = self.a0, self.c0
         self.fields[ids] = f
+        if self.ranging:  # no reading before the first step: the broadcast is the initial estimate
+            self.gps[ids] = f[..., kernel.POS_HAT : kernel.POS_HAT + 2]
         self.flags[ids] = False
         self.flags[ids, :, kernel.GPS_TRUSTED] = True
         self.counters[ids] = -1
@@ -512,9 +535,18 @@ class World:
             self._write_observations(0, self.E, self._obs)
         return self._obs
 
-    def _write_observations(self, e0: int, e1: int, obs: np.ndarray) -> None:
+    def _write_observations(self, e0: int, e1: int, obs: np.ndarray, ranging: bool = True) -> None:
         state = (self.fields, self.flags, self.counters, self.k, self.paths, self.zones, self.zone_uav, self.params)
         kernel.write_observations(e0, e1, *state, self.neighbours, obs)
+        if ranging and self.ranging:
+            self._write_ranging(e0, e1, obs)
+
+    def _write_ranging(self, e0: int, e1: int, obs: np.ndarray) -> None:
+        """ranging, outside the step (after a reset, or after a threaded step): the ranging fields of
+        worlds ``[e0, e1)`` (:func:`~uavspoof_env.sim.kernel.write_ranging`, which the serial step
+        calls itself). Ranging draws from :attr:`range_states` alone, apart from every other stream,
+        so that turning it on changes no other number."""
+        kernel.write_ranging(e0, e1, self.range_states, self.fields, self.gps, self.neighbours, self.params, obs)
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """Advance every world one step with the normalised actions ``(E, N, action_dim)`` (mapped by
@@ -534,7 +566,8 @@ class World:
         obs = _recycled(self._obs_pool, (E, N, self.obs_dim), np.float32)
         args: tuple[np.ndarray, ...] = (a, self._noise, self.fields, self.flags, self.counters, self.k, self.terminated)
         args += (self.paths, self.mission, self.zones, self.zone_uav, self.history, self.max_steps, self.params, self.K_gps)
-        args += (self.neighbours,)
+        range_st = self.range_states if self.ranging and self._pool is None else _NO_RANGING
+        args += (self.neighbours, self.gps, range_st)
         args += (out, truncated, obs)
         if self._pool is None:
             if self._compiled_draw(self._noise.size):  # the kernel draws as it goes
@@ -558,9 +591,11 @@ class World:
                 wait(jobs)
             for job in jobs:
                 job.result()
+        if self.ranging and range_st.shape[0] == 0:  # the threaded step leaves the ranging fields to this pass
+            self._write_ranging(0, E, obs)
         if self.locate:  # the step's signal-strength readings, then the observations with the new estimates
             self._localise()
-            self._write_observations(0, E, obs)
+            self._write_observations(0, E, obs, ranging=False)
         self._obs = obs
         result = dict(zip(kernel.OUTCOME_KEYS, out))
         result["terminated"] = self.terminated.copy()
