@@ -34,6 +34,10 @@ DECISION_ANCHORS = (  # the code cites the decisions by these; they must not mov
     "late-detections",
     "moving-spoofer",
     "bias-laws",
+    "team-monitor-statistic",
+    "team-monitor-threshold",
+    "isolation-by-ranging",
+    "gps-re-acquisition",
 )
 FENCE = re.compile(r"^(```+|~~~+)")
 INCLUDE = re.compile(r"^```\{include\}\s+(\S+)\s*$")

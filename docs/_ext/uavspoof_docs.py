@@ -53,6 +53,10 @@ DECISIONS = (
     "bias-laws",
     "spoofer-list",
     "estimated-location",
+    "team-monitor-statistic",
+    "team-monitor-threshold",
+    "isolation-by-ranging",
+    "gps-re-acquisition",
 )
 
 
