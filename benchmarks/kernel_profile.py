@@ -29,7 +29,7 @@ def _best(fn, steps: int, repeats: int = 7) -> float:
 
 def profile(n_worlds: int) -> dict[str, float]:
     from uavspoof_env.sim import kernel, normals
-    from uavspoof_env.sim.world import _NO_STATE
+    from uavspoof_env.sim.world import _NO_RANGING, _NO_STATE
     from uavspoof_env.views.gymnasium_vector import UAVSpoofVectorEnv
 
     vec = UAVSpoofVectorEnv(n_worlds=n_worlds, seed=0)
@@ -44,7 +44,7 @@ def profile(n_worlds: int) -> dict[str, float]:
     obs = np.empty((E, N, w.obs_dim), dtype=np.float32)
     state = (w.fields, w.flags, w.counters, w.k, w.terminated, w.paths, w.mission, w.zones, w.zone_uav, w.history)
     state += (w.max_steps, w.params)
-    state += (w.K_gps, w.neighbours, w.gps)
+    state += (w.K_gps, w.neighbours, w.gps, w.reverse, _NO_RANGING, w.team_state, w.team_h, *w._team_work)
     st = normals.get_state(np.random.default_rng(1))
     steps = max(5, 20_000 // (n_worlds * N))
     rows = {

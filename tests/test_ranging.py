@@ -137,3 +137,64 @@ def test_the_threaded_step_writes_the_same_ranging_fields():
         out.append(w.observations().copy())
         w.close()
     np.testing.assert_array_equal(out[0], out[1])
+
+
+# --- the team monitor on the ranges --------------------------------------------------------------
+
+
+def test_the_team_monitor_needs_ranging_and_adds_its_fields_only_when_on():
+    with pytest.raises(ValueError, match=r"team_monitor: True needs ranging=True"):
+        make_scenario("paper", team_monitor=True)
+    assert "team_S" not in config_layout(make_scenario("paper", ranging=True))
+    lay = config_layout(make_scenario("paper", ranging=True, team_monitor=True))
+    assert [lay[k].stop - lay[k].start for k in ("team_S", "team_alarm", "team_verdict")] == [1, 1, 1]
+
+
+def test_the_team_monitor_changes_no_other_field():
+    _, ranging = _fly(ranging=True, range_noise=0.3)
+    env, team = _fly(ranging=True, range_noise=0.3, team_monitor=True)
+    n = config_layout(env.config)["team_S"].start
+    for (o1, _), (o2, _) in zip(ranging, team):
+        for a in o1:
+            np.testing.assert_array_equal(o1[a], o2[a][:n])
+
+
+def test_the_team_monitor_alarms_at_its_budget_without_attack():
+    """End to end, with the simulated GPS noise and ranges: at a budget of 360 onsets per UAV-hour
+    (one per 100 steps at dt = 0.1 s) the UAVs' CUSUMs alarm at that rate, within a Poisson band."""
+    cfg = make_scenario("paper", bias=(0.0, 0.0), attacker=(1e6, 1e6), ranging=True, team_monitor=True,
+                        team_false_alarms=360.0, range_max=1e4)  # fmt: skip
+    w = World(cfg, n_worlds=64)
+    w.seed(3)
+    w.reset()
+    col = config_layout(cfg)["team_alarm"].start
+    rng, alarms, steps = np.random.default_rng(3), 0, 400
+    for _ in range(steps):
+        w.step(rng.uniform(-0.2, 0.2, (64, 3, 3)))
+        alarms += int(w.observations()[..., col].sum())
+    expected = 64 * 3 * steps / 100
+    assert stats.poisson.cdf(alarms, expected) > 0.001 and stats.poisson.sf(alarms, expected) > 0.001, (alarms, expected)
+
+
+def test_the_team_monitor_isolates_the_spoofed_uav():
+    from uavspoof_env import baselines
+
+    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=30.0, ranging=True, team_monitor=True)
+    policy = baselines.make_policy("pd_only", env)  # never reacts: the flight goes through the zone
+    obs, infos = env.reset(seed=1)
+    policy.reset(1)
+    col = config_layout(env.config)["team_verdict"].start
+    entered, isolated, accused = None, None, set()
+    k = 0
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy.act(obs))
+        k += 1
+        for a in obs:
+            if obs[a][col] == 1.0:
+                accused.add(a)
+                if a == "uav_1" and isolated is None:
+                    isolated = k
+        if entered is None and infos["uav_1"]["in_zone"]:
+            entered = k
+    assert entered is not None and isolated is not None and isolated - entered <= 2
+    assert accused == {"uav_1"}

@@ -43,7 +43,7 @@ class Policy:
 
     def act(self, observations: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         # a policy built for another team would read the wrong slots and fly garbage: refuse it
-        width = self.layout["zones"].stop
+        width = max(s.stop for s in self.layout.values())  # zones is last unless ranging adds fields
         unknown = observations.keys() - set(self.agents)
         if unknown or any(np.shape(o) != (width,) for o in observations.values()):
             got = {np.shape(o) for o in observations.values()}

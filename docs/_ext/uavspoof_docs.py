@@ -102,7 +102,8 @@ def observation_fragment() -> str:
         "entries.\n\n" + _decision_links(observation.markdown_table(3)) + "\n\n"
         f"With `ranging=True` ([inter-UAV ranging](#inter-uav-ranging)) the ranging fields follow, "
         f"`{ranging_fixed} + {ranging_per_slot} M` more, so {observation.obs_dim(3, None, 1, True)} for `N = 3` on the "
-        "complete graph:\n\n" + ranging_rows + "\n"
+        f"complete graph, and with `team_monitor=True` the team monitor's {len(observation.TEAM_FIELDS)} after them "
+        f"({observation.obs_dim(3, None, 1, True, True)}):\n\n" + ranging_rows + "\n"
     )
 
 

@@ -318,7 +318,7 @@ def describe(missions: list[dict]) -> str:
     for m in missions:
         c = make_scenario(m["scenario"], **m["overrides"])
         sizes[c.num_agents] += 1
-        widths.add(config_layout(c)["zones"].stop)
+        widths.add(max(s.stop for s in config_layout(c).values()))
     teams = ", ".join(f"{n} UAVs: {k}" for n, k in sorted(sizes.items()))
     return f"{len(missions)} missions ({teams}); observation sizes of the paper interface: {sorted(widths)}"
 

@@ -34,6 +34,7 @@ from uavspoof_env.config.validation import (
     Text,
     Tolerance,
     Waypoints,
+    check_bool,
     check_int,
     check_real,
     show_value,
@@ -182,6 +183,19 @@ class ZoneSlots:
         return check_int(s.name, v, need, MAX_SPOOFERS, f" (the mission has {need} spoofers)")
 
     text = f"None or an int in [1 + len(spoofers), {MAX_SPOOFERS}]"
+
+
+@dataclass(frozen=True)
+class NeedsRanging:
+    """A bool; True only with ``ranging=True`` (checked after it): the team monitor reads the ranges."""
+
+    def check(self, s: Setting, v: Any, cfg: Any) -> bool:
+        on = check_bool(s.name, v)
+        if on and not cfg.ranging:
+            raise ValueError(f"{s.name}: True needs ranging=True (the monitor reads the inter-UAV ranges), got ranging=False")
+        return on
+
+    text = "True (with ranging) or False"
 
 
 # the rule of the reward field (the other rules: validation)
@@ -334,6 +348,35 @@ SETTINGS: dict[str, Setting] = _table(
         Real(0.0, 1.0, "[)"),
         "",
         "Probability that a link's exchange (range and broadcast GPS) is lost in a control period (ranging).",
+    ),
+    # the team monitor over the ranges (docs/decisions.md#team-monitor-statistic), off in the paper
+    Setting(
+        "team_monitor",
+        "bool",
+        False,
+        NeedsRanging(),
+        "",
+        "Run the team monitor over the ranges (needs ranging): each UAV's statistic over its links, its CUSUM, and "
+        "which UAVs the links isolate as spoofed; adds the observation's team fields. GPS trust stays the paper's.",
+    ),
+    Setting(
+        "team_false_alarms",
+        "float",
+        1.0,
+        Real(1e-6, 1e4),
+        "per UAV-hour",
+        "False-alarm budget of each UAV's CUSUM and of each link's test (team monitor): sets their thresholds.",
+    ),
+    Setting(
+        "team_allowance", "float", 1.0, Real(0.0, 100.0, "(]"), "", "Allowance a of the team CUSUMs, S = max(0, S + T - df - a)."
+    ),
+    Setting(
+        "team_window",
+        "int",
+        20,
+        Integer(1, 100_000),
+        "steps",
+        "A link stays inconsistent this many steps after its test alarms (team monitor's isolation).",
     ),
     Setting(
         "arrival_radius",
@@ -581,6 +624,10 @@ class ScenarioConfig:
     range_noise: float = _default(SETTINGS, "range_noise")
     range_max: float = _default(SETTINGS, "range_max")
     range_drop: float = _default(SETTINGS, "range_drop")
+    team_monitor: bool = _default(SETTINGS, "team_monitor")
+    team_false_alarms: float = _default(SETTINGS, "team_false_alarms")
+    team_allowance: float = _default(SETTINGS, "team_allowance")
+    team_window: int = _default(SETTINGS, "team_window")
     coordination: str = _default(SETTINGS, "coordination")
     arrival_radius: float = _default(SETTINGS, "arrival_radius")
     max_steps: int = _default(SETTINGS, "max_steps")

@@ -37,7 +37,7 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
-from uavspoof_env.core import bezier, consensus, detector, escape, estimator, model, spoofer
+from uavspoof_env.core import bezier, consensus, detector, escape, estimator, model, spoofer, team
 from uavspoof_env.sim import actions, normals, observation, stages, task
 
 # fields: per-UAV float64 values; pairs are (x, y). POS/VEL the true state, *_HAT the on-board
@@ -91,7 +91,10 @@ NOISE_SCALE = 33  # 8 entries: w (4), v^G (2), v^I (2)
 LOCATE = 41  # 1: the zones' centres are estimated (the zones table's estimate columns), 0: revealed
 # ranging: its settings, and where its observation fields start (0 with ranging off, unread)
 RANGE_NOISE, RANGE_MAX, RANGE_DROP, O_GPS, O_RANGE, O_NEIGHBOUR_GPS, O_RANGE_MASK = range(42, 49)
-N_PARAMS = 49
+# the team monitor: its per-link threshold, allowance, window (steps), the most UAVs it explains as
+# spoofed, and where its observation fields start
+TEAM_H_LINK, TEAM_ALLOWANCE, TEAM_WINDOW, TEAM_MAX_SPOOFED, O_TEAM = range(49, 54)
+N_PARAMS = 54
 # out: per-UAV step outcome
 REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
@@ -132,7 +135,7 @@ OBS_ATTACKER, OBS_R_EFFECT, OBS_TIME, OBS_ZONES = _OBS["attacker"], _OBS["r_effe
 
 
 def _source_hash() -> str:
-    modules = (actions, normals, observation, stages, task, bezier, consensus, detector, escape, estimator, model, spoofer)
+    modules = (actions, normals, observation, stages, task, bezier, consensus, detector, escape, estimator, model, spoofer, team)
     return hashlib.sha1(b"".join(Path(str(m.__file__)).read_bytes() for m in modules)).hexdigest()[:10]
 
 
@@ -449,7 +452,8 @@ def write_observations(e0, e1, fields, flags, counters, k, paths, zones, zone_ua
 
 @_compiled
 def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
-                max_steps, params, K_gps, neighbours, gps, range_st, out, truncated, obs):  # fmt: skip
+                max_steps, params, K_gps, neighbours, gps, reverse, range_st, team_state, team_h, team_res, team_U, team_links,
+                out, truncated, obs):  # fmt: skip
     """The world step for worlds ``[e0, e1)``, then their observations, a chunk of worlds at a time
     (so the observations are written while the chunk's state is still in cache). The noise: drawn
     inline from the PCG64 state ``st`` (advanced in place), or read from ``noise`` (``st`` empty).
@@ -461,19 +465,33 @@ def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, pa
                      max_steps, params, K_gps, neighbours, gps, out, truncated)  # fmt: skip
         write_observations(c0, c1, fields, flags, counters, k, paths, zones, zone_uav, params, neighbours, obs)
         if range_st.shape[0] > 0:
-            write_ranging(c0, c1, range_st, fields, gps, neighbours, params, obs)
+            write_ranging(c0, c1, range_st, fields, gps, neighbours, reverse, params, obs, k, team_state, team_h, team_res,
+                          team_U, team_links)  # fmt: skip
 
 
 @_compiled
-def write_ranging(e0, e1, range_st, fields, gps, neighbours, params, obs):
+def write_ranging(e0, e1, range_st, fields, gps, neighbours, reverse, params, obs, k, team_state, team_h, team_res, team_U,
+                  team_links):  # fmt: skip
     """Inter-UAV ranging of worlds ``[e0, e1)`` into ``obs``: each UAV's GPS reading (``gps``, what it
-    broadcasts), and for each neighbour slot ``m`` the range it measures, ``|r_i - r_j| + range_noise
-    n``, the neighbour's broadcast and 1 in the mask; a link longer than ``range_max`` or lost (``u <
-    range_drop``) gives zeros (offsets and settings in ``params``). The numbers ``n ~ N(0, 1)`` and
-    ``u ~ U[0, 1)`` (drawn only when ``range_drop > 0``) come from the PCG64 states ``range_st``:
-    one row for all worlds, or one per world (``(E, 4)``), advanced in place, link by link in world,
-    UAV and slot order."""
+    broadcasts), and for each neighbour slot ``m`` the range of the pair's two-way exchange, ``|r_i -
+    r_j| + range_noise n`` (one exchange per pair: both ends get the same range, ``reverse[i, m]``
+    being ``i``'s slot at ``j``), the neighbour's broadcast and 1 in the mask; a link longer than
+    ``range_max`` or lost (``u < range_drop``, for both ends) gives zeros (offsets and settings in
+    ``params``). The numbers ``n ~ N(0, 1)`` and ``u ~ U[0, 1)`` (drawn only when ``range_drop >
+    0``) come from the PCG64 states ``range_st``: one row for all worlds, or one per world (``(E,
+    4)``), advanced in place, pair by pair in world order and by the lower index's slot order.
+
+    With the team monitor (``team_state (E, N, 1 + 2 M)`` not empty: each UAV's CUSUM, each link's
+    CUSUM and the step of its last alarm; ``team_h`` the UAV threshold by live-link count; the
+    step's residuals, unit vectors and live links in ``team_res``, ``team_U``, ``team_links``), each
+    world's links then go through :mod:`uavspoof_env.core.team`: the UAV's statistic ``T_i`` over
+    its live links and its CUSUM, each link's test on ``z^2 = e^2 / var``, and the verdict of
+    :func:`~uavspoof_env.core.team.isolate` on the links inconsistent within the window; written
+    at ``O_TEAM`` (the CUSUM, its alarm, the verdict). Nothing is judged at a world's step 0: the
+    broadcast there is the initial estimate, not a GPS reading."""
     N, M = fields.shape[1], neighbours.shape[1]
+    monitor = team_state.shape[0] > 0
+
     noise_sd, range_max, drop = params[RANGE_NOISE], params[RANGE_MAX], params[RANGE_DROP]
     o_gps, o_range, o_ngps, o_mask = (
         int(params[O_GPS]),
@@ -490,29 +508,85 @@ def write_ranging(e0, e1, range_st, fields, gps, neighbours, params, obs):
             hi, lo, inc_hi, inc_lo = range_st[r, 0], range_st[r, 1], range_st[r, 2], range_st[r, 3]
         for i in range(N):
             obs[e, i, o_gps], obs[e, i, o_gps + 1] = gps[e, i, 0], gps[e, i, 1]
-            x, y = fields[e, i, POS], fields[e, i, POS + 1]
             for m in range(M):
                 j = neighbours[i, m]
+                if j >= 0 and j < i:  # the pair's exchange was written from j's side
+                    continue
                 live, measured = False, 0.0
-                if j >= 0:
+                if j >= 0:  # one exchange per pair: both ends get its range
                     n, hi, lo = normals.standard_normal(hi, lo, inc_hi, inc_lo)
                     u = 1.0
                     if drop > 0.0:
                         u, hi, lo = normals.next_double(hi, lo, inc_hi, inc_lo)
-                    dx, dy = x - fields[e, j, POS], y - fields[e, j, POS + 1]
+                    dx, dy = fields[e, i, POS] - fields[e, j, POS], fields[e, i, POS + 1] - fields[e, j, POS + 1]
                     distance = np.sqrt(dx * dx + dy * dy)
                     live = distance <= range_max and u >= drop
                     measured = distance + noise_sd * n
-                if live:
-                    obs[e, i, o_range + m], obs[e, i, o_mask + m] = measured, 1.0
-                    obs[e, i, o_ngps + 2 * m], obs[e, i, o_ngps + 2 * m + 1] = gps[e, j, 0], gps[e, j, 1]
-                else:
-                    obs[e, i, o_range + m], obs[e, i, o_mask + m] = 0.0, 0.0
-                    obs[e, i, o_ngps + 2 * m], obs[e, i, o_ngps + 2 * m + 1] = 0.0, 0.0
+                # both ends of the exchange (padding: this end only); inline, since a call would
+                # reference-count every array it is passed, per link
+                for end in range(2 if j >= 0 else 1):
+                    a, s, b = (i, m, j) if end == 0 else (j, reverse[i, m], i)
+                    if live:
+                        obs[e, a, o_range + s], obs[e, a, o_mask + s] = measured, 1.0
+                        obs[e, a, o_ngps + 2 * s], obs[e, a, o_ngps + 2 * s + 1] = gps[e, b, 0], gps[e, b, 1]
+                    else:
+                        obs[e, a, o_range + s], obs[e, a, o_mask + s] = 0.0, 0.0
+                        obs[e, a, o_ngps + 2 * s], obs[e, a, o_ngps + 2 * s + 1] = 0.0, 0.0
+                    if monitor:
+                        team_links[e, a, s] = live
+                        if live:
+                            team_res[e, a, s] = team.link_residual(gps[e, a], gps[e, b], measured)
+                            team_U[e, a, s] = team.unit_vector(gps[e, a], gps[e, b])
         if per_world:
             range_st[r, 0], range_st[r, 1] = hi, lo
+        if monitor:
+            _team_monitor(e, k[e], neighbours, team_res[e], team_U[e], team_links[e], params, team_state, team_h, obs)
     if not per_world:
         range_st[0, 0], range_st[0, 1] = hi, lo
+
+
+@register_jitable
+def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, obs):
+    """The team monitor on world ``e``'s links of this step: residuals ``res (N, M)``, unit vectors
+    ``U (N, M, 2)`` and which links are live (:func:`write_ranging`)."""
+    N, M = neighbours.shape
+    sigma_G = np.zeros((2, 2))
+    sigma_G[0, 0], sigma_G[1, 1] = params[SIGMA_G], params[SIGMA_G + 1]
+    sigma_Gj = np.empty((M, 2, 2))
+    for m in range(M):
+        sigma_Gj[m] = sigma_G
+    live_nn, inconsistent_nn = np.zeros((N, N), np.bool_), np.zeros((N, N), np.bool_)
+    sigma_r, a = params[RANGE_NOISE], params[TEAM_ALLOWANCE]
+    h_link, window, o = params[TEAM_H_LINK], params[TEAM_WINDOW], int(params[O_TEAM])
+    if k == 0:  # no GPS reading yet: nothing judged, the tests start afresh
+        for i in range(N):
+            team_state[e, i, 0] = 0.0
+            for m in range(M):
+                team_state[e, i, 1 + m], team_state[e, i, 1 + M + m] = 0.0, -1e18
+            obs[e, i, o], obs[e, i, o + 1], obs[e, i, o + 2] = 0.0, 0.0, 0.0
+        return
+    for i in range(N):
+        T, df = team.team_statistic(res[i], U[i], sigma_G, sigma_Gj, sigma_r, links[i])
+        S, alarm = team_state[e, i, 0], False
+        if df > 0:
+            S, alarm = team.cusum_step(S, T, df, a, team_h[df])
+        team_state[e, i, 0] = S
+        obs[e, i, o], obs[e, i, o + 1] = S, 1.0 if alarm else 0.0
+        for m in range(M):
+            j = neighbours[i, m]
+            if not links[i, m]:
+                continue
+            z2 = res[i, m] * res[i, m] / team.link_variance(U[i, m], sigma_G, sigma_G, sigma_r)
+            S_link, link_alarm = team.cusum_step(team_state[e, i, 1 + m], z2, 1, a, h_link)
+            team_state[e, i, 1 + m] = S_link
+            if link_alarm:
+                team_state[e, i, 1 + M + m] = k
+            live_nn[i, j] = live_nn[j, i] = True
+            if k - team_state[e, i, 1 + M + m] <= window:
+                inconsistent_nn[i, j] = inconsistent_nn[j, i] = True
+    codes = team.isolate(live_nn, inconsistent_nn, int(params[TEAM_MAX_SPOOFED]))
+    for i in range(N):
+        obs[e, i, o + 2] = codes[i]
 
 
 @_compiled

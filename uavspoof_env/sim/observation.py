@@ -59,17 +59,30 @@ RANGING_FIELDS: tuple[tuple[str, int | str, str], ...] = (
     ("range_mask", "M", "1 where the slot's range and broadcast arrived this control period"),
 )
 
+# with the team monitor on (``team_monitor=True``, which needs ranging), after the ranging fields
+TEAM_FIELDS: tuple[tuple[str, int | str, str], ...] = (
+    ("team_S", 1, "the team monitor's CUSUM of the UAV's link statistic (docs/decisions.md#team-monitor-threshold)"),
+    ("team_alarm", 1, "1 on a step where that CUSUM crossed its threshold (it then restarts at 0)"),
+    (
+        "team_verdict",
+        1,
+        "what the links say of the UAV: 0 clear, 1 spoofed, 2 ambiguous (docs/decisions.md#isolation-by-ranging)",
+    ),
+)
+
 
 @functools.lru_cache(maxsize=64)
-def layout(num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1, ranging: bool = False) -> dict[str, slice]:
+def layout(
+    num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1, ranging: bool = False, team: bool = False
+) -> dict[str, slice]:
     """Slices of each field in the observation vector; ``num_neighbours`` is the number of
     neighbour slots (default ``num_agents - 1``, the complete graph; else
     the config's ``max_degree``; :func:`config_layout`), ``zone_slots`` the number of zone slots,
-    ``ranging`` whether the ranging fields follow."""
+    ``ranging`` whether the ranging fields follow, ``team`` the team monitor's after them."""
     M = num_agents - 1 if num_neighbours is None else num_neighbours
     sizes = {"M": M, "2M": 2 * M, "Z": 4 * (zone_slots - 1)}
     out, start = {}, 0
-    for name, size, _ in FIELDS + (RANGING_FIELDS if ranging else ()):
+    for name, size, _ in FIELDS + (RANGING_FIELDS if ranging else ()) + (TEAM_FIELDS if team else ()):
         n = size if isinstance(size, int) else sizes[size]
         out[name] = slice(start, start + n)
         start += n
@@ -91,21 +104,23 @@ def field_offset(name: str) -> tuple[int, int]:
     raise KeyError(f"{name!r}: not an observation field; the fields are {[f[0] for f in FIELDS]}")
 
 
-def obs_dim(num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1, ranging: bool = False) -> int:
-    return max(s.stop for s in layout(num_agents, num_neighbours, zone_slots, ranging).values())
+def obs_dim(
+    num_agents: int, num_neighbours: int | None = None, zone_slots: int = 1, ranging: bool = False, team: bool = False
+) -> int:
+    return max(s.stop for s in layout(num_agents, num_neighbours, zone_slots, ranging, team).values())
 
 
 def config_layout(config) -> dict[str, slice]:
     """:func:`layout` of a :class:`~uavspoof_env.config.ScenarioConfig`."""
-    return layout(config.num_agents, config.max_degree, config.zone_slots, config.ranging)
+    return layout(config.num_agents, config.max_degree, config.zone_slots, config.ranging, config.team_monitor)
 
 
 def markdown_table(num_agents: int = 3, ranging: bool = False) -> str:
     """The fields of ``num_agents`` UAVs on the complete graph as a Markdown table (index, name,
-    meaning); with ``ranging``, the ranging fields after them."""
-    lay = layout(num_agents, ranging=ranging)
+    meaning); with ``ranging``, the ranging and the team monitor's fields after them."""
+    lay = layout(num_agents, ranging=ranging, team=ranging)
     rows = ["| index | field | meaning |", "|---|---|---|"]
-    for name, _, desc in FIELDS + (RANGING_FIELDS if ranging else ()):
+    for name, _, desc in FIELDS + ((RANGING_FIELDS + TEAM_FIELDS) if ranging else ()):
         sl = lay[name]
         idx = f"{sl.start}" if sl.stop - sl.start == 1 else f"{sl.start}-{sl.stop - 1}"
         rows.append(f"| {idx} | `{name}` | {desc} |")

@@ -30,7 +30,7 @@ import numpy as np
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.config.settings import MAX_WAYPOINTS
 from uavspoof_env.config.validation import check_seed
-from uavspoof_env.core import bezier, consensus, detector, estimator, localise, spoofer
+from uavspoof_env.core import bezier, consensus, detector, estimator, localise, spoofer, team
 from uavspoof_env.core.estimator import axis_gain, axis_prior, axis_update_covariance
 from uavspoof_env.sim import kernel, normals
 from uavspoof_env.sim.actions import action_dim, kernel_ready
@@ -50,6 +50,27 @@ _NO_STATE = np.empty(0, dtype=np.uint64)  # the kernel reads the noise buffer
 MIN_UAVS_PER_THREAD = 3072
 # time to draw one world's noise / time to step it (benchmarks/kernel_profile.py measures it); sizes the thread chunks
 NOISE_COST = 0.35
+
+
+@functools.lru_cache(maxsize=32)
+def team_thresholds(onsets_per_uav_hour: float, dt: float, max_links: int, allowance: float) -> np.ndarray:
+    """The team monitor's CUSUM threshold for each live-link count ``0 .. max_links`` (index 0
+    unused), each at the false-alarm budget (:func:`uavspoof_env.core.team.threshold_for_budget`)."""
+    h = np.zeros(max_links + 1)
+    for df in range(1, max_links + 1):
+        h[df] = team.threshold_for_budget(onsets_per_uav_hour, dt, df, allowance)
+    return h
+
+
+def _reverse_slots(neighbours: np.ndarray) -> np.ndarray:
+    """``reverse[i, m]``: the slot of ``i`` in the neighbour list of ``j = neighbours[i, m]`` (the
+    graph is undirected), -1 in padding."""
+    reverse = np.full_like(neighbours, -1)
+    for i, row in enumerate(neighbours):
+        for m, j in enumerate(row):
+            if j >= 0:
+                reverse[i, m] = int(np.flatnonzero(neighbours[j] == i)[0])
+    return reverse
 
 
 def _recycled(pool: list[np.ndarray], shape: tuple, dtype) -> np.ndarray:
@@ -148,7 +169,8 @@ class World:
         self.P0_scale = np.sqrt(p0)
         self.threshold = detector.cusum_threshold(c.alpha, c.delta, df=2)
         self.neighbours = consensus.neighbour_lists(c.adjacency)  # (N, max degree), padded with -1
-        self.obs_dim = obs_dim(N, self.neighbours.shape[1], c.zone_slots, c.ranging)
+        self.reverse = _reverse_slots(self.neighbours)  # i's slot in the list of its m-th neighbour
+        self.obs_dim = obs_dim(N, self.neighbours.shape[1], c.zone_slots, c.ranging, c.team_monitor)
         self.K_gps = self._gps_gain_table()
         self.params = self._parameters()
         self.rng = np.random.default_rng()
@@ -177,6 +199,13 @@ class World:
         self.ranging = c.ranging
         self.gps = np.zeros((E if c.ranging else 0, N, 2))
         self._ranging_slices = [config_layout(c)[name] for name, _, _ in RANGING_FIELDS] if c.ranging else []
+        # the team monitor: each UAV's CUSUM, each link's CUSUM and the step of its last alarm; the
+        # UAV threshold by live-link count (empty when off: the kernel skips it)
+        M = self.neighbours.shape[1]
+        n = E if c.team_monitor else 0
+        self.team_state = np.zeros((n, N, 1 + 2 * M))
+        self._team_work = (np.zeros((n, N, M)), np.zeros((n, N, M, 2)), np.zeros((n, N, M), dtype=bool))
+        self.team_h = team_thresholds(c.team_false_alarms, c.dt, M, c.team_allowance).copy() if c.team_monitor else np.zeros(1)
         # (the PCG64 states of numpy generators seeded [seed, RANGE_STREAM]; one row, or one per world)
         self.range_states = normals.get_state(np.random.default_rng())[None]
         self.max_steps = np.zeros(E, dtype=np.int64)
@@ -233,7 +262,13 @@ class World:
             kernel.RANGE_NOISE: c.range_noise,
             kernel.RANGE_MAX: c.range_max,
             kernel.RANGE_DROP: c.range_drop,
+            kernel.TEAM_ALLOWANCE: c.team_allowance,
+            kernel.TEAM_WINDOW: c.team_window,
+            kernel.TEAM_MAX_SPOOFED: max(1, (self.N - 1) // 2),  # a strict minority (decision 20)
         }
+        if c.team_monitor:
+            scalars[kernel.TEAM_H_LINK] = team_thresholds(c.team_false_alarms, c.dt, 1, c.team_allowance)[1]
+            scalars[kernel.O_TEAM] = config_layout(c)["team_S"].start
         if c.ranging:
             lay = config_layout(c)
             for col, name in ((kernel.O_GPS, "gps"), (kernel.O_RANGE, "neighbour_range"), (kernel.O_NEIGHBOUR_GPS, "neighbour_gps"),
@@ -546,7 +581,19 @@ class World:
         worlds ``[e0, e1)`` (:func:`~uavspoof_env.sim.kernel.write_ranging`, which the serial step
         calls itself). Ranging draws from :attr:`range_states` alone, apart from every other stream,
         so that turning it on changes no other number."""
-        kernel.write_ranging(e0, e1, self.range_states, self.fields, self.gps, self.neighbours, self.params, obs)
+        state = (
+            self.range_states,
+            self.fields,
+            self.gps,
+            self.neighbours,
+            self.reverse,
+            self.params,
+            obs,
+            self.k,
+            self.team_state,
+            self.team_h,
+        )
+        kernel.write_ranging(e0, e1, *state, *self._team_work)
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """Advance every world one step with the normalised actions ``(E, N, action_dim)`` (mapped by
@@ -567,7 +614,7 @@ class World:
         args: tuple[np.ndarray, ...] = (a, self._noise, self.fields, self.flags, self.counters, self.k, self.terminated)
         args += (self.paths, self.mission, self.zones, self.zone_uav, self.history, self.max_steps, self.params, self.K_gps)
         range_st = self.range_states if self.ranging and self._pool is None else _NO_RANGING
-        args += (self.neighbours, self.gps, range_st)
+        args += (self.neighbours, self.gps, self.reverse, range_st, self.team_state, self.team_h, *self._team_work)
         args += (out, truncated, obs)
         if self._pool is None:
             if self._compiled_draw(self._noise.size):  # the kernel draws as it goes
