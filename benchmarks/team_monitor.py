@@ -11,9 +11,14 @@ a case at once in one batched world (a generator per world). Per case:
 - the stealthy attacker, which keeps the paper's CUSUM below ``(1 - eps)`` of its threshold: the
   first stays detected by each monitor.
 
+Then ``bilevel`` on either monitor (``gps_monitor``: whose alarm gates GPS and starts the escape),
+on the same missions: the attack-free mission with the zone where it is and no bias (how many are
+sent out of a harmless zone), the paper's attack at ``r_effect`` 30 m, and the stealthy attacker at
+10 and 30 m (how many missions complete, and the estimate's error at the end).
+
 Writes ``results/team_monitor.json`` and ``.md``.
 
-    python benchmarks/team_monitor.py [--seeds 400] [--attack-seeds 100]
+    python benchmarks/team_monitor.py [--seeds 400] [--attack-seeds 100] [--bilevel-seeds 100]
 """
 
 from __future__ import annotations
@@ -86,6 +91,40 @@ def fly(case: dict, seeds: list[int]) -> dict:
     return {"dt": c.dt, "wall_s": time.perf_counter() - t0, **arrays}
 
 
+BILEVEL_CASES = (
+    {"name": "harmless zone (bias 0)", "overrides": {"bias": (0.0, 0.0)}},
+    {"name": "paper's attack, r_effect 30 m", "overrides": {"r_effect": 30.0}},
+    {"name": "stealthy 10 m, eps 0.1", "overrides": {"bias": (10.0 * DIRECTION[0], 10.0 * DIRECTION[1]), "bias_law": "stealthy", "stealth_margin": 0.1}},
+    {"name": "stealthy 30 m, eps 0.1", "overrides": {"bias": (30.0 * DIRECTION[0], 30.0 * DIRECTION[1]), "bias_law": "stealthy", "stealth_margin": 0.1}},
+)  # fmt: skip
+
+
+def fly_bilevel(overrides: dict, gps_monitor: str, seeds: list[int]) -> dict:
+    """``bilevel`` on every seed at once (batched worlds, the records of one at a time)."""
+    from uavspoof_env import baselines
+    from uavspoof_env.harness.batch_rollout import fly_batch
+    from uavspoof_env.sim.batch import scenario_config
+
+    o = {"ranging": True, "team_monitor": True, "gps_monitor": gps_monitor, **overrides}
+    config = scenario_config("paper", o)
+
+    def at_end(w, e: int) -> dict:
+        return {"zone_known": bool(w.attacker_known[e].any()), "error_m": float(np.hypot(*(w.r[e] - w.r_hat[e]).T).max())}
+
+    t0 = time.perf_counter()
+    recs = fly_batch([config] * len(seeds), seeds, lambda env: baselines.make_policy("bilevel", env), at_end)
+    passes = [a for r in recs for a in r.get("attacked", [])]
+    return {
+        "missions": len(recs),
+        "completed": int(sum(r["terminated"] for r in recs)),
+        "sent_out": int(sum(r["zone_known"] for r in recs)),
+        "passes": len(passes),
+        "escaped_in_time": int(sum(a["escaped_in_time"] for a in passes)),
+        "error_end_median_m": float(np.median([r["error_m"] for r in recs])),
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
 def _onsets(x: np.ndarray) -> int:
     return int((x & ~np.vstack([np.zeros((1, x.shape[1]), dtype=bool), x[:-1]])).sum())
 
@@ -125,6 +164,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=400, help="attack-free missions (at least 50 UAV-hours at 400)")
     ap.add_argument("--attack-seeds", type=int, default=100, help="missions per attacked case")
+    ap.add_argument("--bilevel-seeds", type=int, default=100, help="bilevel missions per case and monitor")
     args = ap.parse_args()
     results = {}
     for case in CASES:
@@ -140,10 +180,15 @@ def main() -> None:
             row = {"wall_s": r["wall_s"], "paper": _passes(r, "paper"), "team": _passes(r, "spoofed")}
         results[case["name"]] = {"case": case, **row}
         print(case["name"], "done", flush=True)
+    bilevel = {}
+    for case in BILEVEL_CASES:
+        seeds = list(range(args.bilevel_seeds))
+        bilevel[case["name"]] = {m: fly_bilevel(case["overrides"], m, seeds) for m in ("paper", "team")}
+        print("bilevel:", case["name"], "done", flush=True)
     machine = f"{platform.machine()}, {platform.processor() or 'unknown processor'}, Python {platform.python_version()}"
     meta = {"command": "python benchmarks/team_monitor.py " + " ".join(sys.argv[1:]), "machine": machine}
-    meta.update(seeds=args.seeds, attack_seeds=args.attack_seeds)
-    write("team_monitor", {"meta": meta, "results": results}, render)
+    meta.update(seeds=args.seeds, attack_seeds=args.attack_seeds, bilevel_seeds=args.bilevel_seeds)
+    write("team_monitor", {"meta": meta, "results": results, "bilevel": bilevel}, render)
 
 
 def render(data: dict) -> str:
@@ -165,6 +210,17 @@ def render(data: dict) -> str:
 
     rows = [[name, cell(q["paper"]), cell(q["team"])] for name, q in res.items() if name != "attack-free"]
     second = table(["attack", "paper's monitor: passes detected", "team monitor: passes detected"], rows)
+
+    def flown(q: dict) -> str:
+        out = f"{q['completed']}/{q['missions']} completed, {q['sent_out']} sent out of a zone"
+        if q["passes"]:
+            out += f", {q['escaped_in_time']}/{q['passes']} attacked UAVs out in time"
+        return out + f", end error median {q['error_end_median_m']:.1f} m"
+
+    third = table(
+        ["mission", "bilevel, gps_monitor='paper'", "bilevel, gps_monitor='team'"],
+        [[name, flown(q["paper"]), flown(q["team"])] for name, q in data["bilevel"].items()],
+    )
     return section(
         "team_monitor",
         f"The `paper` mission with ranging on, flown by `pd_only`, both monitors on the same flights. Attack-free: "
@@ -177,6 +233,10 @@ def render(data: dict) -> str:
         "inside (the paper's alarm; the team's verdict spoofed), how many of those before the estimate's error left "
         "`zeta`, and the median delay from entry.",
         second,
+        f"`bilevel` on either monitor, {m['bilevel_seeds']} missions a row, the same missions for both: how many "
+        "complete, how many are sent out of a zone (the zone became known), the attacked UAVs out of the zone by the "
+        "escape deadline without re-entry, and the largest estimation error at the end.",
+        third,
     )
 
 

@@ -198,3 +198,61 @@ def test_the_team_monitor_isolates_the_spoofed_uav():
             entered = k
     assert entered is not None and isolated is not None and isolated - entered <= 2
     assert accused == {"uav_1"}
+
+
+# --- the team monitor gating GPS -----------------------------------------------------------------
+
+
+def test_gps_monitor_team_needs_the_team_monitor():
+    with pytest.raises(ValueError, match=r"gps_monitor: 'team' needs team_monitor=True"):
+        make_scenario("paper", ranging=True, gps_monitor="team")
+    with pytest.raises(ValueError, match="gps_monitor"):
+        make_scenario("paper", gps_monitor="both")
+    assert make_scenario("paper").gps_monitor == "paper"
+
+
+def _bilevel_error(gps_monitor: str, seed: int = 0, **settings) -> tuple[bool, float]:
+    """``bilevel`` on one `paper` mission: whether it completed, and the largest end error (m)."""
+    from uavspoof_env import baselines
+    from uavspoof_env.harness.batch_rollout import fly_batch
+    from uavspoof_env.sim.batch import scenario_config
+
+    cfg = scenario_config("paper", {"ranging": True, "team_monitor": True, "gps_monitor": gps_monitor, **settings})
+    (rec,) = fly_batch([cfg], [seed], lambda env: baselines.make_policy("bilevel", env),
+                       lambda w, e: {"error_m": float(np.hypot(*(w.r[e] - w.r_hat[e]).T).max())})  # fmt: skip
+    return rec["terminated"], rec["error_m"]
+
+
+def test_bilevel_on_the_team_monitor_completes_against_the_stealthy_attacker():
+    """The stealthy attacker keeps the paper's statistic below its threshold and drags the estimate
+    away; the team's verdict takes GPS out, the escape runs, and GPS comes back once the links agree."""
+    stealthy = {"bias": (30.0 / np.sqrt(2), 30.0 / np.sqrt(2)), "bias_law": "stealthy", "stealth_margin": 0.1}
+    paper_done, paper_error = _bilevel_error("paper", **stealthy)
+    team_done, team_error = _bilevel_error("team", **stealthy)
+    assert not paper_done and paper_error > 100.0
+    assert team_done and team_error < 5.0
+
+
+def test_a_rejected_reading_is_taken_back_out_of_the_estimate():
+    """pd_only through the zone with the team gate: on the step the verdict finds uav_1 spoofed, the
+    step's reading is marked untrusted after the fact (without the take-back it stays trusted: this
+    assertion fails) and the estimate moves no more than a GPS-denied step moves it."""
+    from uavspoof_env import baselines
+
+    env = uav_spoof_v0.parallel_env(scenario="paper", r_effect=30.0, bias=(4.0, 4.0), ranging=True, team_monitor=True,
+                                    gps_monitor="team")  # fmt: skip
+    policy = baselines.make_policy("pd_only", env)
+    obs, infos = env.reset(seed=2)
+    policy.reset(2)
+    col = config_layout(env.config)["team_verdict"].start
+    before = None
+    while env.agents:
+        err = np.asarray(infos["uav_1"]["x"][:2]) - np.asarray(infos["uav_1"]["x_hat"][:2])
+        obs, _, _, _, infos = env.step(policy.act(obs))
+        if obs["uav_1"][col] == 1.0:
+            after = np.asarray(infos["uav_1"]["x"][:2]) - np.asarray(infos["uav_1"]["x_hat"][:2])
+            before = err
+            break
+    assert before is not None, "uav_1 was never found spoofed"
+    assert np.linalg.norm(after - before) < 0.5
+    assert not infos["uav_1"]["gps_trusted"]

@@ -50,6 +50,7 @@ PAPER_CONTROL_POINTS = (  # Table 1
 )
 COORDINATION_MODES = ("policy", "env")
 LOCATION_MODES = ("revealed", "estimated")
+GPS_MONITORS = ("paper", "team")  # which monitor's alarm gates GPS (docs/decisions.md#gps-re-acquisition)
 # what World.set_mission loads per env; every other setting is compiled for all of a world's envs
 MISSION_FIELDS = (
     "name",
@@ -196,6 +197,19 @@ class NeedsRanging:
         return on
 
     text = "True (with ranging) or False"
+
+
+@dataclass(frozen=True)
+class GpsMonitor:
+    """``'paper'`` or ``'team'``; ``'team'`` only with ``team_monitor=True`` (checked after it)."""
+
+    def check(self, s: Setting, v: Any, cfg: Any) -> str:
+        mode = Choice(GPS_MONITORS).check(s, v, cfg)
+        if mode == "team" and not cfg.team_monitor:
+            raise ValueError(f"{s.name}: 'team' needs team_monitor=True (and ranging=True), got team_monitor=False")
+        return mode
+
+    text = "'paper', or 'team' (with team_monitor)"
 
 
 # the rule of the reward field (the other rules: validation)
@@ -377,6 +391,16 @@ SETTINGS: dict[str, Setting] = _table(
         Integer(1, 100_000),
         "steps",
         "A link stays inconsistent this many steps after its test alarms (team monitor's isolation).",
+    ),
+    Setting(
+        "gps_monitor",
+        "str",
+        "paper",
+        GpsMonitor(),
+        "",
+        "Whose alarm gates GPS, reveals the zone and starts the escape: `'paper'` (its CUSUM, Eq. (12)) or `'team'` "
+        "(the team monitor's verdict spoofed, a reading it rejects taken back out of the estimate; GPS trusted again "
+        "once the links agree for team_window steps outside every known zone).",
     ),
     Setting(
         "arrival_radius",
@@ -628,6 +652,7 @@ class ScenarioConfig:
     team_false_alarms: float = _default(SETTINGS, "team_false_alarms")
     team_allowance: float = _default(SETTINGS, "team_allowance")
     team_window: int = _default(SETTINGS, "team_window")
+    gps_monitor: str = _default(SETTINGS, "gps_monitor")
     coordination: str = _default(SETTINGS, "coordination")
     arrival_radius: float = _default(SETTINGS, "arrival_radius")
     max_steps: int = _default(SETTINGS, "max_steps")

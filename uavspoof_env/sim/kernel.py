@@ -94,7 +94,12 @@ RANGE_NOISE, RANGE_MAX, RANGE_DROP, O_GPS, O_RANGE, O_NEIGHBOUR_GPS, O_RANGE_MAS
 # the team monitor: its per-link threshold, allowance, window (steps), the most UAVs it explains as
 # spoofed, and where its observation fields start
 TEAM_H_LINK, TEAM_ALLOWANCE, TEAM_WINDOW, TEAM_MAX_SPOOFED, O_TEAM = range(49, 54)
-N_PARAMS = 54
+TEAM_GATE = 54  # 1: the team monitor's verdict gates GPS (gps_monitor="team")
+N_PARAMS = 55
+# team_state: per UAV, from the end: the verdict, whether this step fused GPS, and the estimate and
+# P without this step's reading (x_hat 4, then a, b, c per axis); before them each link's CUSUM and
+# the step of its last alarm (M each), first the UAV's CUSUM
+TS_VERDICT, TS_FUSED, TS_DENIED = -12, -11, -10
 # out: per-UAV step outcome
 REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
@@ -185,7 +190,7 @@ def _in_known_zone(zones, zone_uav, e, i, kk, dt, px, py, radius_col, locate, un
 
 @_compiled
 def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
-                 max_steps, params, K_gps, neighbours, gps, out, truncated):  # fmt: skip
+                 max_steps, params, K_gps, neighbours, gps, team_state, out, truncated):  # fmt: skip
     """One step of the worlds ``[e0, e1)`` (see the module docstring for the arrays). Each UAV's
     state is read from the arrays into local values named after the paper's symbols, passed
     through the stages, and written back.
@@ -208,6 +213,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
     reading ``y^G_k`` with ranging on (what it broadcasts), and is empty (``E = 0``) otherwise."""
     N, K, H = fields.shape[1], zones.shape[1], history.shape[2]
     keep_gps = gps.shape[0] > 0
+    team_gate = params[TEAM_GATE] > 0  # the alarm is the team monitor's verdict of the last step
     dt, v_max, u_max, delta, threshold = params[DT], params[V_MAX], params[U_MAX], params[DELTA], params[THRESHOLD]
     q_r, q_v = (params[Q_R], params[Q_R + 1]), (params[Q_V], params[Q_V + 1])
     sigma_G, sigma_I = (params[SIGMA_G], params[SIGMA_G + 1]), (params[SIGMA_I], params[SIGMA_I + 1])
@@ -304,11 +310,20 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
             # monitor: detector, GPS-trust gate, the resilient estimator and Est. 1
             prior, AP, d_hat, S = stages.detect(x_hat, u, y_G, P, fields[e, i, CUSUM], q_r, sigma_G, dt, delta)
             alarm = S > threshold
+            if team_gate:
+                alarm = team_state[e, i, team_state.shape[2] + TS_VERDICT] == 1.0
             # a zone known but not yet placed by the estimate: no GPS (the UAV cannot tell whether it is out)
             in_deny = (
                 deny_known and known and _in_known_zone(zones, zone_uav, e, i, kk, dt, x_hat[0], x_hat[1], Z_R_DENY, locate, True)
             )
             trusted = task.gps_trusted(alarm, known, deny_known, in_deny)
+            if team_gate:  # the estimate without this reading, should the team monitor reject it after the step
+                x_d, P_d = stages.estimate(prior, AP, P, d_hat, innov_I, False, kappa, q_r, q_v, sigma_G, sigma_I)
+                cd = team_state.shape[2] + TS_DENIED
+                team_state[e, i, cd], team_state[e, i, cd + 1], team_state[e, i, cd + 2], team_state[e, i, cd + 3] = x_d
+                for q in range(6):
+                    team_state[e, i, cd + 4 + q] = P_d[q]
+                team_state[e, i, team_state.shape[2] + TS_FUSED] = 1.0 if trusted else 0.0
             x_hat, P = stages.estimate(prior, AP, P, d_hat, innov_I, trusted, kappa, q_r, q_v, sigma_G, sigma_I)
             x_gps = (fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1])
             x_gps = stages.estimate_gps(x_gps, u, y_G, innov_I, K_k, kappa, dt)
@@ -462,16 +477,16 @@ def step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, pa
     for c0 in range(e0, e1, chunk):
         c1 = min(c0 + chunk, e1)
         _step_worlds(c0, c1, st, a, noise, fields, flags, counters, k, terminated, paths, mission, zones, zone_uav, history,
-                     max_steps, params, K_gps, neighbours, gps, out, truncated)  # fmt: skip
-        write_observations(c0, c1, fields, flags, counters, k, paths, zones, zone_uav, params, neighbours, obs)
-        if range_st.shape[0] > 0:
+                     max_steps, params, K_gps, neighbours, gps, team_state, out, truncated)  # fmt: skip
+        if range_st.shape[0] > 0:  # first: the team monitor may take a rejected reading back out of the estimate
             write_ranging(c0, c1, range_st, fields, gps, neighbours, reverse, params, obs, k, team_state, team_h, team_res,
-                          team_U, team_links)  # fmt: skip
+                          team_U, team_links, flags)  # fmt: skip
+        write_observations(c0, c1, fields, flags, counters, k, paths, zones, zone_uav, params, neighbours, obs)
 
 
 @_compiled
 def write_ranging(e0, e1, range_st, fields, gps, neighbours, reverse, params, obs, k, team_state, team_h, team_res, team_U,
-                  team_links):  # fmt: skip
+                  team_links, flags):  # fmt: skip
     """Inter-UAV ranging of worlds ``[e0, e1)`` into ``obs``: each UAV's GPS reading (``gps``, what it
     broadcasts), and for each neighbour slot ``m`` the range of the pair's two-way exchange, ``|r_i -
     r_j| + range_noise n`` (one exchange per pair: both ends get the same range, ``reverse[i, m]``
@@ -540,15 +555,18 @@ def write_ranging(e0, e1, range_st, fields, gps, neighbours, reverse, params, ob
         if per_world:
             range_st[r, 0], range_st[r, 1] = hi, lo
         if monitor:
-            _team_monitor(e, k[e], neighbours, team_res[e], team_U[e], team_links[e], params, team_state, team_h, obs)
+            _team_monitor(e, k[e], neighbours, team_res[e], team_U[e], team_links[e], params, team_state, team_h, obs, fields,
+                          flags)  # fmt: skip
     if not per_world:
         range_st[0, 0], range_st[0, 1] = hi, lo
 
 
 @register_jitable
-def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, obs):
+def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, obs, fields, flags):
     """The team monitor on world ``e``'s links of this step: residuals ``res (N, M)``, unit vectors
-    ``U (N, M, 2)`` and which links are live (:func:`write_ranging`)."""
+    ``U (N, M, 2)`` and which links are live (:func:`write_ranging`). With the team gate, a UAV
+    newly found spoofed has this step's reading taken back out of its estimate (the estimate and P
+    the step kept without it), so that no rejected reading stays fused."""
     N, M = neighbours.shape
     sigma_G = np.zeros((2, 2))
     sigma_G[0, 0], sigma_G[1, 1] = params[SIGMA_G], params[SIGMA_G + 1]
@@ -564,6 +582,7 @@ def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, o
             for m in range(M):
                 team_state[e, i, 1 + m], team_state[e, i, 1 + M + m] = 0.0, -1e18
             obs[e, i, o], obs[e, i, o + 1], obs[e, i, o + 2] = 0.0, 0.0, 0.0
+            team_state[e, i, team_state.shape[2] + TS_VERDICT] = 0.0
         return
     for i in range(N):
         T, df = team.team_statistic(res[i], U[i], sigma_G, sigma_Gj, sigma_r, links[i])
@@ -585,8 +604,19 @@ def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, o
             if k - team_state[e, i, 1 + M + m] <= window:
                 inconsistent_nn[i, j] = inconsistent_nn[j, i] = True
     codes = team.isolate(live_nn, inconsistent_nn, int(params[TEAM_MAX_SPOOFED]))
+    W = team_state.shape[2]
     for i in range(N):
         obs[e, i, o + 2] = codes[i]
+        spoofed = codes[i] == team.SPOOFED
+        if params[TEAM_GATE] > 0 and spoofed and team_state[e, i, W + TS_VERDICT] != 1.0 and team_state[e, i, W + TS_FUSED] > 0:
+            c = W + TS_DENIED
+            fields[e, i, POS_HAT], fields[e, i, POS_HAT + 1] = team_state[e, i, c], team_state[e, i, c + 1]
+            fields[e, i, VEL_HAT], fields[e, i, VEL_HAT + 1] = team_state[e, i, c + 2], team_state[e, i, c + 3]
+            fields[e, i, P_RR], fields[e, i, P_RR + 1] = team_state[e, i, c + 4], team_state[e, i, c + 5]
+            fields[e, i, P_RV], fields[e, i, P_RV + 1] = team_state[e, i, c + 6], team_state[e, i, c + 7]
+            fields[e, i, P_VV], fields[e, i, P_VV + 1] = team_state[e, i, c + 8], team_state[e, i, c + 9]
+            flags[e, i, GPS_TRUSTED] = False
+        team_state[e, i, W + TS_VERDICT] = 1.0 if spoofed else 0.0
 
 
 @_compiled

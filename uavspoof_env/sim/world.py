@@ -203,7 +203,7 @@ class World:
         # UAV threshold by live-link count (empty when off: the kernel skips it)
         M = self.neighbours.shape[1]
         n = E if c.team_monitor else 0
-        self.team_state = np.zeros((n, N, 1 + 2 * M))
+        self.team_state = np.zeros((n, N, 1 + 2 * M - kernel.TS_VERDICT))
         self._team_work = (np.zeros((n, N, M)), np.zeros((n, N, M, 2)), np.zeros((n, N, M), dtype=bool))
         self.team_h = team_thresholds(c.team_false_alarms, c.dt, M, c.team_allowance).copy() if c.team_monitor else np.zeros(1)
         # (the PCG64 states of numpy generators seeded [seed, RANGE_STREAM]; one row, or one per world)
@@ -265,6 +265,7 @@ class World:
             kernel.TEAM_ALLOWANCE: c.team_allowance,
             kernel.TEAM_WINDOW: c.team_window,
             kernel.TEAM_MAX_SPOOFED: max(1, (self.N - 1) // 2),  # a strict minority (decision 20)
+            kernel.TEAM_GATE: c.gps_monitor == "team",
         }
         if c.team_monitor:
             scalars[kernel.TEAM_H_LINK] = team_thresholds(c.team_false_alarms, c.dt, 1, c.team_allowance)[1]
@@ -593,7 +594,7 @@ class World:
             self.team_state,
             self.team_h,
         )
-        kernel.write_ranging(e0, e1, *state, *self._team_work)
+        kernel.write_ranging(e0, e1, *state, *self._team_work, self.flags)
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """Advance every world one step with the normalised actions ``(E, N, action_dim)`` (mapped by
