@@ -161,6 +161,8 @@ def _passes(r: dict, key: str) -> dict:
 
 
 def main() -> None:
+    from uavspoof_env import make_scenario
+
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=400, help="attack-free missions (at least 50 UAV-hours at 400)")
     ap.add_argument("--attack-seeds", type=int, default=100, help="missions per attacked case")
@@ -187,6 +189,7 @@ def main() -> None:
         print("bilevel:", case["name"], "done", flush=True)
     machine = f"{platform.machine()}, {platform.processor() or 'unknown processor'}, Python {platform.python_version()}"
     meta = {"command": "python benchmarks/team_monitor.py " + " ".join(sys.argv[1:]), "machine": machine}
+    meta["team_false_alarms"] = make_scenario("paper").team_false_alarms
     meta.update(seeds=args.seeds, attack_seeds=args.attack_seeds, bilevel_seeds=args.bilevel_seeds)
     write("team_monitor", {"meta": meta, "results": results, "bilevel": bilevel}, render)
 
@@ -225,7 +228,8 @@ def render(data: dict) -> str:
         "team_monitor",
         f"The `paper` mission with ranging on, flown by `pd_only`, both monitors on the same flights. Attack-free: "
         f"{m['seeds']} missions, {free['uav_hours']:.1f} UAV-hours, the spoofer 1,000 km away; the team monitor's "
-        "budget is 1 onset per UAV-hour for its CUSUM and for each link's test.",
+        f"budget (`team_false_alarms`, {m['team_false_alarms']:g} per UAV-hour) is that of its CUSUM and of each link's test; "
+        "the verdict, which needs a pattern of inconsistent links, errs far less often.",
         m["command"],
         m.get("machine"),
         first,

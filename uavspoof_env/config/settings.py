@@ -376,10 +376,11 @@ SETTINGS: dict[str, Setting] = _table(
     Setting(
         "team_false_alarms",
         "float",
-        1.0,
+        10.0,
         Real(1e-6, 1e4),
         "per UAV-hour",
-        "False-alarm budget of each UAV's CUSUM and of each link's test (team monitor): sets their thresholds.",
+        "False-alarm budget of each UAV's CUSUM and of each link's test (team monitor): sets their thresholds. The "
+        "verdict needs a pattern of links and errs far less often (docs/decisions.md#team-monitor-threshold).",
     ),
     Setting(
         "team_allowance", "float", 1.0, Real(0.0, 100.0, "(]"), "", "Allowance a of the team CUSUMs, S = max(0, S + T - df - a)."
