@@ -103,13 +103,15 @@ def dash_steps(x: np.ndarray, centre: np.ndarray, r: float, config, n_dir: int =
     return max_steps
 
 
-def episode(task: tuple[int, int, float, str, float, float]) -> dict:
+def episode(task: tuple) -> dict:
     from uavspoof_env import baselines, uav_spoof_v0
     from uavspoof_env.baselines.esc import ESCWeights
     from uavspoof_env.sim import kernel
 
-    count, seed, margin, escape, ramps, speed = task
+    count, seed, margin, escape, ramps, speed, monitor = task
     kw = {"scenario_seed": RANDOM_BASE + seed, "num_agents": 3 if seed % 2 else 5, "ramp_probability": ramps}
+    if monitor == "team":  # the team monitor's verdict gates GPS (docs/decisions.md#gps-re-acquisition)
+        kw.update(ranging=True, team_monitor=True, gps_monitor="team")
     if speed:
         kw["attacker_speed_max"] = speed
     env = uav_spoof_v0.parallel_env(scenario="random", num_spoofers=count, **kw)
@@ -174,11 +176,14 @@ def main() -> None:
     ap.add_argument(
         "--attacker-speed-max", type=float, default=0.0, help="each spoofer's speed drawn U(0, this), m/s (default 0: static)"
     )
+    ap.add_argument(
+        "--gps-monitor", choices=["paper", "team"], default="paper", help="whose alarm gates GPS (team: with ranging on)"
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
     same = {("held", c) for c in COUNTS if c > 1} | {("paper", 1)}  # the rows where the rule is auto's
     cases = [(m, e, c) for m in args.margins for e in args.escapes for c in COUNTS if (e, c) not in same]
-    family = (args.ramp_probability, args.attacker_speed_max)
+    family = (args.ramp_probability, args.attacker_speed_max, args.gps_monitor)
     tasks = [(c, s, m, e, *family) for m, e, c in cases for s in range(args.seeds)]
     with worker_pool(args.workers) as pool:
         eps = list(pool.map(episode, tasks))
@@ -234,13 +239,17 @@ def main() -> None:
         "attacker_speed_max_m_s": args.attacker_speed_max,
         "machine": machine,
     }
+    if args.gps_monitor != "paper":
+        data["gps_monitor"] = args.gps_monitor
     write(result_name(data), data, render)
 
 
 def result_name(data: dict) -> str:
-    """``multi_spoofer``, ``multi_spoofer_ramps`` (ramped biases) or ``multi_spoofer_moving`` (moving spoofers)."""
+    """``multi_spoofer``, ``multi_spoofer_ramps`` (ramped biases) or ``multi_spoofer_moving`` (moving spoofers),
+    ``_team`` after it with the team monitor gating GPS."""
     ramps, moving = data.get("ramp_probability", 0.0), data.get("attacker_speed_max_m_s", 0.0)
-    return "multi_spoofer" + ("_ramps" if ramps else "") + ("_moving" if moving else "")
+    team = data.get("gps_monitor", "paper") == "team"
+    return "multi_spoofer" + ("_ramps" if ramps else "") + ("_moving" if moving else "") + ("_team" if team else "")
 
 
 def render(data: dict) -> str:
@@ -259,6 +268,10 @@ def render(data: dict) -> str:
         bias += f", each spoofer moving at U(0, {moving:g}) m/s"
     flags = f" --ramp-probability {ramps:g}" if ramps else ""
     flags += f" --attacker-speed-max {moving:g}" if moving else ""
+    team = data.get("gps_monitor", "paper") == "team"
+    flags += " --gps-monitor team" if team else ""
+    if team:
+        bias += "; ranging on, the team monitor's verdict gating GPS"
     margins = " ".join(f"{m:g}" for m in data["margins"])
     cmd = (
         f"python benchmarks/multi_spoofer.py --seeds {data['seeds']} --workers {data.get('workers', 2)} --margins {margins} "
