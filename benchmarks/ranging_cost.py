@@ -12,19 +12,10 @@ from __future__ import annotations
 import argparse
 import platform
 import sys
-import time
 
 import numpy as np
 from _results import section, table, write
-
-
-def rate(vec, acts, seconds: float) -> float:
-    """World-steps per second of ``vec`` over about ``seconds``."""
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        vec.step(acts[n % len(acts)])
-        n += 1
-    return n * vec.batch.n_worlds / (time.perf_counter() - t0)
+from threads import rate  # world-steps per second over about `seconds`
 
 
 def main() -> None:

@@ -34,7 +34,7 @@ from uavspoof_env.core import bezier, consensus, detector, estimator, localise, 
 from uavspoof_env.core.estimator import axis_gain, axis_prior, axis_update_covariance
 from uavspoof_env.sim import kernel, normals
 from uavspoof_env.sim.actions import action_dim, kernel_ready
-from uavspoof_env.sim.observation import RANGING_FIELDS, config_layout, obs_dim
+from uavspoof_env.sim.observation import config_layout, obs_dim
 
 assert kernel.W_MAX >= MAX_WAYPOINTS, "the kernel's zones table holds fewer waypoints than a setting may give"
 RSS_POWER_DB = 30.0  # P_0: a spoofer's received power at 1 m (dB); the estimate does not depend on it
@@ -198,7 +198,6 @@ class World:
         # and the range measurements' own generators
         self.ranging = c.ranging
         self.gps = np.zeros((E if c.ranging else 0, N, 2))
-        self._ranging_slices = [config_layout(c)[name] for name, _, _ in RANGING_FIELDS] if c.ranging else []
         # the team monitor: each UAV's CUSUM, each link's CUSUM and the step of its last alarm; the
         # UAV threshold by live-link count (empty when off: the kernel skips it)
         M = self.neighbours.shape[1]
