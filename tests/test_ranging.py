@@ -256,3 +256,18 @@ def test_a_rejected_reading_is_taken_back_out_of_the_estimate():
     assert before is not None, "uav_1 was never found spoofed"
     assert np.linalg.norm(after - before) < 0.5
     assert not infos["uav_1"]["gps_trusted"]
+
+
+def test_bilevel_names_the_monitor_it_flies_on():
+    """``BiLevel(monitor=...)`` must match the environment's ``gps_monitor``: the alarm it reacts to
+    is the one the on-board estimator gates GPS with."""
+    from uavspoof_env.baselines.bilevel import BiLevel
+
+    team = uav_spoof_v0.parallel_env(scenario="paper", ranging=True, team_monitor=True, gps_monitor="team")
+    paper = uav_spoof_v0.parallel_env(scenario="paper")
+    assert BiLevel(team, monitor="team").monitor == "team"
+    assert BiLevel(paper).monitor == "paper" and BiLevel(paper, monitor="paper").monitor == "paper"
+    with pytest.raises(ValueError, match="monitor: 'team' needs the environment made with gps_monitor='team'"):
+        BiLevel(paper, monitor="team")
+    with pytest.raises(ValueError, match="monitor: 'paper' needs .* this one has gps_monitor='team'"):
+        BiLevel(team, monitor="paper")

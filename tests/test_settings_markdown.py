@@ -133,7 +133,7 @@ NUMERIC = [name for name in ROWS if _intervals(name)]
 
 
 def test_every_numeric_setting_prints_its_bounds():
-    numeric = set(BOUNDS) | {"max_steps", "team_window", *PROBES}  # the plain int settings too
+    numeric = set(BOUNDS) | {"max_steps", "team_window", "reacquire_window", *PROBES}  # the plain int settings too
     assert set(NUMERIC) == numeric
 
 

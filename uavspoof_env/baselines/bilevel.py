@@ -44,6 +44,12 @@ counts as attacked in Eq. (5), so it moves on instead of waiting for a UAV that 
 over when the alarm clears. With one zone ``"auto"`` is the paper's, so every one-spoofer flight
 is as before.
 
+Either monitor (``gps_monitor``, docs/decisions.md#gps-re-acquisition): the alarm the policy reads
+is the one that gates GPS in the environment's on-board estimator, the paper's CUSUM or the team
+monitor's verdict, so the escape, the deadline and the walk round are the same on both.
+``BiLevel(env, monitor="team")`` says which one it is meant for and refuses an environment that
+gates GPS with the other.
+
 After every act, ``BiLevel.guard`` marks the UAVs whose safety level is engaged: the alarm is
 up, the UAV escapes or flies on a rolled-back estimate, or a known zone lies within its avoidance
 radius plus ``GUARD_MARGIN``. A shielded residual (docs/learned-policies.md#learners-and-set-ups) adds its
@@ -101,10 +107,21 @@ class BiLevel(CoordinatedPD):
         solver_options: dict | None = None,
         avoid_margin: float = 20.0,
         escape: str = "auto",
+        monitor: str | None = None,
         **kw,
     ):
         if escape not in ESCAPES:
             raise ValueError(f"escape: {escape!r} is not one of {ESCAPES}")
+        # whose alarm gates GPS is the on-board estimator's, a setting of the environment (gps_monitor):
+        # the policy reacts to that alarm, and a monitor named here must be the one the env flies
+        gate = env.config.gps_monitor
+        if monitor is not None and monitor != gate:
+            team = ", with ranging=True and team_monitor=True" if monitor == "team" else ""
+            raise ValueError(
+                f"monitor: {monitor!r} needs the environment made with gps_monitor={monitor!r}{team}; "
+                f"this one has gps_monitor={gate!r}"
+            )
+        self.monitor = gate
         self.escape = escape
         m = model.system_matrices(env.config.dt)
         self.A, self.B = m["A"], m["B"]

@@ -212,6 +212,23 @@ class GpsMonitor:
     text = "'paper', or 'team' (with team_monitor)"
 
 
+@dataclass(frozen=True)
+class Reacquire:
+    """An int of steps, 0 (off) or more; above 0 only with ``gps_monitor='paper'`` (checked after it):
+    the team monitor's verdict has its own window (``team_window``)."""
+
+    def check(self, s: Setting, v: Any, cfg: Any) -> int:
+        steps = Integer(0, 100_000).check(s, v, cfg)
+        if steps > 0 and cfg.gps_monitor != "paper":
+            raise ValueError(
+                f"{s.name}: {steps} needs gps_monitor='paper' (the team monitor's verdict is re-acquired after "
+                f"team_window steps), got gps_monitor={cfg.gps_monitor!r}"
+            )
+        return steps
+
+    text = "an int in [0, 100000]; above 0 only with gps_monitor='paper'"
+
+
 # the rule of the reward field (the other rules: validation)
 @dataclass(frozen=True)
 class Weights:
@@ -402,6 +419,17 @@ SETTINGS: dict[str, Setting] = _table(
         "Whose alarm gates GPS, reveals the zone and starts the escape: `'paper'` (its CUSUM, Eq. (12)) or `'team'` "
         "(the team monitor's verdict spoofed, a reading it rejects taken back out of the estimate; GPS trusted again "
         "once the links agree for team_window steps outside every known zone).",
+    ),
+    Setting(
+        "reacquire_window",
+        "int",
+        0,
+        Reacquire(),
+        "steps",
+        "With the paper's monitor: an alarm that stays up this many steps while each GPS reading agrees with the "
+        "GPS-only estimate (Est. 1's innovation test at alpha) and the reading and the estimate are outside every known "
+        "zone hands GPS back: the estimate fuses the reading and the CUSUM restarts. 0: never, the paper "
+        "(docs/decisions.md#gps-re-acquisition).",
     ),
     Setting(
         "arrival_radius",
@@ -654,6 +682,7 @@ class ScenarioConfig:
     team_allowance: float = _default(SETTINGS, "team_allowance")
     team_window: int = _default(SETTINGS, "team_window")
     gps_monitor: str = _default(SETTINGS, "gps_monitor")
+    reacquire_window: int = _default(SETTINGS, "reacquire_window")
     coordination: str = _default(SETTINGS, "coordination")
     arrival_radius: float = _default(SETTINGS, "arrival_radius")
     max_steps: int = _default(SETTINGS, "max_steps")

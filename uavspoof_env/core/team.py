@@ -387,10 +387,11 @@ def reacquire(run, alarm, in_known_zone, window):
         \min(\text{run}_{k-1} + 1, W) & \text{otherwise} \end{cases}, \qquad
         \text{trusted}_k = \text{run}_k \ge W.
 
-    ``alarm`` is the UAV's team CUSUM alarm at the step (``cusum_step``; preferably of the statistic
-    over the links to the neighbours that ``isolate`` does not flag, so that a spoofed neighbour does
-    not hold an honest UAV back), ``in_known_zone`` whether the UAV is inside any known zone. Start a flight at
-    ``run = W``. Because the CUSUM restarts at each alarm, a persisting bias keeps alarming; the
+    ``alarm`` is whether the step's reading is inconsistent: the UAV's team CUSUM alarm at the step
+    (``cusum_step``; preferably of the statistic over the links to the neighbours that ``isolate``
+    does not flag, so that a spoofed neighbour does not hold an honest UAV back), or, for the paper's
+    monitor, Est. 1's innovation test (the world step, ``reacquire_window``); ``in_known_zone``
+    whether the UAV is inside any known zone. Start a flight at ``run = W``. Because the CUSUM restarts at each alarm, a persisting bias keeps alarming; the
     window must outlast the gap between its alarms (``reacquisition_window``)."""
     if alarm or in_known_zone:
         return 0, False

@@ -54,8 +54,9 @@ P_AXES = slice(P_RR, P_VV + 2)  # a, b, c of P_k per axis, adjacent: what covari
 # flags: per-UAV booleans (IN_ZONE: inside any zone; ATTACKER_KNOWN: any zone known)
 ALARM, GPS_TRUSTED, IN_ZONE, ATTACKER_KNOWN, ARRIVED = range(5)
 N_FLAGS = 5
-# counters: per-UAV step numbers: k^a of the latest detection, its escape time k^esc (steps), arrival
-DETECTION_STEP, ESCAPE_STEPS, ARRIVAL_STEP = range(3)
+# counters: per-UAV step numbers: k^a of the latest detection, its escape time k^esc (steps), arrival;
+# with GPS re-acquisition on (reacquire_window > 0) a fourth, the consistent alarmed steps so far
+DETECTION_STEP, ESCAPE_STEPS, ARRIVAL_STEP, REACQUIRE_RUN = range(4)
 N_COUNTERS = 3
 # paths: per-UAV power-basis coefficients of g_i, x then y (c_0..c_3), then the goal g_i(1)
 COEF_X, COEF_Y, GOAL = 0, 4, 8
@@ -95,7 +96,11 @@ RANGE_NOISE, RANGE_MAX, RANGE_DROP, O_GPS, O_RANGE, O_NEIGHBOUR_GPS, O_RANGE_MAS
 # spoofed, and where its observation fields start
 TEAM_H_LINK, TEAM_ALLOWANCE, TEAM_WINDOW, TEAM_MAX_SPOOFED, O_TEAM = range(49, 54)
 TEAM_GATE = 54  # 1: the team monitor's verdict gates GPS (gps_monitor="team")
-N_PARAMS = 55
+# GPS re-acquisition by the paper's monitor: the window (steps, 0: off), the threshold of Est. 1's
+# innovation test, that innovation's variance per axis and Est. 1's P at its fixed point (a, b, c
+# per axis), which the estimate takes on re-acquisition (docs/decisions.md#gps-re-acquisition)
+REACQ_WINDOW, REACQ_THRESHOLD, REACQ_VAR, REACQ_P = 55, 56, 57, 59
+N_PARAMS = 65
 # team_state: per UAV, from the end: the verdict, whether this step fused GPS, and the estimate and
 # P without this step's reading (x_hat 4, then a, b, c per axis); before them each link's CUSUM and
 # the step of its last alarm (M each), first the UAV's CUSUM
@@ -214,6 +219,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
     N, K, H = fields.shape[1], zones.shape[1], history.shape[2]
     keep_gps = gps.shape[0] > 0
     team_gate = params[TEAM_GATE] > 0  # the alarm is the team monitor's verdict of the last step
+    reacq_w, reacq_thr = int(params[REACQ_WINDOW]), params[REACQ_THRESHOLD]
     dt, v_max, u_max, delta, threshold = params[DT], params[V_MAX], params[U_MAX], params[DELTA], params[THRESHOLD]
     q_r, q_v = (params[Q_R], params[Q_R + 1]), (params[Q_V], params[Q_V + 1])
     sigma_G, sigma_I = (params[SIGMA_G], params[SIGMA_G + 1]), (params[SIGMA_I], params[SIGMA_I + 1])
@@ -317,6 +323,25 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
                 deny_known and known and _in_known_zone(zones, zone_uav, e, i, kk, dt, x_hat[0], x_hat[1], Z_R_DENY, locate, True)
             )
             trusted = task.gps_trusted(alarm, known, deny_known, in_deny)
+            x_gps = (fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1])
+            reacquired = False
+            if reacq_w > 0:  # GPS re-acquisition (docs/decisions.md#gps-re-acquisition): only where the alarm gates GPS
+                run = 0
+                if alarm and not (deny_known and known):
+                    # consistent: the reading agrees with Est. 1's prediction, the GPS-only track under the IMU
+                    g_x, _ = estimator.axis_predict(x_gps[0], x_gps[2], u[0], dt)
+                    g_y, _ = estimator.axis_predict(x_gps[1], x_gps[3], u[1], dt)
+                    t_gps = detector.axis_chi2_statistic(
+                        y_G[0] - g_x, y_G[1] - g_y, params[REACQ_VAR], params[REACQ_VAR + 1]
+                    )
+                    in_known = known and (
+                        _in_known_zone(zones, zone_uav, e, i, kk, dt, x_hat[0], x_hat[1], Z_R_DENY, locate, True)
+                        or _in_known_zone(zones, zone_uav, e, i, kk, dt, y_G[0], y_G[1], Z_R_DENY, locate, True)
+                    )
+                    run, reacquired = team.reacquire(max(counters[e, i, REACQUIRE_RUN], 0), t_gps > reacq_thr, in_known, reacq_w)
+                    if reacquired:  # GPS back: the estimate restarts from Est. 1's (below), the alarm down
+                        alarm, trusted, run = False, True, 0
+                counters[e, i, REACQUIRE_RUN] = run
             if team_gate:  # the estimate without this reading, should the team monitor reject it after the step
                 x_d, P_d = stages.estimate(prior, AP, P, d_hat, innov_I, False, kappa, q_r, q_v, sigma_G, sigma_I)
                 cd = team_state.shape[2] + TS_DENIED
@@ -325,8 +350,11 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
                     team_state[e, i, cd + 4 + q] = P_d[q]
                 team_state[e, i, team_state.shape[2] + TS_FUSED] = 1.0 if trusted else 0.0
             x_hat, P = stages.estimate(prior, AP, P, d_hat, innov_I, trusted, kappa, q_r, q_v, sigma_G, sigma_I)
-            x_gps = (fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1])
             x_gps = stages.estimate_gps(x_gps, u, y_G, innov_I, K_k, kappa, dt)
+            if reacquired:  # the filter re-initialised from the GPS-only track, which fused every reading; the CUSUM restarts
+                x_hat, S = x_gps, 0.0
+                P = (params[REACQ_P], params[REACQ_P + 1], params[REACQ_P + 2], params[REACQ_P + 3], params[REACQ_P + 4],
+                     params[REACQ_P + 5])  # fmt: skip
             # an alarm reveals the zones the UAV is inside (docs/decisions.md#attacker-knowledge)
             known_before, inside_known, revealed = known, False, False
             if alarm or known:  # (no alarm and nothing known: nothing to reveal or to count)

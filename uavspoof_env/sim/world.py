@@ -179,7 +179,8 @@ class World:
         # state (kernel layout), mission data
         self.fields = np.zeros((E, N, kernel.N_FIELDS))
         self.flags = np.zeros((E, N, kernel.N_FLAGS), dtype=bool)
-        self.counters = np.full((E, N, kernel.N_COUNTERS), -1, dtype=np.int64)
+        # (with GPS re-acquisition, a column more: each UAV's run of consistent alarmed steps)
+        self.counters = np.full((E, N, kernel.N_COUNTERS + (c.reacquire_window > 0)), -1, dtype=np.int64)
         self.k = np.zeros(E, dtype=np.int64)
         self.terminated = np.zeros(E, dtype=bool)  # all UAVs of the world arrived
         self.paths = np.zeros((E, N, kernel.N_PATH))
@@ -234,6 +235,10 @@ class World:
             if all(np.array_equal(x, y) for x, y in zip(nxt, (a, b, c))):
                 break
             a, b, c = nxt
+        # the variance of Est. 1's position innovation per axis at its fixed point, [A P A']_rr + q_r + sigma_G
+        # (Eq. (9)'s P^d for Est. 1): what GPS re-acquisition tests a reading against (earlier P are larger)
+        self.gps_innovation_var = detector.axis_attack_covariance(alpha, self.q_r, self.sigma_G)
+        self.gps_fixed_P = np.concatenate([a, b, c])  # Est. 1's P at its fixed point (a, b, c per axis)
         return np.array(gains)
 
     def _parameters(self) -> np.ndarray:
@@ -265,6 +270,8 @@ class World:
             kernel.TEAM_WINDOW: c.team_window,
             kernel.TEAM_MAX_SPOOFED: max(1, (self.N - 1) // 2),  # a strict minority (decision 20)
             kernel.TEAM_GATE: c.gps_monitor == "team",
+            kernel.REACQ_WINDOW: c.reacquire_window,
+            kernel.REACQ_THRESHOLD: detector.chi2_value(c.alpha, 2),
         }
         if c.team_monitor:
             scalars[kernel.TEAM_H_LINK] = team_thresholds(c.team_false_alarms, c.dt, 1, c.team_allowance)[1]
@@ -281,6 +288,8 @@ class World:
             kernel.SIGMA_I: self.sigma_I,
             kernel.KAPPA: self.kappa,
             kernel.Q_C: self.q_c,
+            kernel.REACQ_VAR: self.gps_innovation_var,
+            kernel.REACQ_P: self.gps_fixed_P,
             kernel.ZETA: c.zeta,
             kernel.NOISE_SCALE: np.sqrt(np.concatenate([np.diag(c.array("Sigma_w")), np.diag(c.Sigma_y)])),
         }
