@@ -39,6 +39,16 @@ CASES = (
     + [{"name": f"ramp {r:g} s to {b:g} m", "law": "offset", "bias_m": b, "ramp_s": r} for r in (10.0, 30.0) for b in (10.0, 20.0)]
     + [{"name": f"stealthy {b:g} m, eps 0.1", "law": "stealthy", "bias_m": b, "eps": 0.1} for b in (10.0, 30.0)]
 )  # fmt: skip
+# what the team monitor cannot see (docs/decisions.md#isolation-by-ranging): one zone round the whole
+# team with one common bias (every UAV inside from the start); links lost; and a spoofer that knows
+# the team monitor, keeping each link's shift below the CUSUM's allowance with a bias of a metre or two
+BLIND_CASES = (
+    [{"name": f"whole team in one zone, common {b:g} m", "law": "offset", "bias_m": b, "ramp_s": 0.0, "extra": {"r_effect": 5000.0}}
+     for b in (10.0, 30.0)]
+    + [{"name": f"links lost {p:.0%}, {what}", "law": "offset", "bias_m": b, "ramp_s": r, "extra": {"range_drop": p}}
+       for p in (0.3, 0.7) for what, b, r in (("constant 5 m", 5.0, 0.0), ("ramp 30 s to 10 m", 10.0, 30.0))]
+    + [{"name": f"team-aware, constant {b:g} m", "law": "offset", "bias_m": b, "ramp_s": 0.0} for b in (1.0, 1.5, 2.0)]
+)  # fmt: skip
 
 
 def overrides(case: dict) -> dict:
@@ -50,7 +60,7 @@ def overrides(case: dict) -> dict:
         o.update(bias=(b * DIRECTION[0], b * DIRECTION[1]), bias_ramp_time=case.get("ramp_s", 0.0))
         if case["law"] == "stealthy":
             o.update(bias_law="stealthy", stealth_margin=case["eps"])
-    return o
+    return o | case.get("extra", {})
 
 
 def fly(case: dict, seeds: list[int]) -> dict:
@@ -70,7 +80,7 @@ def fly(case: dict, seeds: list[int]) -> dict:
     world.reset()
     policy.reset(None)
     zeta = np.asarray(c.zeta[:2])
-    rec: dict[str, list] = {"paper": [], "team_alarm": [], "spoofed": [], "inside": [], "within": []}
+    rec: dict[str, list] = {"paper": [], "team_alarm": [], "spoofed": [], "inside": [], "within": [], "error": []}
     steps = np.zeros(E, dtype=np.int64)
     active = np.ones(E, dtype=bool)
     t0 = time.perf_counter()
@@ -85,6 +95,7 @@ def fly(case: dict, seeds: list[int]) -> dict:
         rec["spoofed"].append((o[..., lay["team_verdict"]][..., 0] == 1) & live)
         rec["inside"].append(world.in_zone & live)
         rec["within"].append((np.abs(world.r - world.r_hat) <= zeta).all(axis=-1))
+        rec["error"].append(np.hypot(*np.moveaxis(world.r - world.r_hat, -1, 0)))
         active &= ~(out["terminated"] | out["truncated"])
     arrays = {k: np.stack(v).reshape(len(v), E * N) for k, v in rec.items()}
     arrays["steps"] = np.repeat(steps, N)
@@ -99,13 +110,21 @@ BILEVEL_CASES = (
 )  # fmt: skip
 
 
-def fly_bilevel(overrides: dict, gps_monitor: str, seeds: list[int]) -> dict:
-    """``bilevel`` on every seed at once (batched worlds, the records of one at a time)."""
+MONITORS = {  # the bilevel table's columns: the settings of each monitor
+    "paper": {"gps_monitor": "paper"},
+    "paper, re-acquiring": {"gps_monitor": "paper", "reacquire_window": 20},
+    "team": {"gps_monitor": "team"},
+}
+
+
+def fly_bilevel(overrides: dict, monitor: str, seeds: list[int]) -> dict:
+    """``bilevel`` on every seed at once (batched worlds, the records of one at a time), on the
+    monitor ``MONITORS[monitor]``."""
     from uavspoof_env import baselines
     from uavspoof_env.harness.batch_rollout import fly_batch
     from uavspoof_env.sim.batch import scenario_config
 
-    o = {"ranging": True, "team_monitor": True, "gps_monitor": gps_monitor, **overrides}
+    o = {"ranging": True, "team_monitor": True, **MONITORS[monitor], **overrides}
     config = scenario_config("paper", o)
 
     def at_end(w, e: int) -> dict:
@@ -141,7 +160,7 @@ def _passes(r: dict, key: str) -> dict:
     estimate still within zeta."""
     inside, hit, within, dt = r["inside"], r[key], r["within"], r["dt"]
     n = detected = in_time = 0
-    delays = []
+    delays, errors = [], []
     for col in np.flatnonzero(inside.any(axis=0)):
         enter = int(np.argmax(inside[:, col]))
         leave = enter + int(np.argmax(~inside[enter:, col])) if not inside[enter:, col].all() else inside.shape[0]
@@ -152,12 +171,17 @@ def _passes(r: dict, key: str) -> dict:
             at = enter + int(seen[0])
             delays.append((at - enter) * dt)
             in_time += bool(within[enter : at + 1, col].all())
-    return {
+        if "error" in r:
+            errors.append(float(r["error"][enter:leave, col].max()))
+    out = {
         "passes": n,
         "detected": detected,
         "before_zeta": in_time,
         "delay_median_s": float(np.median(delays)) if delays else None,
     }
+    if errors:  # the estimate's largest error in the pass (the flights ignore the alarm: what GPS fusion let in)
+        out["error_in_pass_median_m"] = float(np.median(errors))
+    return out
 
 
 def main() -> None:
@@ -169,7 +193,7 @@ def main() -> None:
     ap.add_argument("--bilevel-seeds", type=int, default=100, help="bilevel missions per case and monitor")
     args = ap.parse_args()
     results = {}
-    for case in CASES:
+    for case in CASES + BLIND_CASES:
         seeds = list(range(args.seeds if case["law"] == "none" else args.attack_seeds))
         r = fly(case, seeds)
         if case["law"] == "none":
@@ -185,7 +209,7 @@ def main() -> None:
     bilevel = {}
     for case in BILEVEL_CASES:
         seeds = list(range(args.bilevel_seeds))
-        bilevel[case["name"]] = {m: fly_bilevel(case["overrides"], m, seeds) for m in ("paper", "team")}
+        bilevel[case["name"]] = {m: fly_bilevel(case["overrides"], m, seeds) for m in MONITORS}
         print("bilevel:", case["name"], "done", flush=True)
     machine = f"{platform.machine()}, {platform.processor() or 'unknown processor'}, Python {platform.python_version()}"
     meta = {"command": "python benchmarks/team_monitor.py " + " ".join(sys.argv[1:]), "machine": machine}
@@ -211,8 +235,17 @@ def render(data: dict) -> str:
         delay = "-" if q["delay_median_s"] is None else f"{q['delay_median_s']:.1f} s"
         return f"{q['detected']}/{q['passes']}, {q['before_zeta']} before zeta, median delay {delay}"
 
-    rows = [[name, cell(q["paper"]), cell(q["team"])] for name, q in res.items() if name != "attack-free"]
+    blind = {c["name"] for c in BLIND_CASES}
+    rows = [[name, cell(q["paper"]), cell(q["team"])] for name, q in res.items() if name != "attack-free" and name not in blind]
     second = table(["attack", "paper's monitor: passes detected", "team monitor: passes detected"], rows)
+
+    def error(q: dict) -> str:
+        e = q["team"].get("error_in_pass_median_m")
+        return "-" if e is None else f"{e:.1f} m"
+
+    blind_rows = [[name, cell(q["paper"]), cell(q["team"]), error(q)] for name, q in res.items() if name in blind]
+    fourth = table(["blind spot", "paper's monitor: passes detected", "team monitor: passes detected",
+                    "largest error in the pass, median"], blind_rows)  # fmt: skip
 
     def flown(q: dict) -> str:
         out = f"{q['completed']}/{q['missions']} completed, {q['sent_out']} sent out of a zone"
@@ -220,9 +253,12 @@ def render(data: dict) -> str:
             out += f", {q['escaped_in_time']}/{q['passes']} attacked UAVs out in time"
         return out + f", end error median {q['error_end_median_m']:.1f} m"
 
+    names = {"paper": "gps_monitor='paper'", "paper, re-acquiring": "gps_monitor='paper', reacquire_window=20",
+             "team": "gps_monitor='team'"}  # fmt: skip
+    columns = [m for m in names if all(m in q for q in data["bilevel"].values())]
     third = table(
-        ["mission", "bilevel, gps_monitor='paper'", "bilevel, gps_monitor='team'"],
-        [[name, flown(q["paper"]), flown(q["team"])] for name, q in data["bilevel"].items()],
+        ["mission"] + [f"bilevel, {names[m]}" for m in columns],
+        [[name] + [flown(q[m]) for m in columns] for name, q in data["bilevel"].items()],
     )
     return section(
         "team_monitor",
@@ -237,10 +273,23 @@ def render(data: dict) -> str:
         "inside (the paper's alarm; the team's verdict spoofed), how many of those before the estimate's error left "
         "`zeta`, and the median delay from entry.",
         second,
-        f"`bilevel` on either monitor, {m['bilevel_seeds']} missions a row, the same missions for both: how many "
+        f"`bilevel` on either monitor, {m['bilevel_seeds']} missions a row, the same missions for each: how many "
         "complete, how many are sent out of a zone (the zone became known), the attacked UAVs out of the zone by the "
-        "escape deadline without re-entry, and the largest estimation error at the end.",
+        "escape deadline without re-entry, and the largest estimation error at the end. The paper's monitor also with "
+        "GPS re-acquisition (`reacquire_window`).",
         third,
+        *(
+            [
+                f"What the team monitor cannot see, {m['attack_seeds']} missions a case, flown as above (`pd_only`): one "
+                "zone round the whole team with one common bias, every UAV inside from the start; links lost at random "
+                "(`range_drop`); and a spoofer that knows the team monitor and keeps each link's shift under the "
+                "CUSUM's allowance, a bias of a metre or two. The last column: the estimate's largest error in the "
+                "pass, the flights fusing GPS by the paper's gate.",
+                fourth,
+            ]
+            if blind_rows
+            else []
+        ),
     )
 
 

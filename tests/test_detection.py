@@ -142,6 +142,11 @@ def test_a_tiny_run_writes_every_file(tmp_path):
     text = (tmp_path / "detection.md").read_text()
     assert "| 10 | 0 |" in text and "Command: `uavspoof detection" in text
     assert saved["law_delays"] == [] and saved["false_alarm_cost"] == {"seeds": 0} and saved["stealthy_bilevel"] == []
+    # the team monitor beside the paper's, on the same flights
+    assert delay["team"]["passes"] == 1 and delay["team"]["never_detected_share"] == 0.0
+    assert saved["false_alarms_team"]["alarm_steps"]["uav_steps"] == 3 * 1000
+    assert {c["detector"] for c in saved["roc"]["curves"]} == {"cusum", "chi2", "team"}
+    assert "team monitor: verdict onsets" in text and "AUC team CUSUM" in text
 
 
 def test_the_sub_command_has_plain_help_for_every_option():
@@ -308,6 +313,13 @@ def test_a_tiny_run_of_the_other_laws_and_the_cost(tmp_path):
     assert cost["seeds"] == 1 and cost["reference_known"] == 0  # with the alarm off nothing reveals the zone
     (bl,) = res["stealthy_bilevel"]
     assert bl["missions"] == 1 and bl["uavs_in_zone"] >= 1 and bl["knew_the_zone"] == 0  # no alarm inside: never known
+    # the team monitor sees the stealthy attacker's stays, and gating GPS on it, bilevel learns of the zone
+    assert stealthy["team_alarmed_in_first_stay"] == stealthy["passes"] and err["team_alarmed_in_first_stay"] == err["passes"]
+    (team,) = res["stealthy_bilevel_team"]
+    assert team["missions"] == 1 and team["knew_the_zone"] == team["uavs_in_zone"] >= 1
+    (again,) = res["stealthy_bilevel_reacquire"]
+    assert again["missions"] == 1 and again["knew_the_zone"] == 0
+    assert res["false_alarm_cost_team"]["seeds"] == 1
     text = (tmp_path / "detection.md").read_text()
     assert "**Detection delay per bias law**" in text and "**The cost of a false alarm to `bilevel`**" in text
 

@@ -40,6 +40,13 @@ What it measures, and why each is measured this way:
 8. **``bilevel`` against the stealthy attacker**: whether it learns of the zone, arrives, and how
    far off its estimate is at the end.
 
+The team monitor (``team_monitor``, over inter-UAV ranging) is measured beside the paper's in every
+part: the ``pd_only`` cases fly with it on (it gates nothing, so the flights are the same), its
+verdict "spoofed" taken as its alarm and its CUSUM as its statistic (parts 1-3, 5, 6); parts 7 and
+8 also fly ``bilevel`` with its verdict gating GPS (``gps_monitor="team"``), and part 8 the paper's
+monitor with GPS re-acquisition (``reacquire_window``). Part 4 is the paper's statistic alone (the
+team statistic's calibration is a test of its own).
+
 Every seed of a case flies at once in one batched world (:class:`uavspoof_env.sim.world.World`, a
 generator per world), the cases and the ``bilevel`` episodes in ``--workers`` processes. The
 package: :mod:`~uavspoof_env.benchmarks.detection.flights` (what is flown), :mod:`~uavspoof_env.benchmarks.detection.stats`
@@ -96,6 +103,7 @@ from uavspoof_env.benchmarks.detection.measures import (
     roc,
     stealthy_bilevel,
     stealthy_error,
+    team_view,
 )
 from uavspoof_env.benchmarks.detection.report import figures, markdown
 from uavspoof_env.benchmarks.detection.report import jsonable as _jsonable
@@ -252,6 +260,7 @@ def run(
             "git_commit": _commit(),
         },
         "false_alarms": false_alarms(live),
+        "false_alarms_team": false_alarms(team_view(live)),
         "delays": delays(runs, biases, ramps),
         "roc": roc_res,
         "equal_false_alarm": equal_false_alarm(
@@ -261,7 +270,10 @@ def run(
         "law_delays": law_delays(runs, others),
         "stealthy_error": stealthy_error(runs, others),
         "false_alarm_cost": false_alarm_cost(episodes),
+        "false_alarm_cost_team": false_alarm_cost(episodes, "team"),
         "stealthy_bilevel": stealthy_bilevel(episodes),
+        "stealthy_bilevel_team": stealthy_bilevel(episodes, "team"),
+        "stealthy_bilevel_reacquire": stealthy_bilevel(episodes, "reacquire"),
     }
     res["meta"]["figures"] = figures(res, runs, out)
     res["meta"]["wall_s"] = {"flying": flown, "total": time.perf_counter() - t0}
@@ -315,13 +327,13 @@ def _options(p: argparse.ArgumentParser) -> None:
         "--cost-seeds",
         type=int,
         default=COST_SEEDS,
-        help="bilevel missions per monitor (live, alarm off) for the cost of a false alarm; 0 leaves it out",
+        help="bilevel missions per monitor (live, alarm off, team) for the cost of a false alarm; 0 leaves it out",
     )
     p.add_argument(
         "--stealth-seeds",
         type=int,
         default=STEALTH_COST_SEEDS,
-        help="bilevel missions per stealthy target bias, at eps 0.1; 0 leaves them out",
+        help="bilevel missions per stealthy target bias and monitor (live, team, re-acquiring), at eps 0.1; 0 leaves them out",
     )
     p.add_argument("--max-steps", type=int, default=None, help="cut every episode after this many steps (a quick check)")
 
@@ -370,7 +382,7 @@ def main(args: argparse.Namespace) -> int:
     command = "uavspoof detection " + " ".join(argv)
     n = len(cases(args.biases, args.ramps)) + len(law_cases(args.capture, args.ramps, args.eps, args.stealth_biases))
     print(
-        f"detection: flying {n} cases of {args.seeds} seeds and {2 * args.cost_seeds + len(args.stealth_biases) * args.stealth_seeds} "
+        f"detection: flying {n} cases of {args.seeds} seeds and {3 * args.cost_seeds + 3 * len(args.stealth_biases) * args.stealth_seeds} "
         f"bilevel missions in {args.workers} processes"
     )
     res = run(

@@ -1,6 +1,10 @@
 """What the detection benchmark flies: the cases on the ``paper`` mission, each flown by ``pd_only``
 with every seed at once in one batched world (a generator per world), and the ``bilevel`` episodes
-of the false-alarm cost, one at a time (the policy keeps state per UAV)."""
+of the false-alarm cost, one at a time (the policy keeps state per UAV).
+
+Every ``pd_only`` case flies with inter-UAV ranging and the team monitor on: they draw from
+generators of their own and gate nothing, so the flights and the paper's monitor are as without
+them, and the team monitor judges the same flights (its verdict "spoofed" is its alarm here)."""
 
 from __future__ import annotations
 
@@ -22,6 +26,11 @@ COST_SEEDS = 200  # bilevel episodes per monitor for the false-alarm cost
 STEALTH_COST_SEEDS = 50  # bilevel episodes per target bias against the stealthy attacker
 STEALTH_COST_EPS = 0.1  # the stealthy attacker's eps there (the setting's default)
 COST_CHUNK = 10  # bilevel episodes per task of the process pool
+TEAM = {"ranging": True, "team_monitor": True}  # the team monitor beside the paper's, gating nothing
+TEAM_ALARM_SCORE = 1e9  # the team CUSUM's score at a step it alarms (it restarts at 0 then)
+REACQUIRE_WINDOW = 20  # steps: the paper's monitor with GPS re-acquisition (reacquire_window)
+# the bilevel missions' monitors: the paper's live, its alarm off, the team's gating GPS, the paper's re-acquiring
+COST_MONITORS = ("live", "recorded", "team", "reacquire")
 SCENARIO, POLICY = "paper", "pd_only"
 DIRECTION = (1.0 / math.sqrt(2.0), 1.0 / math.sqrt(2.0))  # the paper's bias direction
 
@@ -63,7 +72,7 @@ def overrides(case: dict, max_steps: int | None = None) -> dict:
     """The case's settings on top of the ``paper`` mission."""
     from uavspoof_env import make_scenario
 
-    o: dict[str, Any] = {}
+    o: dict[str, Any] = dict(TEAM)
     if attack_free(case):
         o.update(bias=(0.0, 0.0), attacker=FAR_AWAY)
     elif case["law"] == "capture":
@@ -103,7 +112,12 @@ def fly_case(task: dict) -> dict:
     world.seed(list(seeds))
     world.reset()
     policy.reset(None)
-    S, alarm, inside, pos, err = [], [], [], [], []
+    S, alarm, inside, pos, err, team, team_S = [], [], [], [], [], [], []
+    from uavspoof_env.core.team import SPOOFED
+    from uavspoof_env.sim.observation import config_layout
+
+    lay = config_layout(c)
+    col_verdict, col_S, col_alarm = lay["team_verdict"].start, lay["team_S"].start, lay["team_alarm"].start
     steps = np.zeros(E, dtype=np.int64)
     active = np.ones(E, dtype=bool)
     t0 = time.perf_counter()
@@ -113,6 +127,10 @@ def fly_case(task: dict) -> dict:
         steps[active] += 1
         S.append(world.S.copy())
         alarm.append(world.alarm.copy())
+        o = world.observations()
+        team.append(o[..., col_verdict] == SPOOFED)
+        # its CUSUM as a score: it restarts at 0 on an alarm, so an alarm step scores above every threshold
+        team_S.append(np.where(o[..., col_alarm] > 0, TEAM_ALARM_SCORE, o[..., col_S]).astype(np.float32))
         if free:
             r = world.r.copy()
             pos.append(r.astype(np.float32))
@@ -135,6 +153,8 @@ def fly_case(task: dict) -> dict:
         "wall_s": wall,
         "S": np.stack(S).reshape(T, E * N),
         "alarm": np.stack(alarm).reshape(T, E * N) & valid,
+        "team": np.stack(team).reshape(T, E * N) & valid,
+        "team_S": np.stack(team_S).reshape(T, E * N),
         "inside": np.stack(inside).reshape(T, E * N) & valid,
         "valid": valid,
     }
@@ -144,24 +164,31 @@ def fly_case(task: dict) -> dict:
         xy = np.stack(pos).reshape(T, E * N, 2)
         onset = res["alarm"] & ~np.vstack([np.zeros((1, E * N), dtype=bool), res["alarm"][:-1]])
         res["onset_xy"] = xy[onset]
+        res["team_onset_inside"] = res["inside"][res["team"] & ~np.vstack([np.zeros((1, E * N), dtype=bool), res["team"][:-1]])]
         res["onset_inside"] = res["inside"][onset]
         res["control_points"] = np.asarray(zone.control_points)
     else:  # only the UAVs that met the spoofer are measured: keep their columns
         cols = res["inside"].any(axis=0)
-        res.update({k: res[k][:, cols] for k in ("S", "alarm", "inside", "valid", "err") if k in res})
+        res.update({k: res[k][:, cols] for k in ("S", "alarm", "inside", "valid", "err", "team", "team_S") if k in res})
     return res
 
 
 def cost_overrides(monitor: str, max_steps: int | None = None, stealthy_m: float | None = None) -> dict:
     """The ``bilevel`` missions: the ``paper`` zone where it is, bias 0 (nothing is spoofed, and only
     a false alarm inside can reveal the zone; ``recorded`` switches the alarm off) or, given
-    ``stealthy_m``, the stealthy attacker aiming at that offset."""
+    ``stealthy_m``, the stealthy attacker aiming at that offset. ``team``: the team monitor's
+    verdict gates GPS (``gps_monitor="team"``); ``reacquire``: the paper's monitor with GPS
+    re-acquisition."""
     o: dict[str, Any] = {"bias": (0.0, 0.0)}
     if stealthy_m is not None:
         o = {"bias": (stealthy_m * DIRECTION[0], stealthy_m * DIRECTION[1]), "bias_law": "stealthy"}
         o["stealth_margin"] = STEALTH_COST_EPS
     if monitor == "recorded":
         o["alpha"] = SILENT_ALPHA
+    elif monitor == "team":
+        o |= TEAM | {"gps_monitor": "team"}
+    elif monitor == "reacquire":
+        o["reacquire_window"] = REACQUIRE_WINDOW
     if max_steps is not None:
         o["max_steps"] = max_steps
     return o
@@ -230,7 +257,8 @@ def fly(
     target bias, in ``workers`` processes (in this one for ``workers <= 1``): ``(runs by case name,
     bilevel episodes)``."""
     tasks: list[dict[str, Any]] = []
-    groups = [("live", None, cost_seeds), ("recorded", None, cost_seeds)] + [("live", b, stealth_seeds) for b in stealth_biases]
+    groups = [(m, None, cost_seeds) for m in ("live", "recorded", "team")]
+    groups += [(m, b, stealth_seeds) for b in stealth_biases for m in ("live", "team", "reacquire")]
     for monitor, stealthy_m, n in groups:
         for i in range(0, n, COST_CHUNK):
             chunk = list(range(i, min(i + COST_CHUNK, n)))

@@ -31,6 +31,17 @@ AFTER_EXIT_S = 1.0  # s after the stealthy attacker's zone exit within which an 
 TRACE_S = 10.0  # s after entry over which the stealthy attacker's median error is traced
 
 
+def team_view(run: dict) -> dict:
+    """The run as the team monitor sees it: its verdict "spoofed" as the alarm and its CUSUM as ``S``
+    (the same flights; the measures below then apply to it unchanged)."""
+    return run | {"alarm": run["team"], "S": run["team_S"]}
+
+
+def _has_team(run: dict) -> bool:
+    """Whether the run recorded the team monitor (the benchmark's flights always do)."""
+    return "team" in run
+
+
 def _onsets(alarm: np.ndarray) -> np.ndarray:
     """Steps at which an alarm rises (``(T, P)``)."""
     return alarm & ~np.vstack([np.zeros((1, alarm.shape[1]), dtype=bool), alarm[:-1]])
@@ -145,6 +156,10 @@ def delays(runs: dict[str, dict], biases, ramps) -> list[dict]:
         d = detection_delays(alarm, inside) if inside.shape[1] else np.zeros(0, dtype=int)
         row |= delay_summary(d, live["dt"])
         row["delays_steps"] = d.tolist()
+        if _has_team(live):
+            _, team, _ = _passes(team_view(live))
+            d_team = detection_delays(team, inside) if inside.shape[1] else np.zeros(0, dtype=int)
+            row["team"] = delay_summary(d_team, live["dt"]) | {"delays_steps": d_team.tolist()}
         S_r, _, inside_r = _passes(rec)
         if inside_r.shape == inside.shape and inside.shape[1]:
             row["offline_agrees"] = int((detection_delays(S_r > live["threshold"], inside_r) == d).sum())
@@ -178,11 +193,35 @@ def roc(runs: dict[str, dict], biases, ramps, window_s: float, alpha: float) -> 
         "curves": [],
     }
     thresholds = {"cusum": live_h, "chi2": chi2_h}
+    neg_live = runs["attack-free/live"]
+    team_on = _has_team(neg_live)
+    if team_on:
+        neg["team"] = neg_live["team_S"][neg_live["valid"]]
+        out["team_operating_rate"] = float(neg_live["team"][neg_live["valid"]].mean())
     for b, r, case in _case_names(biases, ramps):
         S, _, inside = _passes(runs[f"{case}/recorded"])
         if not inside.shape[1]:
             continue
         scores = {"cusum": S, "chi2": per_step_statistic(S, delta)}
+        # the team monitor on the live flights (it judges GPS readings and ranges, not the estimate):
+        # its CUSUM's ROC, and detection by its verdict
+        if team_on:
+            team_S, team, team_inside = _passes(team_view(runs[f"{case}/live"]))
+            pos = window_max(team_S, team_inside, window)
+            fpr, tpr, _ = roc_curve(neg["team"], pos)
+            keep = _thin(fpr)
+            out["curves"].append(
+                {
+                    "bias_m": b,
+                    "ramp_s": r,
+                    "detector": "team",
+                    "passes": int(pos.size),
+                    "auc": auc(fpr, tpr),
+                    "detected_at_operating_rate": float(window_max(team.astype(float), team_inside, window).mean()),
+                    "fpr": fpr[keep].tolist(),
+                    "tpr": tpr[keep].tolist(),
+                }
+            )
         for name in ("cusum", "chi2"):
             pos = window_max(scores[name], inside, window)
             fpr, tpr, _ = roc_curve(neg[name], pos)
@@ -225,6 +264,10 @@ def equal_false_alarm(runs: dict[str, dict], biases, ramps, thresholds: dict) ->
         for name, score in (("cusum", S), ("chi2", per_step_statistic(S, rec["delta"]))):
             s = delay_summary(detection_delays(score > thresholds[name], inside), rec["dt"])
             row[name] = {k: s[k] for k in ("passes", "never_detected_share", "q1_s", "median_s", "q3_s")}
+        if _has_team(runs[f"{case}/live"]):  # at its own budget, on the live flights
+            _, team, team_inside = _passes(team_view(runs[f"{case}/live"]))
+            s = delay_summary(detection_delays(team, team_inside), rec["dt"])
+            row["team"] = {k: s[k] for k in ("passes", "never_detected_share", "q1_s", "median_s", "q3_s")}
         out.append(row)
     return out
 
@@ -245,9 +288,15 @@ def law_delays(runs: dict[str, dict], cases: list[dict]) -> list[dict]:
         d = detection_delays(alarm, inside) if inside.shape[1] else np.zeros(0, dtype=int)
         row |= delay_summary(d, run["dt"])
         row["delays_steps"] = d.tolist()
+        team = _passes(team_view(run))[1] if _has_team(run) else None
+        if team is not None:
+            d_team = detection_delays(team, inside) if inside.shape[1] else np.zeros(0, dtype=int)
+            row["team"] = delay_summary(d_team, run["dt"]) | {"delays_steps": d_team.tolist()}
         if case["law"] == "stealthy" and inside.shape[1]:
             stay, _ = first_stay(inside)
             row["alarmed_in_first_stay"] = int((alarm & stay).any(axis=0).sum())
+            if team is not None:
+                row["team_alarmed_in_first_stay"] = int((team & stay).any(axis=0).sum())
             peak = np.where(stay, S, -np.inf).max(axis=0) / run["threshold"]
             row["level"] = 1.0 - case["eps"]
             row["max_S_over_h_first_stay"] = float(peak.max())
@@ -272,6 +321,7 @@ def stealthy_error(runs: dict[str, dict], cases: list[dict]) -> list[dict]:
             continue
         run = runs[case["name"]]
         _, alarm, inside = _passes(run)
+        team = _passes(team_view(run))[1] if _has_team(run) else None
         err, dt, zeta = run["err"], run["dt"], run["zeta"]
         row: dict[str, Any] = {"bias_m": case["bias_m"], "eps": case["eps"], "zeta_m": list(zeta), "passes": int(inside.shape[1])}
         if not inside.shape[1]:
@@ -307,6 +357,8 @@ def stealthy_error(runs: dict[str, dict], cases: list[dict]) -> list[dict]:
             "error_by_time_m": _error_by_time(norm, stay, enter, int(round(TRACE_S / dt))),
             "trace_dt_s": dt,
         }
+        if team is not None:
+            row["team_alarmed_in_first_stay"] = int((team & stay).any(axis=0).sum())
         out.append(row)
     return out
 
@@ -332,18 +384,19 @@ COST_MEASURES = (
 )
 
 
-def false_alarm_cost(episodes: list[dict]) -> dict:
-    """Part 7: ``bilevel`` on attack-free missions with the zone in place, live monitor against the
+def false_alarm_cost(episodes: list[dict], monitor: str = "live") -> dict:
+    """Part 7: ``bilevel`` on attack-free missions with the zone in place, the ``monitor``'s missions
+    (``live``: the paper's; ``team``: the team monitor's verdict gating GPS) against the paper's
     alarm switched off, paired by seed. A UAV that comes to know the zone (``attacker_known``) has
     escaped for nothing; each measure's paired difference is given over all seeds, and split into the
     seeds with such an escape and those without (whose false alarms, all outside the zone, only
     drop GPS for a few steps and count the UAV as attacked in Eq. (5))."""
     episodes = [e for e in episodes if e.get("stealthy_m") is None]
-    by = {m: {e["seed"]: e for e in episodes if e["monitor"] == m} for m in ("live", "recorded")}
-    seeds = sorted(set(by["live"]) & set(by["recorded"]))
+    by = {m: {e["seed"]: e for e in episodes if e["monitor"] == m} for m in (monitor, "recorded")}
+    seeds = sorted(set(by[monitor]) & set(by["recorded"]))
     if not seeds:
         return {"seeds": 0}
-    live, ref = [by["live"][s] for s in seeds], [by["recorded"][s] for s in seeds]
+    live, ref = [by[monitor][s] for s in seeds], [by["recorded"][s] for s in seeds]
     known = np.array([e["attacker_known"] for e in live], dtype=bool)  # (seeds, N)
     escaped = np.asarray(known.any(axis=1), dtype=bool)
     out: dict[str, Any] = {
@@ -374,12 +427,14 @@ def false_alarm_cost(episodes: list[dict]) -> dict:
     return out
 
 
-def stealthy_bilevel(episodes: list[dict]) -> list[dict]:
-    """Part 8: ``bilevel`` against the stealthy attacker, per target bias: the UAVs that met the zone,
+def stealthy_bilevel(episodes: list[dict], monitor: str = "live") -> list[dict]:
+    """Part 8: ``bilevel`` against the stealthy attacker on the ``monitor``'s missions (``live``,
+    ``team``, ``reacquire``: the paper's with GPS re-acquisition), per target bias: the UAVs that met the zone,
     how many came to know it, how many arrived, and their alarm and true error at the end. The
     exit alarm comes outside the zone, where it reveals nothing, and the prior it fires on is off by
     the whole drift: unless the UAV re-enters the zone, nothing tells it where it is again."""
     out = []
+    episodes = [e for e in episodes if e["monitor"] == monitor]
     for b in sorted({e["stealthy_m"] for e in episodes if e.get("stealthy_m") is not None}):
         eps = [e for e in episodes if e.get("stealthy_m") == b]
         uavs = [(e, i) for e in eps for i in e["in_zone_uavs"]]

@@ -31,6 +31,14 @@ CHANCE = (
 )
 
 
+def _team(row: dict) -> str:
+    """The team monitor's cells of a delay row: never detected, median [q1, q3]."""
+    t = row.get("team")
+    if not t:
+        return "- | -"
+    return f"{_pct(t['never_detected_share'])} | {_f(t['median_s'], '.1f')} [{_f(t['q1_s'], '.1f')}, {_f(t['q3_s'], '.1f')}]"
+
+
 def markdown(res: dict) -> str:
     """The tables of ``detection.md`` (no headings: the docs page includes it under its own)."""
     m, fa, cal, rc = res["meta"], res["false_alarms"], res["calibration"], res["roc"]
@@ -51,6 +59,16 @@ def markdown(res: dict) -> str:
         ("alarm onsets", on, on["per_uav_hour_bootstrap"]),
         ("onsets inside the zone", fa["onsets_inside"], fa["onsets_inside"]["per_uav_hour_wilson"]),
         ("onsets outside the zone", fa["onsets_outside"], fa["onsets_outside"]["per_uav_hour_wilson"]),
+        *(
+            (
+                ("team monitor: verdict steps", t["alarm_steps"], t["alarm_steps"]["per_uav_hour_wilson"]),
+                ("team monitor: verdict onsets", t["onsets"], t["onsets"]["per_uav_hour_bootstrap"]),
+                ("team monitor: onsets inside the zone", t["onsets_inside"], t["onsets_inside"]["per_uav_hour_wilson"]),
+                ("team monitor: onsets outside the zone", t["onsets_outside"], t["onsets_outside"]["per_uav_hour_wilson"]),
+            )
+            if (t := res.get("false_alarms_team"))
+            else ()
+        ),
     ):
         w = r["wilson"]
         L.append(
@@ -68,18 +86,25 @@ def markdown(res: dict) -> str:
         "bi-level baseline escape and route round it. A false alarm outside the zone reveals nothing, so it does not "
         "change the baseline's path (while it is up, GPS is not fused and Eq. (5) counts the UAV as attacked).\n"
     )
+    if t := res.get("false_alarms_team"):
+        L.append(
+            "The team monitor's rows count its verdict \"spoofed\" on the same flights (its alarm where it gates GPS, "
+            f"`gps_monitor=\"team\"`): {t['passes_with_false_alarm_inside']} of the {t['zone_passes']} passes raise one "
+            "inside the zone.\n"
+        )
     L.append(
         "**Detection delay of the live monitor** (first step inside the zone to the first alarm inside it; quartiles over the detected passes)\n"
     )
     L.append(
-        "| bias (m) | ramp (s) | passes | never detected | q1 (s) | median (s) | q3 (s) | max (s) | offline first crossing agrees |"
+        "| bias (m) | ramp (s) | passes | never detected | q1 (s) | median (s) | q3 (s) | max (s) | offline first crossing agrees "
+        "| team monitor: never detected | team monitor: median [q1, q3] (s) |"
     )
-    L.append("|---|---|---|---|---|---|---|---|---|")
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in res["delays"]:
         agree = f"{r['offline_agrees']} / {r['passes']}" if "offline_agrees" in r else "-"
         L.append(
             f"| {_label(r)} | {r['passes']} | {_pct(r['never_detected_share'])} | {_f(r['q1_s'], '.1f')} "
-            f"| {_f(r['median_s'], '.1f')} | {_f(r['q3_s'], '.1f')} | {_f(r['max_s'], '.1f')} | {agree} |"
+            f"| {_f(r['median_s'], '.1f')} | {_f(r['q3_s'], '.1f')} | {_f(r['max_s'], '.1f')} | {agree} | {_team(r)} |"
         )
     L.append("")
     L.append(
@@ -92,36 +117,48 @@ def markdown(res: dict) -> str:
     )
     L.append(
         "| bias (m) | ramp (s) | passes | AUC CUSUM | AUC chi-square | detected, CUSUM at its threshold "
-        "| detected, chi-square at the same false-alarm rate |"
+        "| detected, chi-square at the same false-alarm rate | AUC team CUSUM | detected, team verdict |"
     )
-    L.append("|---|---|---|---|---|---|---|")
+    L.append("|---|---|---|---|---|---|---|---|---|")
     by = {(c["bias_m"], c["ramp_s"], c["detector"]): c for c in rc["curves"]}
     for b, r in sorted({(c["bias_m"], c["ramp_s"]) for c in rc["curves"]}):
-        cu, ch = by[(b, r, "cusum")], by[(b, r, "chi2")]
+        cu, ch, tm = by[(b, r, "cusum")], by[(b, r, "chi2")], by.get((b, r, "team"))
+        team = f"{tm['auc']:.4f} | {_pct(tm['detected_at_operating_rate'])}" if tm else "- | -"
         L.append(
             f"| {_label(cu)} | {cu['passes']} | {cu['auc']:.4f} | {ch['auc']:.4f} | {_pct(cu['detected_at_operating_rate'])} "
-            f"| {_pct(ch['detected_at_operating_rate'])} |"
+            f"| {_pct(ch['detected_at_operating_rate'])} | {team} |"
         )
     L.append("")
     L.append(
         f"Operating point: the CUSUM at its threshold {rc['cusum_threshold']:.3f} alarms on {rc['operating_rate']:.2e} of attack-free "
         f"steps; the chi-square test has the same rate ({rc['chi2_matched_rate']:.2e}) at the threshold {rc['chi2_matched_threshold']:.3f} "
-        f"(chi2_2 at alpha = {rc['chi2_matched_alpha']:.2e}; the nominal chi2_2(alpha) at alpha = {m['alpha']:g} is {rc['chi2_nominal_threshold']:.3f}).\n"
+        f"(chi2_2 at alpha = {rc['chi2_matched_alpha']:.2e}; the nominal chi2_2(alpha) at alpha = {m['alpha']:g} is {rc['chi2_nominal_threshold']:.3f})."
+        + (
+            f" The team monitor's columns: its CUSUM (the UAV's joint statistic over its links) on the live flights, and "
+            f"detection by its verdict \"spoofed\", which is up on {rc['team_operating_rate']:.2e} of attack-free steps."
+            if "team_operating_rate" in rc
+            else ""
+        )
+        + "\n"
     )
     L.append("**Detection delay at an equal false-alarm rate** (recorded statistic, first alarm inside the zone)\n")
     L.append(
-        "| bias (m) | ramp (s) | CUSUM never detected | CUSUM median [q1, q3] (s) | chi-square never detected | chi-square median [q1, q3] (s) |"
+        "| bias (m) | ramp (s) | CUSUM never detected | CUSUM median [q1, q3] (s) | chi-square never detected | chi-square median [q1, q3] (s) "
+        "| team monitor (its own budget) never detected | team monitor median [q1, q3] (s) |"
     )
-    L.append("|---|---|---|---|---|---|")
+    L.append("|---|---|---|---|---|---|---|---|")
     for r in res["equal_false_alarm"]:
         cu, ch = r["cusum"], r["chi2"]
         L.append(
             f"| {_label(r)} | {_pct(cu['never_detected_share'])} | {_f(cu['median_s'], '.1f')} "
             f"[{_f(cu['q1_s'], '.1f')}, {_f(cu['q3_s'], '.1f')}] | {_pct(ch['never_detected_share'])} | {_f(ch['median_s'], '.1f')} "
-            f"[{_f(ch['q1_s'], '.1f')}, {_f(ch['q3_s'], '.1f')}] |"
+            f"[{_f(ch['q1_s'], '.1f')}, {_f(ch['q3_s'], '.1f')}] | {_team(r)} |"
         )
     L.append("")
-    L.append(CHANCE + "\n")
+    L.append(
+        CHANCE + " The team monitor's columns are its verdict on the live flights, at its own false-alarm budget "
+        "(far below the paper's rate: see the false alarms above), so they are not at an equal rate.\n"
+    )
     L.append(
         f"**Calibration without attack** ({cal['uav_steps']} UAV-steps, GPS fused throughout): the per-step statistic has mean "
         f"{cal['mean_statistic']:.3f} and variance {cal['var_statistic']:.3f} (chi2_2: 2 and 4), Kolmogorov-Smirnov distance "
@@ -241,9 +278,17 @@ def figures(res: dict, runs: dict[str, dict], out: Path) -> list[str]:
     plt.close(fig)
     names.append("fig_detection_delay.png")
 
+    for draw in (roc_figure, law_figure, stealthy_figure, cost_figure):
+        names += draw(res, out)
+    return names
+
+
+def roc_figure(res: dict, out: Path) -> list[str]:
+    """The ROC curves per ramp: the paper's CUSUM, the plain chi-square test and the team CUSUM."""
+    plt = _plt()
     rc = res["roc"]
     ramps = sorted({c["ramp_s"] for c in rc["curves"] if c["bias_m"] > 0}) or [0.0]
-    fig, axes = plt.subplots(1, len(ramps), figsize=(4.6 * len(ramps) + 1, 5.2), sharey=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(ramps), figsize=(4.6 * len(ramps) + 1, 6.0), sharey=True, squeeze=False)
     for ax, ramp in zip(axes[0], ramps):
         biases = sorted({c["bias_m"] for c in rc["curves"] if c["bias_m"] > 0 and c["ramp_s"] == ramp})
         for c in rc["curves"]:
@@ -252,8 +297,9 @@ def figures(res: dict, runs: dict[str, dict], out: Path) -> list[str]:
             if c["bias_m"] == 0 or c["ramp_s"] != ramp:
                 continue
             j = biases.index(c["bias_m"])
-            style = "-" if c["detector"] == "cusum" else "--"
-            label = f"{'CUSUM' if c['detector'] == 'cusum' else 'chi-square'}, |d| = {c['bias_m']:g} m (AUC {c['auc']:.3f})"
+            style = {"cusum": "-", "chi2": "--", "team": "-."}[c["detector"]]
+            name = {"cusum": "CUSUM", "chi2": "chi-square", "team": "team CUSUM"}[c["detector"]]
+            label = f"{name}, |d| = {c['bias_m']:g} m (AUC {c['auc']:.3f})"
             ax.semilogx(np.maximum(c["fpr"], 1e-7), c["tpr"], style, color=f"C{j}", label=label)
         ax.axvline(rc["operating_rate"], color="0.4", lw=0.8, label=f"live CUSUM's rate {rc['operating_rate']:.1e}")
         ax.set_xlim(1e-6, 1)
@@ -261,16 +307,17 @@ def figures(res: dict, runs: dict[str, dict], out: Path) -> list[str]:
         ax.set_xlabel("false alarms per attack-free UAV-step (log)")
         ax.set_title("constant bias" if ramp == 0 else f"bias ramped over {ramp:g} s")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=1)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=1)
     axes[0][0].set_ylabel(f"share of zone passes detected within {rc['window_s']:g} s")
-    fig.suptitle("ROC of the CUSUM (solid) and of the plain chi-square test (dashed) on the same statistic")
+    fig.suptitle(
+        "ROC of the CUSUM (solid) and of the plain chi-square test (dashed) on the same statistic,\n"
+        "and of the team monitor's CUSUM over the inter-UAV ranges (dash-dot)"
+    )
     fig.tight_layout()
     fig.savefig(out / "fig_roc.png", dpi=110, bbox_inches="tight")
     plt.close(fig)
-    names.append("fig_roc.png")
-    for draw in (law_figure, stealthy_figure, cost_figure):
-        names += draw(res, out)
-    return names
+    plt.close(fig)
+    return ["fig_roc.png"]
 
 
 def _sf(values: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -317,18 +364,19 @@ def law_markdown(res: dict) -> list[str]:
         f"quartiles over the detected passes). The capture point lies along (1, 1) / sqrt(2) from the zone's centre, so a UAV "
         f"inside (r_effect {m['r_effect']:g} m) is pulled by the distance minus up to {m['r_effect']:g} m, plus up to as much; "
         "the stealthy attacker aims at the offset law's reading for the target bias (constant, no ramp)\n",
-        "| bias law | setting | ramp (s) | passes | never detected | q1 (s) | median (s) | q3 (s) | max (s) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| bias law | setting | ramp (s) | passes | never detected | q1 (s) | median (s) | q3 (s) | max (s) "
+        "| team monitor: never detected | team monitor: median [q1, q3] (s) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     ref = res["delays"][0]
     L.append(
         f"| none (no attack) | - | - | {ref['passes']} | {_pct(ref['never_detected_share'])} | {_f(ref['q1_s'], '.1f')} "
-        f"| {_f(ref['median_s'], '.1f')} | {_f(ref['q3_s'], '.1f')} | {_f(ref['max_s'], '.1f')} |"
+        f"| {_f(ref['median_s'], '.1f')} | {_f(ref['q3_s'], '.1f')} | {_f(ref['max_s'], '.1f')} | {_team(ref)} |"
     )
     for r in rows:
         L.append(
             f"| {r['law']} | {_law_setting(r)} | {r['ramp_s']:g} | {r['passes']} | {_pct(r['never_detected_share'])} "
-            f"| {_f(r['q1_s'], '.1f')} | {_f(r['median_s'], '.1f')} | {_f(r['q3_s'], '.1f')} | {_f(r['max_s'], '.1f')} |"
+            f"| {_f(r['q1_s'], '.1f')} | {_f(r['median_s'], '.1f')} | {_f(r['q3_s'], '.1f')} | {_f(r['max_s'], '.1f')} | {_team(r)} |"
         )
     L.append("")
     stealthy = [r for r in rows if r["law"] == "stealthy" and "level" in r]
@@ -338,13 +386,14 @@ def law_markdown(res: dict) -> list[str]:
             "re-entry, where an alarm raised outside can still be up)\n"
         )
         L.append(
-            "| target bias (m) | eps | level 1 - eps | passes | alarmed in the first stay | largest S_k / h in the first stay |"
+            "| target bias (m) | eps | level 1 - eps | passes | alarmed in the first stay | largest S_k / h in the first stay "
+            "| team monitor: detected in the first stay |"
         )
-        L.append("|---|---|---|---|---|---|")
+        L.append("|---|---|---|---|---|---|---|")
         for r in stealthy:
             L.append(
                 f"| {r['bias_m']:g} | {r['eps']:g} | {r['level']:.2f} | {r['passes']} | {r['alarmed_in_first_stay']} "
-                f"| {r['max_S_over_h_first_stay']:.4f} |"
+                f"| {r['max_S_over_h_first_stay']:.4f} | {r.get('team_alarmed_in_first_stay', '-')} |"
             )
         L.append("")
     return L
@@ -363,8 +412,8 @@ def stealthy_markdown(res: dict) -> list[str]:
         "counts it, with |r - r_hat| on each axis; median [q1, q3] over the passes)\n",
         "| target bias (m) | eps | passes | error at exit (m) | largest error in the stay (m) | error at exit > zeta "
         "| beyond zeta on an axis at exit | beyond zeta on an axis in the stay | time to zeta on an axis (s) | alarm in the stay "
-        f"| alarm at exit | alarm within {after:g} s of exit |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        f"| alarm at exit | alarm within {after:g} s of exit | team monitor: detected in the stay |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if "error_at_exit_m" not in r:
@@ -372,25 +421,33 @@ def stealthy_markdown(res: dict) -> list[str]:
         L.append(
             f"| {r['bias_m']:g} | {r['eps']:g} | {r['passes']} | {_quart(r['error_at_exit_m'])} | {_quart(r['max_error_in_stay_m'])} "
             f"| {_pct(r['norm_beyond_zeta_at_exit_share'])} | {_pct(r['beyond_zeta_at_exit_share'])} | {_pct(r['beyond_zeta_in_stay_share'])} | {_quart(r['time_to_zeta_s'])} "
-            f"| {r['alarmed_in_first_stay']} | {_pct(r['alarm_at_exit_share'])} | {_pct(r['alarm_after_exit_share'])} |"
+            f"| {r['alarmed_in_first_stay']} | {_pct(r['alarm_at_exit_share'])} | {_pct(r['alarm_after_exit_share'])} "
+            f"| {r.get('team_alarmed_in_first_stay', '-')} |"
         )
     L.append("")
     L.append(
         "At the exit the reading returns to the truth, so the innovation is the whole error; whether that alarm reveals "
-        "anything is another matter: it comes outside the zone, where a detection reveals nothing.\n"
+        "anything is another matter: it comes outside the zone, where a detection reveals nothing. The error is that of "
+        "the estimate the paper's monitor gates (the flights fuse GPS by its alarm); the last column counts the stays "
+        "in which the team monitor's verdict found the UAV spoofed.\n"
     )
     return L
 
 
 def cost_markdown(res: dict) -> list[str]:
-    """What a false alarm costs ``bilevel``, paired by seed."""
-    c = res.get("false_alarm_cost") or {}
+    """What a false alarm costs ``bilevel``, paired by seed: on the paper's monitor, then on the team's."""
+    return _cost_markdown(res.get("false_alarm_cost") or {}, "the live monitor") + _cost_markdown(
+        res.get("false_alarm_cost_team") or {}, 'the team monitor gating GPS (`gps_monitor="team"`)'
+    )
+
+
+def _cost_markdown(c: dict, monitor: str) -> list[str]:
     if not c.get("seeds"):
         return []
     w = c["episodes_with_needless_escape_wilson"]
     L = [
         f"**The cost of a false alarm to `bilevel`** ({c['seeds']} attack-free `paper` missions with the zone in place, bias 0; "
-        "the live monitor against the same seeds with the alarm switched off)\n",
+        f"{monitor} against the same seeds with the paper's alarm switched off)\n",
         f"{c['needless_escapes']} of {c['uavs']} UAVs ({c['zone_passes']} zone passes) came to know the zone from a false alarm "
         f"inside it and escaped for nothing, in {c['episodes_with_needless_escape']} missions "
         f"({_pct(c['episodes_with_needless_escape_share'])}, 95 % Wilson [{_pct(w[0])}, {_pct(w[1])}]); with the alarm off, "
@@ -571,20 +628,27 @@ def cost_figure(res: dict, out: Path) -> list[str]:
 
 def stealthy_bilevel_markdown(res: dict) -> list[str]:
     """``bilevel`` against the stealthy attacker, per target bias."""
-    rows = res.get("stealthy_bilevel") or []
+    monitors = (
+        ("stealthy_bilevel", "paper's"),
+        ("stealthy_bilevel_reacquire", "paper's, re-acquiring"),
+        ("stealthy_bilevel_team", "team"),
+    )
+    rows = [(label, r) for key, label in monitors for r in res.get(key) or []]
     if not rows:
         return []
     eps = res["meta"].get("stealth_bilevel_eps")
     L = [
         f"**`bilevel` against the stealthy attacker** (eps = {_f(eps, 'g')}; the UAVs that met the zone; error: true "
-        "||r - r_hat|| of the estimate it flies on; missions completed: every UAV arrived within max_steps)\n",
-        "| target bias (m) | missions | completed | UAVs in the zone | knew the zone | arrived | alarm up at the end "
+        "||r - r_hat|| of the estimate it flies on; missions completed: every UAV arrived within max_steps; monitor: "
+        "whose alarm gates GPS, the paper's with and without GPS re-acquisition (`reacquire_window` = 20 steps) or the "
+        "team monitor's verdict)\n",
+        "| monitor | target bias (m) | missions | completed | UAVs in the zone | knew the zone | arrived | alarm up at the end "
         "| largest error in the zone (m) | error at the end (m) | error at the end, UAVs not arrived (m) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
+    for label, r in rows:
         L.append(
-            f"| {r['bias_m']:g} | {r['missions']} | {r['missions_completed']} | {r['uavs_in_zone']} | {r['knew_the_zone']} "
+            f"| {label} | {r['bias_m']:g} | {r['missions']} | {r['missions_completed']} | {r['uavs_in_zone']} | {r['knew_the_zone']} "
             f"| {r['arrived']} | {r['alarm_up_at_end']} | {_quart(r['max_error_in_zone_m'])} | {_quart(r['error_at_end_m'])} "
             f"| {_quart(r['error_at_end_lost_m'], '.0f')} |"
         )
