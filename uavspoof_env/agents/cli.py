@@ -135,9 +135,17 @@ def add_evaluate(sub: Any) -> None:
     p.add_argument(
         "--suite",
         default="heldout",
-        help="missions: heldout (paper and random missions of 3 and 5 UAVs), hard (5-6 UAVs, ramping biases), paper, "
-        "random:FIRST-LAST (the random generator's scenario seeds FIRST to LAST, team sizes from --team-sizes), or a "
-        "TOML file of [[missions]] tables (default: heldout)",
+        help="missions: the validation suites heldout (paper and random missions of 3 and 5 UAVs), hard (5-6 UAVs, "
+        "ramping biases) and paper; the powered suites heldout_power and hard_power (500 missions each; hard_power with "
+        "1-3 spoofers); the sealed test split test_heldout and test_hard (only with --unseal); random:FIRST-LAST (the "
+        "random generator's scenario seeds FIRST to LAST, team sizes from --team-sizes), or a TOML file of [[missions]] "
+        "tables (default: heldout)",
+    )
+    p.add_argument(
+        "--unseal",
+        metavar="AIMS.toml",
+        help="fly a suite of the sealed test split: an aims file committed to git and unchanged since, with an [[aim]] "
+        "whose suites name the suite (recorded with its commit in results.json)",
     )
     p.add_argument(
         "--team-sizes",
@@ -148,7 +156,8 @@ def add_evaluate(sub: Any) -> None:
     p.add_argument(
         "--episodes",
         type=int,
-        help="missions per policy (default: 20 of a built-in suite, every mission of a seed range or file)",
+        help="missions per policy (default: 20 of a validation suite, every mission of a powered or sealed suite, seed "
+        "range or file)",
     )
     p.add_argument("--out", required=True, help="folder for episodes.jsonl and results")
     backend_options(p)

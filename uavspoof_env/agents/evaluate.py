@@ -1,6 +1,7 @@
 """``uavspoof evaluate``: policies on a fixed, seeded suite that training never samples.
 
-Suites:
+The validation suites (the first suites of the project; their records and names unchanged, used
+now to choose a row's settings and to check it before the powered suites fly):
 
 - ``heldout``: episode ``i`` flies the ``paper`` scenario when ``i % 4 == 0`` (``r_effect`` cycling
   through 15-70 m), otherwise ``random_scenario(HELDOUT_BASE + i)`` with 3 UAVs (odd ``i``) or 5
@@ -10,6 +11,19 @@ Suites:
   ``random_scenario(HARD_BASE + i)`` with 5 UAVs (even ``i``) or 6 (odd ``i``) and a bias that
   always ramps up (over 5-20 s), so that detections come late and escapes are tight.
 - ``paper``: the ``paper`` scenario, ``r_effect`` cycling through {15, 30, 50, 60, 70}.
+
+The powered suites and the sealed test split (:data:`SUITE_CONFIG`,
+``uavspoof_env/agents/configs/suites.toml``; :func:`tier_episode`): 500 missions each, of the kind
+of ``heldout`` (``heldout_power``, ``test_heldout``) or of ``hard`` with 1, 2 or 3 spoofers
+(``hard_power``, ``test_hard``), each on scenario and reset seeds of its own. The powered suites
+are where a claim is tested: from ``bilevel``'s own variance, 500 missions detect a paired
+headline difference of 0.065 on the held-out kind and 0.080 on the hard kind at 80 % power,
+where the validation suites detect 0.12 (``heldout``) and 0.27 (``hard``)
+(``benchmarks/suite_power.py``, :func:`uavspoof_env.agents.stats.minimal_detectable_difference`).
+The sealed ones (``test_*``) fly only with ``unseal`` (``--unseal AIMS.toml``,
+:func:`check_unseal`): an aims file committed to git, unchanged since, whose ``[[aim]]`` names the
+suite, so that a claim flown there was stated before it; without it every call refuses them
+(:class:`SealedSuiteError`).
 
 A user's own missions (:func:`suite_missions`):
 
@@ -37,11 +51,13 @@ each metric with a 95 % interval, and the paired differences against ``bilevel``
 
 from __future__ import annotations
 
+import functools
 import importlib
 import inspect
 import json
 import pickle
 import re
+import subprocess
 import sys
 import tomllib
 from collections import Counter
@@ -61,9 +77,15 @@ BATCH_WORLDS = 64  # worlds of one batched flight at most: what an interruption 
 
 
 def suite_episode(suite: str, i: int) -> dict:
-    """``(scenario, overrides)`` of episode ``i`` of a suite, and the reset seed."""
+    """``(scenario, overrides)`` of episode ``i`` of a suite, and the reset seed: a validation
+    suite's (module docstring), or a powered suite's (:func:`tier_episode`); a sealed suite's is
+    refused (:class:`SealedSuiteError`: :func:`suite_missions` with ``unseal`` gives them)."""
+    if suite in configured_suites():
+        if configured_suites()[suite]["sealed"]:
+            raise SealedSuiteError(sealed_message(suite))
+        return configured_episode(suite, i)
     if suite not in SUITES:
-        raise ValueError(f"suite: must be one of {SUITES}, got {suite!r}")
+        raise ValueError(f"suite: must be one of {SUITES + tuple(configured_suites())}, got {suite!r}")
     if suite == "hard":
         return {
             "scenario": "random",
@@ -81,18 +103,171 @@ def suite_episode(suite: str, i: int) -> dict:
 
 RANDOM_RANGE = re.compile(r"random:(\d+)-(\d+)")
 
+SUITE_CONFIG = Path(__file__).resolve().parent / "configs" / "suites.toml"
+KINDS = ("heldout", "hard")
+SPOOFER_COUNTS = (1, 2, 3)  # spoofers of the hard kind's missions, in turn (every two missions)
 
-def suite_missions(suite: str, episodes: int | None = None, team_sizes: Sequence[int] = (3,)) -> list[dict]:
-    """The missions of a suite, in order: a built-in suite's first ``episodes``
-    (:func:`suite_episode`), the scenario seeds of ``random:A-B``, or the ``[[missions]]`` of a
-    TOML file (module docstring); ``episodes`` (default: all of a range or file) takes the first
-    ones. Each mission is ``{"scenario", "overrides", "seed"}``."""
+
+class SealedSuiteError(ValueError):
+    """A sealed test suite was asked for without a valid ``unseal`` (:func:`check_unseal`)."""
+
+
+@functools.cache
+def configured_suites() -> dict[str, dict]:
+    """The suites of :data:`SUITE_CONFIG` by name, each ``{"kind", "missions", "scenario_seed",
+    "reset_seed", "sealed"}``: the powered suites and the sealed test split (module docstring).
+    Refused, naming the entry: a name of a validation suite, a kind not in :data:`KINDS`, a count
+    or seed that is not a whole number (``missions >= 1``, seeds ``>= 0``)."""
+    rows = tomllib.loads(SUITE_CONFIG.read_text()).get("suites", {})
+    out = {}
+    for name, row in rows.items():
+        where = f"{SUITE_CONFIG.name}: suites.{name}"
+        if name in SUITES or RANDOM_RANGE.fullmatch(name) or name.endswith(".toml"):
+            raise ValueError(f"{where}: the name is taken by another suite")
+        if row.get("kind") not in KINDS:
+            raise ValueError(f"{where}.kind: must be one of {KINDS}, got {row.get('kind')!r}")
+        for key, low in (("missions", 1), ("scenario_seed", 0), ("reset_seed", 0)):
+            v = row.get(key)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise ValueError(f"{where}.{key}: must be a whole number >= {low}, got {v!r}")
+        if not isinstance(row.get("sealed", False), bool):
+            raise ValueError(f"{where}.sealed: must be true or false, got {row['sealed']!r}")
+        out[name] = {k: row[k] for k in ("kind", "missions", "scenario_seed", "reset_seed")} | {
+            "sealed": row.get("sealed", False)
+        }
+    return out
+
+
+def tier_episode(kind: str, i: int, scenario_seed: int, reset_seed: int) -> dict:
+    """Episode ``i`` of a suite of ``kind`` whose seeds start at ``scenario_seed`` and ``reset_seed``:
+
+    - ``"heldout"``, the validation suite ``heldout``'s missions: the ``paper`` scenario when
+      ``i % 4 == 0`` (``r_effect`` cycling through :data:`RADII`), otherwise
+      ``random_scenario(scenario_seed + i)`` with 3 UAVs (odd ``i``) or 5 (even ``i``), a ramping
+      bias with probability 0.3;
+    - ``"hard"``, the ``hard`` tier's with several spoofers: ``random_scenario(scenario_seed + i)``
+      with 5 UAVs (even ``i``) or 6 (odd ``i``), every spoofer's bias ramping in (over 5-20 s),
+      and ``SPOOFER_COUNTS[(i // 2) % 3]`` static spoofers (1, 2 or 3, each drawn as the
+      generator's first on the path of a UAV drawn anew; their zones may overlap), so that every
+      six missions hold each team size with each count once.
+
+    The reset seed is ``reset_seed + i``."""
+    seed = reset_seed + i
+    if kind == "hard":
+        spoofers = SPOOFER_COUNTS[(i // 2) % len(SPOOFER_COUNTS)]
+        overrides = {"scenario_seed": scenario_seed + i, "num_agents": 6 if i % 2 else 5, "ramp_probability": 1.0}
+        return {"scenario": "random", "overrides": overrides | {"num_spoofers": spoofers}, "seed": seed}
+    if kind != "heldout":
+        raise ValueError(f"kind: must be one of {KINDS}, got {kind!r}")
+    if i % 4 == 0:
+        return {"scenario": "paper", "overrides": {"r_effect": RADII[(i // 4) % len(RADII)]}, "seed": seed}
+    return {
+        "scenario": "random",
+        "overrides": {"scenario_seed": scenario_seed + i, "num_agents": 3 if i % 2 else 5},
+        "seed": seed,
+    }
+
+
+def configured_episode(suite: str, i: int) -> dict:
+    """Episode ``i`` (``0 <= i < missions``) of a suite of :data:`SUITE_CONFIG` (:func:`tier_episode`),
+    sealed or not: the gate is :func:`suite_missions`'s and :func:`suite_episode`'s."""
+    s = configured_suites()[suite]
+    if isinstance(i, bool) or not isinstance(i, int) or not 0 <= i < s["missions"]:
+        raise ValueError(f"episode: {suite} holds missions 0 to {s['missions'] - 1}, got {i!r}")
+    return tier_episode(s["kind"], i, s["scenario_seed"], s["reset_seed"])
+
+
+def is_sealed(suite: str) -> bool:
+    """Whether ``suite`` is one of the sealed test split's."""
+    return suite in configured_suites() and configured_suites()[suite]["sealed"]
+
+
+def sealed_message(suite: str) -> str:
+    return (
+        f"suite {suite}: a suite of the sealed test split, which no command flies by default. Fly it only to test a "
+        "claim that is final, with --unseal AIMS.toml (unseal= in Python): an aims file committed to git and unchanged "
+        f"since its commit, with an [[aim]] whose suites name {suite}. For everything else fly the powered suites "
+        f"({', '.join(s for s in configured_suites() if not is_sealed(s))}) or the validation suites ({', '.join(SUITES)})"
+    )
+
+
+def _git(folder: Path, *args: str) -> str:
+    res = subprocess.run(["git", "-C", str(folder), *args], capture_output=True, text=True, timeout=60)
+    if res.returncode:
+        raise RuntimeError(res.stderr.strip() or f"git {' '.join(args)} failed")
+    return res.stdout.strip()
+
+
+def check_unseal(aims: str | Path | None, suite: str) -> dict:
+    """What unseals the sealed ``suite``: ``{"aims", "commit", "rows"}``, the aims file (its path in
+    its repository), the last commit that changed it and the rows of its aims that name ``suite``. :class:`SealedSuiteError`,
+    naming what is missing, unless ``aims`` is a TOML file with an ``[aim]`` or ``[[aim]]`` table
+    whose ``suites`` hold ``suite``, tracked by a git repository, with a commit that changed it, and
+    the same in the working tree as in that commit (no change since: the aim was stated, and
+    committed, before the suite flew)."""
+    if not is_sealed(suite):
+        raise ValueError(f"unseal: {suite!r} is not a sealed suite (those: {[s for s in configured_suites() if is_sealed(s)]})")
+    if aims is None:
+        raise SealedSuiteError(sealed_message(suite))
+    path = Path(aims).resolve()
+    try:
+        table = tomllib.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
+        raise SealedSuiteError(f"--unseal {aims}: cannot read the aims file ({type(err).__name__}: {err})") from None
+    found = table.get("aim", [])
+    found = [found] if isinstance(found, dict) else found if isinstance(found, list) else []
+    naming = [a for a in found if isinstance(a, dict) and isinstance(a.get("suites"), list) and suite in a["suites"]]
+    if not naming:
+        raise SealedSuiteError(
+            f"--unseal {aims}: no [[aim]] there names {suite} in its suites; state the aim, naming the suite, and "
+            "commit it before the suite flies"
+        )
+    try:
+        top = Path(_git(path.parent, "rev-parse", "--show-toplevel")).resolve()
+        rel = str(path.relative_to(top))
+        has_history = bool(
+            subprocess.run(["git", "-C", str(top), "rev-parse", "-q", "--verify", "HEAD"], capture_output=True).stdout
+        )
+        commit = _git(top, "log", "-1", "--format=%H", "--", rel) if has_history else ""
+        changed = _git(top, "status", "--porcelain", "--", rel)
+        if commit:
+            _git(top, "cat-file", "-e", f"{commit}^{{commit}}")
+    except (OSError, RuntimeError, ValueError, subprocess.SubprocessError) as err:
+        raise SealedSuiteError(f"--unseal {aims}: the aims file must be in a git repository ({err})") from None
+    if not commit:
+        raise SealedSuiteError(f"--unseal {aims}: the aims file has no commit; commit it before the suite flies")
+    if changed:
+        raise SealedSuiteError(
+            f"--unseal {aims}: the aims file differs from its last commit ({commit[:12]}); commit the change first, "
+            "so that what the suite tests is the aim as committed"
+        )
+    return {"aims": rel, "commit": commit, "rows": [a.get("row") for a in naming]}
+
+
+def suite_missions(
+    suite: str, episodes: int | None = None, team_sizes: Sequence[int] = (3,), unseal: str | Path | None = None
+) -> list[dict]:
+    """The missions of a suite, in order: a validation suite's first ``episodes``
+    (:func:`suite_episode`), a powered or sealed suite's (:func:`configured_episode`; a sealed one
+    only with ``unseal``, :func:`check_unseal`), the scenario seeds of ``random:A-B``, or the
+    ``[[missions]]`` of a TOML file (module docstring); ``episodes`` (default: all of a configured
+    suite, range or file) takes the first ones. Each mission is ``{"scenario", "overrides", "seed"}``."""
     if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
         raise ValueError(f"episodes: must be a whole number >= 1, got {episodes!r}")
+    if unseal is not None and not is_sealed(suite):
+        raise ValueError(f"unseal: only a suite of the sealed test split takes it, not {suite!r}")
     if suite in SUITES:
         if episodes is None:
             raise ValueError(f"episodes: a built-in suite ({suite}) needs a number of episodes")
         return [suite_episode(suite, i) for i in range(episodes)]
+    if suite in configured_suites():
+        if is_sealed(suite):
+            check_unseal(unseal, suite)
+        held = configured_suites()[suite]["missions"]
+        if episodes is not None and episodes > held:
+            raise ValueError(f"episodes: {suite} holds {held} missions, asked for {episodes}")
+        missions = [configured_episode(suite, i) for i in range(held if episodes is None else episodes)]
+        return missions
     if m := RANDOM_RANGE.fullmatch(suite):
         first, last = int(m[1]), int(m[2])
         sizes = [int(n) for n in team_sizes]
@@ -107,7 +282,9 @@ def suite_missions(suite: str, episodes: int | None = None, team_sizes: Sequence
     elif suite.endswith(".toml"):
         missions = _toml_missions(Path(suite))
     else:
-        raise ValueError(f"suite: must be one of {SUITES}, random:FIRST-LAST or a missions .toml file, got {suite!r}")
+        raise ValueError(
+            f"suite: must be one of {SUITES + tuple(configured_suites())}, random:FIRST-LAST or a missions .toml file, got {suite!r}"
+        )
     if episodes is not None:
         if episodes > len(missions):
             raise ValueError(f"episodes: {suite} holds {len(missions)} missions, asked for {episodes}")
@@ -332,19 +509,26 @@ def evaluate(
     backend: str = "process",
     address: str | None = None,
     team_sizes: Sequence[int] = (3,),
+    unseal: str | Path | None = None,
 ) -> dict:
-    """Fly ``episodes`` missions of ``suite`` (:func:`suite_missions`; ``None``: all of a range or
-    file) per policy (:func:`policy_spec`: names, run folders, ``module:callable`` strings or
+    """Fly ``episodes`` missions of ``suite`` (:func:`suite_missions`; ``None``: all of a configured
+    suite, range or file) per policy (:func:`policy_spec`: names, run folders, ``module:callable`` strings or
     callables ``callable(env) -> policy``) on ``backend`` (:mod:`uavspoof_env.harness.backends`), reusing the
     stored episodes that match, appending each episode as it finishes, and write
-    ``results.json`` / ``results.md``."""
+    ``results.json`` / ``results.md``. A sealed suite flies only with ``unseal``, the committed
+    aims file that unseals it (:func:`check_unseal`), recorded with its commit in ``results.json``
+    under ``"unsealed"``; without it the call refuses it (:class:`SealedSuiteError`) before
+    anything flies or is written."""
     from tqdm import tqdm
 
     from uavspoof_env.harness import store
     from uavspoof_env.harness.backends import executor
 
-    missions = suite_missions(suite, episodes, team_sizes)
+    unsealed = check_unseal(unseal, suite) if is_sealed(suite) else None
+    missions = suite_missions(suite, episodes, team_sizes, unseal)
     episodes = len(missions)
+    if unsealed is not None:
+        print(f"suite {suite}: sealed, unsealed by {unsealed['aims']} (commit {unsealed['commit'][:12]})", flush=True)
     print(f"suite {suite}: {describe(missions)}", flush=True)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -378,9 +562,10 @@ def evaluate(
     from uavspoof_env.agents.report import headline_success
 
     by_episode = {p: [float(headline_success(done[p, i])) for i in range(episodes)] for p in names}
-    (out / "results.json").write_text(
-        json.dumps({"suite": suite, "episodes": episodes, "summary": summary, "headline_by_episode": by_episode}, indent=1)
-    )
+    results = {"suite": suite, "episodes": episodes, "summary": summary, "headline_by_episode": by_episode}
+    if unsealed is not None:
+        results["unsealed"] = unsealed
+    (out / "results.json").write_text(json.dumps(results, indent=1))
     (out / "results.md").write_text(markdown(summary))
     return summary
 
@@ -396,6 +581,7 @@ def main(args) -> int:
         getattr(args, "backend", "process"),
         getattr(args, "address", None),
         getattr(args, "team_sizes", None) or (3,),
+        getattr(args, "unseal", None),
     )
     print(markdown(summary))
     return 0
