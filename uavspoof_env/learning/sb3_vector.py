@@ -20,7 +20,7 @@ from gymnasium import spaces
 
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.learning.batch import BasePolicy, LearningBatch
-from uavspoof_env.views.sb3_vector import SharedWorldVecEnv
+from uavspoof_env.views.sb3_vector import SharedWorldVecEnv, step_infos
 
 
 class LearningVecEnv(SharedWorldVecEnv):
@@ -49,19 +49,9 @@ class LearningVecEnv(SharedWorldVecEnv):
         out = self.batch.step(actions)
         n = self.n_agents
         dones = np.repeat(out["terminated"] | out["truncated"], n)
-        periods = np.repeat(out["control_periods"], n).tolist()
-        infos = [
-            {"cost": c, "cost_zone": z, "cost_estimation": e, "control_periods": p}
-            for c, z, e, p in zip(
-                out["cost"].reshape(-1).tolist(),
-                out["cost_zone"].reshape(-1).tolist(),
-                out["cost_estimation"].reshape(-1).tolist(),
-                periods,
-            )
-        ]
-        if out["final_features"] is not None:
-            trunc = np.repeat(out["truncated"], n)
-            for i, last in zip(np.flatnonzero(dones).tolist(), out["final_features"].reshape(-1, self.batch.obs_dim)):
-                infos[i]["terminal_observation"] = last
-                infos[i]["TimeLimit.truncated"] = bool(trunc[i])
+        columns = {k: out[k] for k in ("cost", "cost_zone", "cost_estimation")}
+        columns["control_periods"] = np.repeat(out["control_periods"], n)
+        final = out["final_features"]
+        final = None if final is None else final.reshape(-1, self.batch.obs_dim)
+        infos = step_infos(columns, dones, final, np.repeat(out["truncated"], n))
         return out["features"], out["reward"].reshape(-1).astype(np.float32), dones, infos

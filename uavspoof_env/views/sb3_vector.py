@@ -3,7 +3,8 @@
 Every UAV of every environment is one sub-environment, so ``num_envs = n_worlds * num_agents``
 and one SB3 policy flies all of them. Episodes end per world; a finished world is reset in the
 same step and ``infos[i]["terminal_observation"]`` carries the last observation, SB3's convention;
-``infos[i]["cost"]`` is the safety cost. The Gymnasium ``VectorEnv`` with the same semantics is
+``infos[i]["cost"]`` is the safety cost. The infos are a :class:`StepInfos`, a list of dicts built
+at its first read (docs/performance.md#the-sb3-view). The Gymnasium ``VectorEnv`` with the same semantics is
 :class:`uavspoof_env.views.gymnasium_vector.UAVSpoofVectorEnv` with ``autoreset_mode="same_step"``.
 
 Requires ``stable-baselines3`` (the ``train`` extra); ``import uavspoof_env`` does not import this.
@@ -11,6 +12,7 @@ Requires ``stable-baselines3`` (the ``train`` extra); ``import uavspoof_env`` do
 
 from __future__ import annotations
 
+from collections import UserList
 from collections.abc import Callable
 from typing import Any
 
@@ -21,6 +23,65 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 from uavspoof_env.config import ScenarioConfig
 from uavspoof_env.sim import actions as act
 from uavspoof_env.sim.batch import BatchedWorlds
+
+
+class StepInfos(UserList):
+    """One step's info dicts, one per sub-environment, built when first read.
+
+    A list of dicts to every reader (indexing, slices, iteration, ``len``, ``==``, mutation: it is a
+    :class:`collections.UserList`), but the dicts are made only when one of them is first read, all
+    at once, by ``build()``; from then on it is that list, so a wrapper's writes (VecNormalize
+    normalising ``terminal_observation``) stay. A step whose infos nobody reads builds none: one
+    dict per UAV of every world is most of the SB3 view's own step time at 1,024 worlds. SB3's
+    training loop reads every info each step (its episode and success buffers), so it builds them
+    then, as the list it builds from is made today (docs/performance.md#the-sb3-view)."""
+
+    def __init__(self, n: Any = (), build: Callable[[], list[dict]] | None = None):
+        # (no super().__init__: data is lazy) StepInfos(list) is a built one, as UserList's slices and copies make
+        if build is None:
+            n, build = len(list(n)), (lambda items=list(n): items)
+        self._n, self._build, self._data = n, build, None
+
+    @property
+    def data(self) -> list[dict]:  # type: ignore[override]
+        if self._data is None:
+            self._data, self._build = self._build(), None
+        return self._data
+
+    @data.setter
+    def data(self, value: list[dict]) -> None:
+        self._data, self._build = value, None
+
+    def __len__(self) -> int:  # known without building
+        return self._n if self._data is None else len(self._data)
+
+    def __repr__(self) -> str:
+        return f"StepInfos({self.data!r})"
+
+
+def step_infos(columns: dict[str, np.ndarray], dones: np.ndarray, final: np.ndarray | None, truncated: np.ndarray) -> StepInfos:
+    """SB3's infos of a step: per sub-environment ``i`` a dict of ``columns[k][i]`` (as Python
+    numbers; copied now, so the step's buffers can be reused), and where ``dones[i]`` the last observation
+    ``final`` (rows in done order) and ``TimeLimit.truncated``."""
+    n = len(dones)
+    cols = {k: np.array(v).reshape(-1) for k, v in columns.items()}  # owned copies
+    ends = np.flatnonzero(dones).tolist() if final is not None else []
+    last = list(final.reshape(len(ends), -1)) if ends else []
+    trunc = np.asarray(truncated, dtype=bool)[ends].tolist() if ends else []
+
+    def build() -> list[dict]:
+        names, values = list(cols), [cols[k].tolist() for k in cols]
+        if len(names) == 1:
+            (name,), (vals,) = names, values
+            infos = [{name: v} for v in vals]
+        else:
+            infos = [dict(zip(names, row)) for row in zip(*values)]
+        for i, obs, t in zip(ends, last, trunc):
+            infos[i]["terminal_observation"] = obs
+            infos[i]["TimeLimit.truncated"] = t
+        return infos
+
+    return StepInfos(n, build)
 
 
 class SharedWorldVecEnv(VecEnv):
@@ -110,10 +171,6 @@ class UAVSpoofVecEnv(SharedWorldVecEnv):
         obs, out, done_w, final = self.batch.step_array(actions)  # checked in step_async
         rewards = out["reward"].reshape(-1).astype(np.float32)
         dones = np.repeat(done_w, self.n_agents)
-        infos = [{"cost": c} for c in out["cost"].reshape(-1).tolist()]
-        if final is not None:
-            trunc = np.repeat(out["truncated"], self.n_agents)
-            for i, last in zip(np.flatnonzero(dones).tolist(), final.reshape(-1, final.shape[-1])):
-                infos[i]["terminal_observation"] = last
-                infos[i]["TimeLimit.truncated"] = bool(trunc[i])
+        final = None if final is None else final.reshape(-1, final.shape[-1])
+        infos = step_infos({"cost": out["cost"]}, dones, final, np.repeat(out["truncated"], self.n_agents))
         return obs, rewards, dones, infos
