@@ -47,10 +47,10 @@ napoleon_numpy_docstring = True
 
 # nitpicky (-n). What stays unresolved, by rule rather than one by one:
 nitpick_ignore_regex = [
-    # other libraries: no inventory to link to (no network at build time)
+    # other libraries and the standard library: no inventory to link to (no network at build time)
     (
         r"py:.*",
-        r"(numpy|np|scipy|gymnasium|pettingzoo|stable_baselines3|torch|torchrl|tensordict|benchmarl|casadi|numba|ray|supersuit|importlib)(\..*)?",
+        r"(numpy|np|scipy|gymnasium|pettingzoo|stable_baselines3|torch|torchrl|tensordict|benchmarl|casadi|numba|ray|supersuit|importlib|collections)(\..*)?",
     ),
     # private helpers (a leading underscore anywhere in the path) are not in the reference
     (r"py:.*", r"(.*\.)?_[A-Za-z]\w*(\..*)?"),

@@ -4,7 +4,7 @@
 the monitor, the scenario presets and the random scenario generator, and the suites' mission
 definitions. :data:`BEHAVIOUR_VERSIONS` gives each policy's: ``bilevel``, ``pd_only`` and
 ``pd_detect`` (the scripted policies), ``learned`` (the code that turns a learned model's output
-into actions: ``uavspoof_env/agents/policy.py``'s ``LearnedPolicy``, ``uavspoof_env/agents/residual.py``; a learned policy over
+into actions: ``uavspoof_env/agents/policy.py``'s ``LearnedPolicy``, ``uavspoof_env/agents/residual.py``, ``uavspoof_env/agents/escape_structured.py``; a learned policy over
 the baseline flies ``bilevel`` as well). A policy of the base class ``uavspoof_env.policy.Policy``
 is versioned here, by its name, rather than by an attribute of its own.
 

@@ -49,7 +49,13 @@ from uavspoof_env.learning.batch import FEATURE_BOUND, LearningBatch
 
 GROUP = "uav"
 ALGORITHMS = ("mappo", "ippo", "masac")
-DEFAULT_TASK: dict[str, Any] = {"decision_interval": 5, "num_agents": 3, "coordination": "policy", "setup": "end_to_end"}
+DEFAULT_TASK: dict[str, Any] = {
+    "decision_interval": 5,
+    "num_agents": 3,
+    "coordination": "policy",
+    "setup": "end_to_end",
+    "escape_structure": None,  # the escape-structured set-up's action mapping (its defaults)
+}
 
 
 class LearningTorchEnv(EnvBase):
@@ -68,27 +74,36 @@ class LearningTorchEnv(EnvBase):
         num_agents: int = 3,
         coordination: str = "policy",
         setup: str = "end_to_end",
+        escape_structure: dict | None = None,
     ):
         from uavspoof_env.agents.envs import training_sampler
-        from uavspoof_env.agents.residual import BASED, SHIELD, BaselinePool, check_setup
-
-        # a correction over the bi-level baseline, as the SB3 residual rows
-        base = BaselinePool if check_setup(setup) in BASED else None
+        from uavspoof_env.agents.residual import BASED, SHIELD, STRUCTURED, BaselinePool, check_setup
 
         super().__init__(device=device, batch_size=torch.Size([n_worlds]))
-        self.batch = LearningBatch(
-            n_worlds,
-            "random",
-            training_sampler(num_agents),
-            seed,
-            decision_interval,
-            autoreset=False,
-            scenario_seed=0 if seed is None else seed,
-            num_agents=num_agents,
-            coordination=coordination,
-            base=base,
-            shield=SHIELD.get(setup, False),
+        common: dict[str, Any] = dict(
+            autoreset=False, scenario_seed=0 if seed is None else seed, num_agents=num_agents, coordination=coordination
         )
+        self.batch: LearningBatch
+        if check_setup(setup) in STRUCTURED:  # the baseline whose escape decisions the learner sets
+            from uavspoof_env.agents.escape_structured import EscapeBatch, EscapeStructure
+
+            structure = EscapeStructure.from_settings(escape_structure)
+            self.batch = EscapeBatch(
+                n_worlds, "random", training_sampler(num_agents), seed, decision_interval, structure=structure, **common
+            )
+        else:
+            # a correction over the bi-level baseline, as the SB3 residual rows
+            base = BaselinePool if setup in BASED else None
+            self.batch = LearningBatch(
+                n_worlds,
+                "random",
+                training_sampler(num_agents),
+                seed,
+                decision_interval,
+                base=base,
+                shield=SHIELD.get(setup, False),
+                **common,
+            )
         E, N, F, A = n_worlds, self.batch.n_agents, self.batch.obs_dim, self.batch.action_dim
         self.agent_names = list(self.batch.agent_names)
         self.group_map = {GROUP: list(self.agent_names)}
@@ -325,20 +340,30 @@ def train(
     progress_bar: bool = True,
     coordination: str = "policy",
     setup: str = "end_to_end",
+    escape_structure: dict | None = None,
 ) -> Path:
     """Train ``algo`` for ``frames`` world-decisions (every UAV of one world deciding once is one
     frame) and write the run folder (module docstring). ``setup="residual"`` (``"shielded"``, ``"engaged"``) learns a correction
     over the bi-level baseline (:class:`uavspoof_env.agents.residual.BaselinePool`), starting with a standard
-    deviation of 0.2 instead of 0.35 so that the first rollouts fly close to the baseline."""
+    deviation of 0.2 instead of 0.35 so that the first rollouts fly close to the baseline; so does
+    ``"escape_structured"`` (its action sets the baseline's escape decisions,
+    :mod:`uavspoof_env.agents.escape_structured`; ``escape_structure`` its mapping's fields)."""
     from benchmarl.experiment import Experiment
     from benchmarl.models.mlp import MlpConfig
     from tqdm import tqdm
 
     if algo not in ALGORITHMS:
         raise ValueError(f"algo: must be one of {ALGORITHMS}, got {algo!r}")
-    from uavspoof_env.agents.residual import BASED, check_setup
+    from uavspoof_env.agents.residual import OVER_BASELINE, STRUCTURED, check_setup
 
     check_setup(setup)
+    structure = None
+    if setup in STRUCTURED:
+        from uavspoof_env.agents.escape_structured import EscapeStructure
+
+        structure = EscapeStructure.from_settings(escape_structure).as_dict()  # names a bad field
+    elif escape_structure is not None:
+        raise ValueError(f"escape_structure: only for setup 'escape_structured', got setup {setup!r}")
     torch.set_num_threads(1)
     out = Path(out)
     if (out / "policy.pt").exists() or (out / "curve.csv").exists():
@@ -355,6 +380,7 @@ def train(
         "interface": "uav_spoof_v1",
         "decision_interval": decision_interval,
         "coordination": coordination,
+        "escape_structure": structure,
         "machine": platform.platform(),
         "torch": torch.__version__,
     }
@@ -363,10 +389,16 @@ def train(
     curve = Curve(out / "curve.csv", bar)
     model = MlpConfig.get_from_yaml()
     model.num_cells = [64, 64]
-    task = LearningTask.TRAINING.get_task({"decision_interval": decision_interval, "coordination": coordination, "setup": setup})  # type: ignore[attr-defined]
+    task_config = {
+        "decision_interval": decision_interval,
+        "coordination": coordination,
+        "setup": setup,
+        "escape_structure": structure,
+    }
+    task = LearningTask.TRAINING.get_task(task_config)  # type: ignore[attr-defined]
     exp = Experiment(
         task=task,
-        algorithm_config=algorithm_config(algo, 0.2 if setup in BASED else 0.35),
+        algorithm_config=algorithm_config(algo, 0.2 if setup in OVER_BASELINE else 0.35),
         model_config=model,
         critic_model_config=copy.deepcopy(model),
         seed=seed,
@@ -439,6 +471,8 @@ def benchmarl_predict(model_path: Path, settings: dict) -> Callable[[np.ndarray]
 
 
 def main(args) -> int:
+    from uavspoof_env.agents.train import parse_escape
+
     frames = max(1, args.timesteps // DEFAULT_TASK["num_agents"])  # --timesteps counts agent-steps
     train(
         args.algo,
@@ -449,6 +483,7 @@ def main(args) -> int:
         decision_interval=args.decision_interval,
         coordination=args.coordination,
         setup=args.setup,
+        escape_structure=parse_escape(getattr(args, "escape", None)),
     )
     print(f"saved {args.out}/policy.pt")
     return 0

@@ -53,11 +53,19 @@ def add_train(sub: Any) -> None:
     )
     p.add_argument(
         "--setup",
-        choices=("end_to_end", "residual", "shielded", "engaged"),
+        choices=("end_to_end", "residual", "shielded", "engaged", "escape_structured"),
         default="end_to_end",
         help="end_to_end: the policy flies the UAVs; residual: it corrects the bi-level baseline's acceleration; "
-        "shielded: the same, only where the baseline's safety level is clear; engaged: only where it is engaged "
-        "(SB3 and BenchMARL)",
+        "shielded: the same, only where the baseline's safety level is clear; engaged: only where it is engaged; "
+        "escape_structured: the baseline flies, and the policy sets its escape's margin, hold, dash heading and "
+        "walk-round side where an escape is decided (SB3 and BenchMARL)",
+    )
+    p.add_argument(
+        "--escape",
+        action="append",
+        metavar="KEY=VALUE",
+        help="a setting of the escape_structured action's mapping: margin_low, margin_high (m), max_dash_offset_deg, "
+        "band (repeatable; SB3 and BenchMARL; otherwise the shipped mapping)",
     )
     p.add_argument("--timesteps", type=int, default=200_000, help="agent-steps of training (decisions of every UAV)")
     p.add_argument("--decision-interval", type=int, default=5, help="control periods per decision")

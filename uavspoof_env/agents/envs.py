@@ -1,10 +1,14 @@
 """Training environments: the learning interface's SB3 vector env
 (:class:`~uavspoof_env.learning.sb3_vector.LearningVecEnv`) for the end-to-end and the residual
-set-ups, with missions drawn from the training distribution."""
+set-ups, :class:`EscapeVecEnv` for the escape-structured one, with missions drawn from the
+training distribution."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+from gymnasium import spaces
 
 from uavspoof_env.config import random_scenario
 from uavspoof_env.learning import LearningReward
@@ -40,10 +44,11 @@ def training_env_state(env) -> list[dict]:
     while env is not None:
         state = {k: v for k, v in vars(env).items() if k in _LAYER_STATE.get(type(env).__name__, ())}
         if isinstance(env, LearningVecEnv):  # the batches and the world: every attribute but the few below
-            state["learning"] = {k: v for k, v in vars(env.batch).items() if k in ("_raw", "_base_action", "_base_guard")}
+            kept = ("_raw", "_base_action", "_base_guard", "_extras")  # _extras: the escape-structured batch's
+            state["learning"] = {k: v for k, v in vars(env.batch).items() if k in kept}
             state["batch"] = {k: v for k, v in vars(env.batch.batch).items() if k not in ("world", "sampler")}
             state["world"] = {k: v for k, v in vars(env.world).items() if k not in _WORLD_NOT_STATE}
-            if env.batch.residual:
+            if env.batch.base is not None:  # every set-up that flies the baseline
                 state["baselines"] = env.batch.base.get_state()
         layers.append(state)
         env = getattr(env, "venv", None)
@@ -73,6 +78,33 @@ def set_training_env_state(env, layers: list[dict]) -> None:
             env.batch.base.set_state(baselines)
 
 
+class EscapeVecEnv(LearningVecEnv):
+    """The SB3 vector env of the escape-structured set-up: one sub-environment per UAV of an
+    :class:`~uavspoof_env.agents.escape_structured.EscapeBatch` (parameter sharing), as
+    :class:`~uavspoof_env.learning.sb3_vector.LearningVecEnv` is for the other set-ups; arguments
+    as for it (no ``base``), ``structure`` an :class:`~uavspoof_env.agents.escape_structured.EscapeStructure`."""
+
+    def __init__(
+        self,
+        n_worlds: int = 1,
+        scenario: Any = "paper",
+        scenario_sampler: Any = None,
+        seed: int | None = None,
+        decision_interval: int = 5,
+        reward: Any = None,
+        num_threads: int = 1,
+        structure: Any = None,
+        **overrides: Any,
+    ):
+        from uavspoof_env.agents.escape_structured import EscapeBatch
+
+        self.batch = b = EscapeBatch(
+            n_worlds, scenario, scenario_sampler, seed, decision_interval, reward, num_threads, structure=structure, **overrides
+        )
+        self.worlds = b.batch
+        self._open(spaces.Box(*b.observation_bounds(), dtype=np.float32), b.action_dim)
+
+
 def make_training_env(
     setup: str,
     n_worlds: int,
@@ -81,15 +113,30 @@ def make_training_env(
     decision_interval: int = 5,
     reward: LearningReward | None = None,
     coordination: str = "policy",
+    structure: Any = None,
 ) -> LearningVecEnv:
     """The learning interface on random training missions; ``setup="residual"`` flies a
     correction over the bi-level baseline (:class:`uavspoof_env.agents.residual.BaselinePool`), ``"shielded"``
     the same correction only where the baseline's safety level is clear, ``"engaged"`` only where
-    it is engaged;
+    it is engaged, ``"escape_structured"`` the baseline whose escape decisions the learner sets
+    (:class:`EscapeVecEnv`; ``structure`` an :class:`~uavspoof_env.agents.escape_structured.EscapeStructure`);
     ``coordination="env"`` leaves ``z`` to the paper's law Eq. (5) (end to end only)."""
-    from uavspoof_env.agents.residual import BASED, SHIELD, BaselinePool, check_setup
+    from uavspoof_env.agents.residual import BASED, SHIELD, STRUCTURED, BaselinePool, check_setup
 
-    base = BaselinePool if check_setup(setup) in BASED else None
+    if check_setup(setup) in STRUCTURED:
+        return EscapeVecEnv(
+            n_worlds=n_worlds,
+            scenario="random",
+            scenario_sampler=training_sampler(num_agents),
+            seed=seed,
+            decision_interval=decision_interval,
+            reward=reward,
+            structure=structure,
+            scenario_seed=seed,
+            num_agents=num_agents,
+            coordination=coordination,
+        )
+    base = BaselinePool if setup in BASED else None
     return LearningVecEnv(
         n_worlds=n_worlds,
         scenario="random",

@@ -438,12 +438,12 @@ def policy_spec(spec) -> dict:
                 ) from None
         return {"policy": policy_name(spec), "source_sha256": _source_hash(obj), "code": code_version(())}
     from uavspoof_env.agents.policy import check_library, model_files, read_settings, torch_numerics
-    from uavspoof_env.agents.residual import BASED
+    from uavspoof_env.agents.residual import OVER_BASELINE
 
     model, settings = model_files(spec)
     check_library(spec)
     libs = {lib: version(lib) for lib in ("torch", "stable_baselines3", "ray")}
-    parts = ("learned", "bilevel") if read_settings(settings)["setup"] in BASED else ("learned",)
+    parts = ("learned", "bilevel") if read_settings(settings)["setup"] in OVER_BASELINE else ("learned",)
     hashes = {"policy": spec, "model_sha256": file_hash(model), "settings_sha256": file_hash(settings)}
     return hashes | libs | {"torch_numerics": torch_numerics(), "code": code_version(parts)}
 

@@ -13,6 +13,10 @@ The subtracted rewards do not depend on the learner's actions (a control variate
 terminology of variance reduction), so the undiscounted objective keeps its maximiser; with
 discounting the only difference is where the twin's remainder is taken off.
 
+With the escape-structured set-up (:mod:`uavspoof_env.agents.escape_structured`) the learner's
+worlds are an :class:`~uavspoof_env.agents.escape_structured.EscapeBatch`, the twin the same
+baseline flown alone, and ``info["corrected"]`` marks the decisions where a UAV was engaged.
+
 Training only: no evaluation flies this env, and a trained model runs as any other
 (``uavspoof_env.agents.load_policy``).
 """
@@ -24,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from uavspoof_env.agents.envs import TRAIN_SEEDS
-from uavspoof_env.agents.residual import BASED, SHIELD, BaselinePool, check_setup
+from uavspoof_env.agents.residual import OVER_BASELINE, SHIELD, STRUCTURED, BaselinePool, check_setup
 from uavspoof_env.config import random_scenario
 from uavspoof_env.learning import LearningReward
 from uavspoof_env.learning.batch import LearningBatch
@@ -51,9 +55,10 @@ class PairedVecEnv(LearningVecEnv):
         decision_interval: int = 5,
         reward: LearningReward | None = None,
         ramp_probability: float | None = None,
+        structure: Any = None,
     ):
-        if check_setup(setup) not in BASED:
-            raise ValueError(f"setup: the paired reward needs a set-up over the baseline, one of {BASED}, got {setup!r}")
+        if check_setup(setup) not in OVER_BASELINE:
+            raise ValueError(f"setup: the paired reward needs a set-up over the baseline, one of {OVER_BASELINE}, got {setup!r}")
         if ramp_probability is not None and not 0.0 <= ramp_probability <= 1.0:
             raise ValueError(f"ramp_probability: a probability in [0, 1], got {ramp_probability!r}")
         # the random generator's own share unless one is given (that of every set-up's missions)
@@ -63,16 +68,25 @@ class PairedVecEnv(LearningVecEnv):
         options: dict[str, Any] = dict(
             decision_interval=decision_interval,
             reward=reward,
-            base=BaselinePool,
-            shield=SHIELD.get(setup, False),
             scenario_seed=seed,
             num_agents=num_agents,
             coordination="policy",
             autoreset=False,
         )
-        super().__init__(n_worlds=n_worlds, scenario="random", scenario_sampler=self._next, **options)
+        twin: dict[str, Any] = dict(options, base=BaselinePool, shield=SHIELD.get(setup, False))
+        if setup in STRUCTURED:  # the learner's worlds set bilevel's escape decisions (LearningVecEnv's build, on its batch)
+            from gymnasium import spaces
+
+            from uavspoof_env.agents.escape_structured import EscapeBatch
+
+            self.batch = b = EscapeBatch(n_worlds, "random", self._next, structure=structure, **options)
+            self.worlds = b.batch
+            self._open(spaces.Box(*b.observation_bounds(), dtype=np.float32), b.action_dim)
+            twin["shield"] = False  # the twin: bilevel alone (a zero correction)
+        else:
+            super().__init__(n_worlds=n_worlds, scenario="random", scenario_sampler=self._next, **twin)
         self.world.seed(list(range(n_worlds)))  # one generator per world; each mission reseeds its own
-        self._twin = LearningBatch(1, "random", self._next, **options)
+        self._twin = LearningBatch(1, "random", self._next, **twin)
         self._twin.world.seed([0])
         self._baseline = [np.zeros((0, num_agents))] * n_worlds  # the twin's reward at each decision
         self._t = np.zeros(n_worlds, dtype=np.int64)

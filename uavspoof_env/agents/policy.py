@@ -8,7 +8,9 @@ its action back to the paper interface's as :class:`uavspoof_env.learning.batch.
 does (a model trained with ``coordination="env"`` outputs the acceleration, and the paper's law
 Eq. (5) gives ``z``, computed on board from the observation where the environment expects the
 policy to set it). :func:`load_policy` reads a run folder of ``uavspoof train``: SB3 (``model.zip``), RLlib
-(``model/``) or BenchMARL (``policy.pt``).
+(``model/``) or BenchMARL (``policy.pt``); an escape-structured model
+(docs/learned-policies.md#the-escape-structured-set-up) as an
+:class:`~uavspoof_env.agents.escape_structured.EscapeStructuredPolicy`.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from uavspoof_env.agents.residual import BASED, SETUPS, SHIELD
+from uavspoof_env.agents.residual import BASED, SETUPS, SHIELD, STRUCTURED
 from uavspoof_env.learning.batch import base_alone, base_features, coordination_action, residual_action
 from uavspoof_env.learning.features import features
 from uavspoof_env.policy import Policy
@@ -248,6 +250,13 @@ def read_settings(path: str | Path) -> dict:
         raise ValueError(f"{path}: decision_interval: must be an int >= 1, got {interval!r}")
     if settings.get("coordination", "policy") not in ("policy", "env"):
         raise ValueError(f"{path}: coordination: must be 'policy' or 'env', got {settings['coordination']!r}")
+    if setup in STRUCTURED:  # the action's mapping (docs/learned-policies.md#the-escape-structured-set-up)
+        from uavspoof_env.agents.escape_structured import EscapeStructure
+
+        try:
+            EscapeStructure.from_settings(settings.get("escape_structure"))
+        except ValueError as err:
+            raise ValueError(f"{path}: {err}") from None
     return settings
 
 
@@ -280,4 +289,8 @@ def load_policy(path: str | Path, env=None) -> LearnedPolicy:
             f"{model_path}: cannot load it as the {ALGOS[algo]} model of {settings_path.name} (algo {algo!r}): "
             f"{type(err).__name__}: {err} (a truncated or damaged file?)"
         ) from err
+    if settings["setup"] in STRUCTURED:  # bilevel whose escape decisions the model sets
+        from uavspoof_env.agents.escape_structured import EscapeStructuredPolicy
+
+        return EscapeStructuredPolicy(predict, settings, env, str(model_path.parent))
     return LearnedPolicy(predict, settings, env, str(model_path.parent))

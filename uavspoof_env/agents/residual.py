@@ -4,7 +4,8 @@ The set-ups a learner trains (docs/learned-policies.md#learners-and-set-ups): ``
 bounded correction of the baseline's acceleration; ``shielded``, the same correction added only
 where the baseline's safety level is clear (``uavspoof_env.baselines.bilevel.BiLevel.guard``); ``engaged``, added
 only where it is engaged (the learner changes the escape and the walk round a known zone, and
-nothing else).
+nothing else). ``escape_structured`` (:mod:`uavspoof_env.agents.escape_structured`) corrects no
+acceleration: its action sets the baseline's escape decisions where they are taken.
 """
 
 from __future__ import annotations
@@ -14,8 +15,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
-SETUPS = ("end_to_end", "residual", "shielded", "engaged")
-BASED = ("residual", "shielded", "engaged")  # the set-ups that fly the baseline
+SETUPS = ("end_to_end", "residual", "shielded", "engaged", "escape_structured")
+BASED = ("residual", "shielded", "engaged")  # the set-ups that correct the baseline's acceleration
+# the set-ups whose action sets the baseline's escape decisions (uavspoof_env.agents.escape_structured)
+STRUCTURED = ("escape_structured",)
+OVER_BASELINE = BASED + STRUCTURED  # every set-up that flies the baseline
 SHIELD = {"shielded": "clear", "engaged": "engaged"}  # LearningBatch(shield=...) of each set-up that has one
 
 

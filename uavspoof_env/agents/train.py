@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from uavspoof_env.agents.residual import BASED, check_setup
+from uavspoof_env.agents.residual import OVER_BASELINE, STRUCTURED, check_setup
 
 ALGOS = ("ppo", "ppo-lagrangian", "sac")
 DECISION_INTERVAL = 5  # control periods per decision in training (the learning interface's default)
@@ -63,11 +63,32 @@ def parse_reward(items: list[str] | None) -> dict[str, float]:
     return weights
 
 
+def parse_escape(items: list[str] | None) -> dict[str, float] | None:
+    """``["margin_high=30", ...]`` (``--escape``) as fields of
+    :class:`~uavspoof_env.agents.escape_structured.EscapeStructure`, checked there; ``None`` for none."""
+    from uavspoof_env.agents.escape_structured import EscapeStructure
+
+    if not items:
+        return None
+    fields = sorted(EscapeStructure().as_dict())
+    values: dict[str, float] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or key not in fields:
+            raise ValueError(f"escape: each item must be KEY=VALUE with KEY one of {fields}, got {item!r}")
+        try:
+            values[key] = float(value)
+        except ValueError:
+            raise ValueError(f"escape: {key} must be a number, got {value!r}") from None
+    EscapeStructure(**values)  # names the field of a value out of range
+    return values
+
+
 def _hyper(algo: str, seed: int, setup: str = "end_to_end", log_std_init: float | None = None) -> dict:
     if algo in ("ppo", "ppo-lagrangian"):
         if log_std_init is None:
             # the residual starts at the baseline (SB3's action head starts near 0) with little noise
-            log_std_init = -1.5 if setup in BASED else -1.0
+            log_std_init = -1.5 if setup in OVER_BASELINE else -1.0
         return dict(
             n_steps=256,
             batch_size=2048,
@@ -328,6 +349,7 @@ def train(
     paired: bool = False,
     ramp_probability: float | None = None,
     corrected_only: bool = False,
+    escape_structure: dict[str, float] | None = None,
 ) -> Path:
     """Train (or, with ``resume``, continue from the newest readable checkpoint: the result is the
     uninterrupted run's, bit for bit) and save ``out/model.zip``. ``timesteps`` counts decisions
@@ -341,15 +363,18 @@ def train(
     missions ramp their bias in with probability ``ramp_probability`` (default: the random
     generator's 0.3, as the other set-ups' missions); ``corrected_only`` (with ``paired``) takes
     PPO's policy gradient from the decisions where the correction acted only
-    (:func:`uavspoof_env.agents.paired.corrected_only_callback`)."""
+    (:func:`uavspoof_env.agents.paired.corrected_only_callback`). ``escape_structure`` (the
+    escape-structured set-up only) sets fields of its action's mapping
+    (:class:`uavspoof_env.agents.escape_structured.EscapeStructure`,
+    docs/learned-policies.md#the-escape-structured-set-up)."""
     import torch
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
     from uavspoof_env.agents.envs import make_training_env
+    from uavspoof_env.agents.escape_structured import EscapeStructure
     from uavspoof_env.agents.lagrangian import LagrangeMultiplier, LagrangianCallback, LagrangianVecEnv
     from uavspoof_env.agents.paired import PairedVecEnv, corrected_only_callback
-    from uavspoof_env.agents.residual import BASED
     from uavspoof_env.learning import LearningReward
     from uavspoof_env.learning.sb3_vector import LearningVecEnv
 
@@ -364,8 +389,17 @@ def train(
         raise ValueError(f"lambda_max: the bound of ppo-lagrangian's multiplier, a finite number > 0, got {lambda_max!r}")
     if isinstance(num_agents, bool) or not isinstance(num_agents, int) or not 2 <= num_agents <= 6:
         raise ValueError(f"num_agents: the training missions' team size, an integer in [2, 6], got {num_agents!r}")
-    if paired and (setup not in BASED or algo not in ("ppo", "ppo-lagrangian")):
-        raise ValueError(f"paired: PPO over the baseline (setup one of {BASED}), got algo {algo!r}, setup {setup!r}")
+    if paired and (setup not in OVER_BASELINE or algo not in ("ppo", "ppo-lagrangian")):
+        raise ValueError(f"paired: PPO over the baseline (setup one of {OVER_BASELINE}), got algo {algo!r}, setup {setup!r}")
+    structure = None
+    if setup in STRUCTURED:
+        structure = EscapeStructure.from_settings(escape_structure)  # names a bad field
+        if coordination != "policy":
+            raise ValueError(
+                f"coordination: the escape-structured set-up flies bilevel, which sets z; needs 'policy', got {coordination!r}"
+            )
+    elif escape_structure is not None:
+        raise ValueError(f"escape_structure: only for setup 'escape_structured', got setup {setup!r}")
     if corrected_only and not paired:
         raise ValueError("corrected_only: needs the paired env, which reports where the correction acted; pass paired as well")
     if ramp_probability is not None and not paired:
@@ -397,6 +431,7 @@ def train(
         "paired": paired,
         "ramp_probability": ramp_probability,
         "corrected_only": corrected_only,
+        "escape_structure": None if structure is None else structure.as_dict(),
         "cost_budget": cost_budget if algo == "ppo-lagrangian" else None,
         "lambda_max": lambda_max if algo == "ppo-lagrangian" else None,
         "hyperparameters": hyper,
@@ -418,6 +453,7 @@ def train(
             "paired",
             "ramp_probability",
             "corrected_only",
+            "escape_structure",
             "lambda_max",
             "hyperparameters",
         ):
@@ -430,9 +466,9 @@ def train(
     # logs its episodic cost the same way
     common: dict[str, Any] = dict(num_agents=num_agents, decision_interval=decision_interval, reward=LearningReward(**reward))
     base: LearningVecEnv = (
-        PairedVecEnv(setup, n_worlds, seed, ramp_probability=ramp_probability, **common)
+        PairedVecEnv(setup, n_worlds, seed, ramp_probability=ramp_probability, structure=structure, **common)
         if paired
-        else make_training_env(setup, n_worlds, seed, coordination=coordination, **common)
+        else make_training_env(setup, n_worlds, seed, coordination=coordination, structure=structure, **common)
     )
     multiplier = (
         LagrangeMultiplier(budget=cost_budget, ki=0.01, max_value=float(lambda_max))
@@ -539,6 +575,7 @@ def main(args) -> int:
         paired=args.paired,
         ramp_probability=args.ramp_probability,
         corrected_only=args.corrected_only,
+        escape_structure=parse_escape(getattr(args, "escape", None)),
     )
     print(f"saved {args.out}/model.zip")
     return 0

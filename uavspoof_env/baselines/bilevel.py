@@ -50,6 +50,15 @@ monitor's verdict, so the escape, the deadline and the walk round are the same o
 ``BiLevel(env, monitor="team")`` says which one it is meant for and refuses an environment that
 gates GPS with the other.
 
+Per-row overrides of the escape's four decisions (:meth:`BiLevel.override`; the escape-structured
+set-up, docs/learned-policies.md#the-escape-structured-set-up): each UAV's escape margin (in place
+of ``weights.margin`` where the escape is decided: whether the UAV is still inside, the ESC's
+potential radius and the dash's exit radius; the robust controller's ``keep_out`` keeps the
+weights' margin), whether its escape is held (the held escape's latch and dash for that UAV, or
+the paper's handover), a heading offset of its dash, and the side of the walk round that follows
+its escape (:meth:`BiLevel._walk_round`). Their defaults are today's values, and with them every
+flight is the one above, bit for bit.
+
 After every act, ``BiLevel.guard`` marks the UAVs whose safety level is engaged: the alarm is
 up, the UAV escapes or flies on a rolled-back estimate, or a known zone lies within its avoidance
 radius plus ``GUARD_MARGIN``. A shielded residual (docs/learned-policies.md#learners-and-set-ups) adds its
@@ -62,7 +71,7 @@ from typing import Any
 
 import numpy as np
 
-from uavspoof_env.baselines.avoid import avoid_reference, keep_out
+from uavspoof_env.baselines.avoid import _segment_hits_circle, avoid_reference, keep_out
 from uavspoof_env.baselines.esc import EscapeController, ESCWeights
 from uavspoof_env.baselines.pd import pd_law
 from uavspoof_env.baselines.rollback import RollbackMonitor
@@ -72,6 +81,15 @@ from uavspoof_env.core import bezier, model, spoofer
 LOOKAHEAD_S = 4.0  # s: how far ahead the robust controller meets a moving zone
 GUARD_MARGIN = 20.0  # m beyond the avoidance radius where the safety level still counts as engaged
 ESCAPES = ("auto", "paper", "held")
+HOLDS = (-1, 0, 1)  # BiLevel.override(hold=...): the paper's handover, bilevel's own choice, the held escape
+SIDES = (-1, 0, 1)  # BiLevel.override(side=...): clockwise, bilevel's own (the shortest way), counter-clockwise
+MAX_DASH_OFFSET = np.pi / 2  # rad: the largest heading offset of the dash (beyond it the dash would turn back in)
+
+
+def rotate(u: np.ndarray, angle: float) -> np.ndarray:
+    """The vector ``u (2,)`` turned counter-clockwise by ``angle`` (rad)."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([c * u[0] - s * u[1], s * u[0] + c * u[1]])
 
 
 def enclosing_circle(c1: np.ndarray, r1: float, c2: np.ndarray, r2: float) -> tuple[np.ndarray, float]:
@@ -157,6 +175,7 @@ class BiLevel(CoordinatedPD):
             self.guard = np.zeros(R, dtype=bool)  # safety level engaged at the last act
             self._latched = np.zeros(R, dtype=bool)  # ESC kept on after a rollback
             self._turn = np.zeros(R, dtype=int)  # held escape: the side each UAV walks round
+            self._neutral_overrides(R)
             # the known zone's centre of the last step and its velocity, from what the UAV is told: a
             # moving spoofer is met where it will be at the deadline (0 for the paper's static one)
             self._centre = np.full((R, c.zone_slots, 2), np.nan)  # every zone slot's centre, for its velocity
@@ -195,7 +214,79 @@ class BiLevel(CoordinatedPD):
         self._centre[:] = np.nan
         self._centre_velocity[:] = 0.0
         self.active_rows[:] = True
+        self._neutral_overrides(self._rows)
         self._clear_stats()
+
+    # per-row overrides of the escape's decisions (module docstring) ----------------------------------
+    def _neutral_overrides(self, R: int) -> None:
+        self.escape_margin = np.full(R, float(self.weights.margin))  # m, per row
+        self.hold_override = np.zeros(R, dtype=int)  # one of HOLDS per row
+        self.dash_offset = np.zeros(R)  # rad, per row
+        self.side = np.zeros(R, dtype=int)  # one of SIDES per row: asked for the next walk round
+        self.walk_side = np.zeros(R, dtype=int)  # the side of each row's walk round in progress (0: bilevel's own)
+        self._togo = np.full(R, np.nan)  # its angle left to the target's bearing at the last step
+
+    escaping = property(lambda self: self._escaping, doc="The rows that escaped at the last act (bool, read-only use).")
+    held = property(lambda self: self._latched, doc="The rows whose escape is held on (held escape, rollback), at the last act.")
+
+    def override(
+        self,
+        rows: Any = None,
+        *,
+        margin: Any = None,
+        hold: Any = None,
+        dash_offset: Any = None,
+        side: Any = None,
+    ) -> None:
+        """Set the escape's decisions of the rows ``rows`` (default: every row), each a number or
+        one per row; one left ``None`` keeps its value. ``margin``: the escape margin (m, finite,
+        ``>= 0``; default ``weights.margin``); ``hold``: ``1`` the held escape, ``-1`` the paper's
+        handover, ``0`` bilevel's own (held exactly where the mission has several zone slots, or
+        ``escape="held"``); ``dash_offset``: the dash's heading offset (rad, counter-clockwise,
+        ``|.| <= pi / 2``; 0 by default), acting where the escape is the dash; ``side``: the walk
+        round's side (``1`` counter-clockwise, ``-1`` clockwise, ``0`` bilevel's own), taken by the
+        walk round that follows the escape (:meth:`_walk_round`). A value out
+        of its range raises ``ValueError`` naming the field, the row and the value; nothing is set
+        then. docs/learned-policies.md#the-escape-structured-set-up"""
+        idx = np.arange(self._rows)[slice(None) if rows is None else rows]
+        new = {}
+        for name, value, ok, what in (
+            ("margin", margin, lambda v: np.isfinite(v) & (v >= 0.0), "a finite margin >= 0 m"),
+            ("hold", hold, lambda v: np.isin(v, HOLDS), f"one of {HOLDS}"),
+            (
+                "dash_offset",
+                dash_offset,
+                lambda v: np.isfinite(v) & (np.abs(v) <= MAX_DASH_OFFSET),
+                "a finite angle within +-pi/2 rad",
+            ),
+            ("side", side, lambda v: np.isin(v, SIDES), f"one of {SIDES}"),
+        ):
+            if value is None:
+                continue
+            v = np.asarray(value)
+            if v.dtype == bool or not np.issubdtype(v.dtype, np.number):
+                raise ValueError(f"{name}: {what}, got {value!r}")
+            try:
+                v = np.broadcast_to(v.astype(float), idx.shape)
+            except ValueError:
+                raise ValueError(f"{name}: a number or one per row ({len(idx)}), got shape {np.shape(value)}") from None
+            bad = ~ok(v)
+            if bad.any():
+                j = int(np.argmax(bad))
+                raise ValueError(f"{name}: {what}, got {float(v[j])!r} for row {int(idx[j])}")
+            new[name] = v
+        if "margin" in new:
+            self.escape_margin[idx] = new["margin"]
+        if "hold" in new:
+            self.hold_override[idx] = new["hold"].astype(int)
+        if "dash_offset" in new:
+            self.dash_offset[idx] = new["dash_offset"]
+        if "side" in new:
+            self.side[idx] = new["side"].astype(int)
+
+    def holds_rows(self) -> np.ndarray:
+        """Per row, whether its escape is held: its ``hold`` override, or bilevel's own (``self.hold``)."""
+        return np.where(self.hold_override > 0, True, np.where(self.hold_override < 0, False, self.hold))
 
     def act_batch(self, obs: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
         """:meth:`uavspoof_env.policy.Policy.act_batch`; no escape is solved in a world that has
@@ -218,6 +309,14 @@ class BiLevel(CoordinatedPD):
             "centre": self._centre.copy(),
             "centre_velocity": self._centre_velocity.copy(),
             "esc": {i: esc.get_state() for i, esc in self._esc.items()},
+            "overrides": {
+                "margin": self.escape_margin.copy(),
+                "hold": self.hold_override.copy(),
+                "dash_offset": self.dash_offset.copy(),
+                "side": self.side.copy(),
+                "walk_side": self.walk_side.copy(),
+                "togo": self._togo.copy(),
+            },
         }
 
     def set_state(self, state: dict) -> None:
@@ -231,6 +330,12 @@ class BiLevel(CoordinatedPD):
         self._centre_velocity[:] = state.get("centre_velocity", 0.0)
         for i, saved in state["esc"].items():
             self._controller(i, saved["N"]).set_state(saved)  # built here (once per process and setting)
+        self._neutral_overrides(self._rows)
+        saved = state.get("overrides")  # none in a state saved before the overrides: the neutral ones
+        if saved is not None:
+            self.escape_margin[:], self.hold_override[:] = saved["margin"], saved["hold"]
+            self.dash_offset[:], self.side[:] = saved["dash_offset"], saved["side"]
+            self.walk_side[:], self._togo[:] = saved["walk_side"], saved["togo"]
 
     def stats(self, world: int | None = None) -> dict:
         """Solver counters and solve times, of every world or of world ``world`` (a batched flight)."""
@@ -360,14 +465,19 @@ class BiLevel(CoordinatedPD):
             u = keep_out(x_hat, u, centres, radii + self.weights.margin, zone_known & outside, c.dt, c.u_max)
         # ESC while the alarm is up and the UAV may still be inside; once its estimate is out by
         # the ESC margin the robust controller takes over (the alarm may persist on a drifted estimate)
+        # per row: weights.margin unless overridden; an overridden one ends an escape (and the ESC's
+        # potential and the dash act on it), and a narrower one starts it too (so it never restarts at once)
+        margin = self.escape_margin
+        margin_in = np.where(self._escaping, margin, np.minimum(margin, self.weights.margin))
         D_hat = np.linalg.norm(x_hat[:, :2] - x_a, axis=1)
-        inside = D_hat < r_eff + self.weights.margin
+        inside = D_hat < r_eff + margin_in
         if self._cluster is not None:  # inside any of the zones near one another
-            inside = np.array([(np.linalg.norm(x_hat[i, :2] - cx, axis=1) < cr + self.weights.margin).any()
+            inside = np.array([(np.linalg.norm(x_hat[i, :2] - cx, axis=1) < cr + margin_in[i]).any()
                                for i, (cx, cr) in enumerate(self._cluster)])  # fmt: skip
         self._latched &= inside  # released at the first exit
-        if self.hold:  # held until the estimate is out, whether or not the alarm clears
-            self._latched |= alarm & known & inside
+        holds = self.holds_rows()
+        if holds.any():  # held until the estimate is out, whether or not the alarm clears
+            self._latched |= holds & alarm & known & inside
         escape = (alarm | self._latched) & known & inside
         for i in np.flatnonzero(self._escaping & ~escape).tolist():
             if i in self._esc:
@@ -375,17 +485,62 @@ class BiLevel(CoordinatedPD):
         self._escaping = escape
         near = np.linalg.norm(x_hat[:, :2] - x_round, axis=1) < R_avoid + GUARD_MARGIN
         self.guard = alarm | escape | self.rollback.active | (known & near)
+        if self.side.any() or self.walk_side.any():  # an overridden walk-round side
+            u = self._walk_round(obs, x_hat, u, g, g_dot, x_round + ahead, R_avoid, known, escape)
         # the held dash keeps clear of each zone by the estimate's spread too: GPS is denied on the way out
-        spread = 2.0 * position_std(self.field(obs, "P")) if self.hold else np.zeros(len(obs))
+        spread = np.zeros(len(obs))
+        if holds.any():
+            spread = np.where(holds, 2.0 * position_std(self.field(obs, "P")), 0.0)
         for i in np.flatnonzero(escape & self.active_rows).tolist():
             if self._cluster is not None and len(self._cluster[i][1]) > 1:  # zones near one another: out of them all
                 cx, cr = self._cluster[i]
-                u[i] = self._dash(x_hat[i], cx, cr + self.weights.margin + spread[i])
+                u[i] = self._dash(x_hat[i], cx, cr + margin[i] + spread[i])
             elif self._latched[i] or self._centre_velocity[i].any():  # a moving zone: the fastest way out of where it goes
-                u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + self.weights.margin + spread[i], self._centre_velocity[i])
-            else:
-                u[i] = self._escape(i, obs[i], x_hat[i], x_a[i], r_eff[i])
+                u[i] = self._dash(x_hat[i], x_a[i], r_eff[i] + margin[i] + spread[i], self._centre_velocity[i])
+            else:  # the ESC's potential acts on r_effect + margin: an overridden margin moves its radius
+                extra = margin[i] - self.weights.margin
+                u[i] = self._escape(i, obs[i], x_hat[i], x_a[i], r_eff[i] + extra if extra else r_eff[i])
+                continue
+            if self.dash_offset[i]:
+                u[i] = rotate(u[i], self.dash_offset[i])
         self._u = u
+        return u
+
+    def _walk_round(self, obs, x_hat, u, g, g_dot, centre, R_avoid, known, escape) -> np.ndarray:
+        """The robust controller's acceleration ``u`` with the rows whose walk round takes an
+        overridden side (:meth:`override`) flown round that side. A side asked for is taken at the
+        first step after the escape: it starts the walk round if the UAV's line to its target
+        crosses the circle, and is dropped otherwise. The walk round keeps it, the long way round
+        if need be, until the line clears, the UAV passes its target's bearing (from there the
+        shortest way, ``bilevel``'s own, which does not circle round a target inside the circle) or
+        it escapes again."""
+        free = ~escape
+        blocked = known & _segment_hits_circle(x_hat[:, :2], g, centre, R_avoid)
+        asked = free & (self.side != 0)
+        self.walk_side[asked & blocked] = self.side[asked & blocked]
+        self.side[asked] = 0
+        w = np.flatnonzero(self.walk_side != 0)
+        if not len(w):
+            return u
+        rel_u, rel_g = x_hat[w, :2] - centre[w], g[w] - centre[w]
+        dth = np.arctan2(rel_g[:, 1], rel_g[:, 0]) - np.arctan2(rel_u[:, 1], rel_u[:, 0])
+        togo = (self.walk_side[w] * dth) % (2 * np.pi)  # the angle left to the target's bearing on that side
+        passed = togo > self._togo[w] + np.pi  # (never at the walk round's first step, whose last is NaN)
+        end = ~blocked[w] | passed | escape[w]
+        self.walk_side[w[end]] = 0
+        self._togo[w] = np.where(end, np.nan, togo)
+        k = w[~end]
+        if len(k):
+            c = self.config
+            ref, vel = avoid_reference(
+                x_hat[k, :2], g[k], g_dot[k], centre[k], R_avoid[k], known[k], turn=self.walk_side[k].copy(), hysteresis=np.pi
+            )
+            u = u.copy()
+            u[k] = pd_law(ref, vel, x_hat[k, :2], x_hat[k, 2:], self.k_p, self.k_d, c.u_max)
+            if self.hold:  # as for every row: never closes on a known zone faster than it could stop
+                zone_known, centres, radii = self.zones(obs[k])
+                outside = np.linalg.norm(x_hat[k, None, :2] - centres, axis=2) >= radii
+                u[k] = keep_out(x_hat[k], u[k], centres, radii + self.weights.margin, zone_known & outside, c.dt, c.u_max)
         return u
 
     def _track_zone(self, x_a: np.ndarray, known: np.ndarray) -> None:
