@@ -4,7 +4,8 @@ a case at once in one batched world (a generator per world). Per case:
 
 - attack-free (the spoofer 1,000 km away): alarm onsets per UAV-hour of the paper's monitor (its
   alarm), of the team monitor's own CUSUM (``team_alarm``, what its threshold budgets) and of the
-  team monitor's verdict "spoofed" (``team_verdict`` = 1), with Poisson 95 % intervals;
+  team monitor's verdict "spoofed" or "ambiguous" (``team_verdict`` > 0: what gates GPS with
+  ``gps_monitor="team"``), with Poisson 95 % intervals;
 - constant biases and ramps: each UAV's pass through the zone, detected or not while inside, the
   delay from entry, and whether detection came before the estimate's error left the escape test's
   ``zeta`` (``|r - r_hat| <= zeta`` per axis);
@@ -92,7 +93,7 @@ def fly(case: dict, seeds: list[int]) -> dict:
         live = np.repeat(active[:, None], N, axis=1)
         rec["paper"].append(world.alarm & live)
         rec["team_alarm"].append((o[..., lay["team_alarm"]][..., 0] > 0) & live)
-        rec["spoofed"].append((o[..., lay["team_verdict"]][..., 0] == 1) & live)
+        rec["spoofed"].append((o[..., lay["team_verdict"]][..., 0] > 0) & live)  # spoofed or ambiguous: the gate
         rec["inside"].append(world.in_zone & live)
         rec["within"].append((np.abs(world.r - world.r_hat) <= zeta).all(axis=-1))
         rec["error"].append(np.hypot(*np.moveaxis(world.r - world.r_hat, -1, 0)))
@@ -226,7 +227,7 @@ def render(data: dict) -> str:
     first = table(
         ["monitor", "alarm onsets per UAV-hour [95 %] (onsets)"],
         [["paper's (its alarm)", rate(free["paper"])], ["team: its CUSUM (`team_alarm`)", rate(free["team_alarm"])],
-         ["team: verdict spoofed (`team_verdict` = 1)", rate(free["spoofed"])]],
+         ["team: verdict spoofed or ambiguous (`team_verdict` > 0, its gate)", rate(free["spoofed"])]],
     )  # fmt: skip
 
     def cell(q: dict) -> str:
@@ -265,12 +266,13 @@ def render(data: dict) -> str:
         f"The `paper` mission with ranging on, flown by `pd_only`, both monitors on the same flights. Attack-free: "
         f"{m['seeds']} missions, {free['uav_hours']:.1f} UAV-hours, the spoofer 1,000 km away; the team monitor's "
         f"budget (`team_false_alarms`, {m['team_false_alarms']:g} per UAV-hour) is that of its CUSUM and of each link's test; "
-        "the verdict, which needs a pattern of inconsistent links, errs far less often.",
+        "its gate, the verdict spoofed or ambiguous, rises at the first inconsistent link, so it counts the links' false "
+        "alarms.",
         m["command"],
         m.get("machine"),
         first,
         f"Under attack, {m['attack_seeds']} missions a case: each UAV's first pass through the zone, detected while "
-        "inside (the paper's alarm; the team's verdict spoofed), how many of those before the estimate's error left "
+        "inside (the paper's alarm; the team's verdict spoofed or ambiguous), how many of those before the estimate's error left "
         "`zeta`, and the median delay from entry.",
         second,
         f"`bilevel` on either monitor, {m['bilevel_seeds']} missions a row, the same missions for each: how many "

@@ -186,6 +186,8 @@ def _detection(text: str):
     onsets = fa["onsets"]
     numbers = [d["meta"]["alpha"], fa["episodes"], onsets["per_uav_hour"], *onsets["per_uav_hour_bootstrap"]]
     numbers += [100 * fa["passes_with_false_alarm_inside_share"]]
+    team = d["false_alarms_team"]["onsets"]
+    numbers += [team["per_uav_hour"], *team["per_uav_hour_bootstrap"]]
     return numbers, {}
 
 

@@ -34,7 +34,8 @@ the ESC, whose program holds one zone), and its robust controller walks round th
 that holds them. A zone not yet known cannot be avoided.
 
 The held escape (``escape="held"``; ``"auto"``, the default, holds it exactly when the world has
-several zone slots, docs/decisions.md#spoofer-list): every escape is the dash, out of each zone
+several zone slots or the team monitor's verdict gates GPS, docs/decisions.md#spoofer-list): every
+escape is the dash, out of each zone
 near the UAV by the ESC margin plus twice the estimate's largest position standard deviation, and
 it stays on until the estimate is out, whether or not the alarm has cleared; the robust controller
 closes on no known zone faster than it could stop at half ``u_max`` before its ``r_effect + margin``
@@ -42,7 +43,7 @@ closes on no known zone faster than it could stop at half ``u_max`` before its `
 across the circle does not hold it where it is; and a target inside the circle the UAV walks round
 counts as attacked in Eq. (5), so it moves on instead of waiting for a UAV that cannot reach it. ``escape="paper"`` keeps the paper's handover: the robust controller takes
 over when the alarm clears. With one zone ``"auto"`` is the paper's, so every one-spoofer flight
-is as before.
+on the paper's monitor is as before.
 
 Either monitor (``gps_monitor``, docs/decisions.md#gps-re-acquisition): the alarm the policy reads
 is the one that gates GPS in the environment's on-board estimator, the paper's CUSUM or the team
@@ -356,7 +357,8 @@ class BiLevel(CoordinatedPD):
 
     def _holds(self, config) -> bool:
         """Whether this mission flies the held escape (see the module's docstring)."""
-        return self.escape == "held" or (self.escape == "auto" and config.zone_slots > 1)
+        held = config.zone_slots > 1 or config.gps_monitor == "team"  # the team verdict does not clear inside
+        return self.escape == "held" or (self.escape == "auto" and held)
 
     def _controller(self, i: int, horizon: int) -> EscapeController:
         """UAV ``i``'s ESC; one built for ``stages`` serves every horizon ``N >= stages``."""

@@ -393,7 +393,7 @@ SETTINGS: dict[str, Setting] = _table(
     Setting(
         "team_false_alarms",
         "float",
-        10.0,
+        0.2,
         Real(1e-6, 1e4),
         "per UAV-hour",
         "False-alarm budget of each UAV's CUSUM and of each link's test (team monitor): sets their thresholds. The "
@@ -417,8 +417,9 @@ SETTINGS: dict[str, Setting] = _table(
         GpsMonitor(),
         "",
         "Whose alarm gates GPS, reveals the zone and starts the escape: `'paper'` (its CUSUM, Eq. (12)) or `'team'` "
-        "(the team monitor's verdict spoofed, a reading it rejects taken back out of the estimate; GPS trusted again "
-        "once the links agree for team_window steps outside every known zone).",
+        "(the team monitor's verdict spoofed or ambiguous, a reading it rejects taken back out of the estimate; GPS trusted again "
+        "once the links agree for team_window steps outside every known zone, judged by the estimate or by a reading the "
+        "links have cleared).",
     ),
     Setting(
         "reacquire_window",

@@ -101,10 +101,11 @@ TEAM_GATE = 54  # 1: the team monitor's verdict gates GPS (gps_monitor="team")
 # per axis), which the estimate takes on re-acquisition (docs/decisions.md#gps-re-acquisition)
 REACQ_WINDOW, REACQ_THRESHOLD, REACQ_VAR, REACQ_P = 55, 56, 57, 59
 N_PARAMS = 65
-# team_state: per UAV, from the end: the verdict, whether this step fused GPS, and the estimate and
-# P without this step's reading (x_hat 4, then a, b, c per axis); before them each link's CUSUM and
-# the step of its last alarm (M each), first the UAV's CUSUM
-TS_VERDICT, TS_FUSED, TS_DENIED = -12, -11, -10
+# team_state: per UAV, from the end: the verdict (1: it gates GPS), whether this step fused GPS, and
+# the estimate and P without this step's reading (x_hat 4, then a, b, c per axis); before them the
+# steps the links have cleared the UAV in a row, each link's CUSUM and the step of its last alarm (M
+# each), first the UAV's CUSUM
+TS_CLEAR_RUN, TS_VERDICT, TS_FUSED, TS_DENIED = -13, -12, -11, -10
 # out: per-UAV step outcome
 REWARD, COST_ZONE, COST_ESTIMATION, COST, TRACKING_ERROR = range(5)
 OUTCOME_KEYS = ("reward", "cost_zone", "cost_estimation", "cost", "tracking_error")
@@ -323,6 +324,12 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
                 deny_known and known and _in_known_zone(zones, zone_uav, e, i, kk, dt, x_hat[0], x_hat[1], Z_R_DENY, locate, True)
             )
             trusted = task.gps_trusted(alarm, known, deny_known, in_deny)
+            # with the team gate the estimate's drift cannot hold GPS off: a reading the links have cleared
+            # for team_window steps, itself outside every known zone, is fused (docs/decisions.md#gps-re-acquisition)
+            if (team_gate and in_deny and not alarm
+                    and team_state[e, i, team_state.shape[2] + TS_CLEAR_RUN] >= params[TEAM_WINDOW]
+                    and not _in_known_zone(zones, zone_uav, e, i, kk, dt, y_G[0], y_G[1], Z_R_EFFECT, locate, True)):  # fmt: skip
+                trusted = True
             x_gps = (fields[e, i, POS_GPS], fields[e, i, POS_GPS + 1], fields[e, i, VEL_GPS], fields[e, i, VEL_GPS + 1])
             reacquired = False
             if reacq_w > 0:  # GPS re-acquisition (docs/decisions.md#gps-re-acquisition): only where the alarm gates GPS
@@ -593,8 +600,8 @@ def write_ranging(e0, e1, range_st, fields, gps, neighbours, reverse, params, ob
 def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, obs, fields, flags):
     """The team monitor on world ``e``'s links of this step: residuals ``res (N, M)``, unit vectors
     ``U (N, M, 2)`` and which links are live (:func:`write_ranging`). With the team gate, a UAV
-    newly found spoofed has this step's reading taken back out of its estimate (the estimate and P
-    the step kept without it), so that no rejected reading stays fused."""
+    newly found spoofed or ambiguous has this step's reading taken back out of its estimate (the
+    estimate and P the step kept without it), so that no rejected reading stays fused."""
     N, M = neighbours.shape
     sigma_G = np.zeros((2, 2))
     sigma_G[0, 0], sigma_G[1, 1] = params[SIGMA_G], params[SIGMA_G + 1]
@@ -611,6 +618,7 @@ def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, o
                 team_state[e, i, 1 + m], team_state[e, i, 1 + M + m] = 0.0, -1e18
             obs[e, i, o], obs[e, i, o + 1], obs[e, i, o + 2] = 0.0, 0.0, 0.0
             team_state[e, i, team_state.shape[2] + TS_VERDICT] = 0.0
+            team_state[e, i, team_state.shape[2] + TS_CLEAR_RUN] = 0.0
         return
     for i in range(N):
         T, df = team.team_statistic(res[i], U[i], sigma_G, sigma_Gj, sigma_r, links[i])
@@ -635,7 +643,8 @@ def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, o
     W = team_state.shape[2]
     for i in range(N):
         obs[e, i, o + 2] = codes[i]
-        spoofed = codes[i] == team.SPOOFED
+        # the gate: a UAV in any explanation, spoofed or ambiguous (docs/decisions.md#gps-re-acquisition)
+        spoofed = codes[i] != team.CLEAR
         if params[TEAM_GATE] > 0 and spoofed and team_state[e, i, W + TS_VERDICT] != 1.0 and team_state[e, i, W + TS_FUSED] > 0:
             c = W + TS_DENIED
             fields[e, i, POS_HAT], fields[e, i, POS_HAT + 1] = team_state[e, i, c], team_state[e, i, c + 1]
@@ -645,6 +654,7 @@ def _team_monitor(e, k, neighbours, res, U, links, params, team_state, team_h, o
             fields[e, i, P_VV], fields[e, i, P_VV + 1] = team_state[e, i, c + 8], team_state[e, i, c + 9]
             flags[e, i, GPS_TRUSTED] = False
         team_state[e, i, W + TS_VERDICT] = 1.0 if spoofed else 0.0
+        team_state[e, i, W + TS_CLEAR_RUN] = 0.0 if spoofed else team_state[e, i, W + TS_CLEAR_RUN] + 1.0
 
 
 @_compiled

@@ -203,7 +203,7 @@ class World:
         # UAV threshold by live-link count (empty when off: the kernel skips it)
         M = self.neighbours.shape[1]
         n = E if c.team_monitor else 0
-        self.team_state = np.zeros((n, N, 1 + 2 * M - kernel.TS_VERDICT))
+        self.team_state = np.zeros((n, N, 1 + 2 * M - kernel.TS_CLEAR_RUN))
         self._team_work = (np.zeros((n, N, M)), np.zeros((n, N, M, 2)), np.zeros((n, N, M), dtype=bool))
         self.team_h = team_thresholds(c.team_false_alarms, c.dt, M, c.team_allowance).copy() if c.team_monitor else np.zeros(1)
         # (the PCG64 states of numpy generators seeded [seed, RANGE_STREAM]; one row, or one per world)

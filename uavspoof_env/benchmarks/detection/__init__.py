@@ -42,7 +42,7 @@ What it measures, and why each is measured this way:
 
 The team monitor (``team_monitor``, over inter-UAV ranging) is measured beside the paper's in every
 part: the ``pd_only`` cases fly with it on (it gates nothing, so the flights are the same), its
-verdict "spoofed" taken as its alarm and its CUSUM as its statistic (parts 1-3, 5, 6); parts 7 and
+gate (its verdict "spoofed" or "ambiguous") taken as its alarm and its CUSUM as its statistic (parts 1-3, 5, 6); parts 7 and
 8 also fly ``bilevel`` with its verdict gating GPS (``gps_monitor="team"``), and part 8 the paper's
 monitor with GPS re-acquisition (``reacquire_window``). Part 4 is the paper's statistic alone (the
 team statistic's calibration is a test of its own).

@@ -4,7 +4,8 @@ of the false-alarm cost, one at a time (the policy keeps state per UAV).
 
 Every ``pd_only`` case flies with inter-UAV ranging and the team monitor on: they draw from
 generators of their own and gate nothing, so the flights and the paper's monitor are as without
-them, and the team monitor judges the same flights (its verdict "spoofed" is its alarm here)."""
+them, and the team monitor judges the same flights (its gate, the verdict "spoofed" or
+"ambiguous", is its alarm here)."""
 
 from __future__ import annotations
 
@@ -113,7 +114,7 @@ def fly_case(task: dict) -> dict:
     world.reset()
     policy.reset(None)
     S, alarm, inside, pos, err, team, team_S = [], [], [], [], [], [], []
-    from uavspoof_env.core.team import SPOOFED
+    from uavspoof_env.core.team import CLEAR
     from uavspoof_env.sim.observation import config_layout
 
     lay = config_layout(c)
@@ -128,7 +129,7 @@ def fly_case(task: dict) -> dict:
         S.append(world.S.copy())
         alarm.append(world.alarm.copy())
         o = world.observations()
-        team.append(o[..., col_verdict] == SPOOFED)
+        team.append(o[..., col_verdict] != CLEAR)  # spoofed or ambiguous: what gates GPS with gps_monitor="team"
         # its CUSUM as a score: it restarts at 0 on an alarm, so an alarm step scores above every threshold
         team_S.append(np.where(o[..., col_alarm] > 0, TEAM_ALARM_SCORE, o[..., col_S]).astype(np.float32))
         if free:

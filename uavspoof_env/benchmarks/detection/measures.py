@@ -32,7 +32,7 @@ TRACE_S = 10.0  # s after entry over which the stealthy attacker's median error 
 
 
 def team_view(run: dict) -> dict:
-    """The run as the team monitor sees it: its verdict "spoofed" as the alarm and its CUSUM as ``S``
+    """The run as the team monitor sees it: its gate (verdict "spoofed" or "ambiguous") as the alarm and its CUSUM as ``S``
     (the same flights; the measures below then apply to it unchanged)."""
     return run | {"alarm": run["team"], "S": run["team_S"]}
 

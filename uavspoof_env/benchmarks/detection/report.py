@@ -88,7 +88,7 @@ def markdown(res: dict) -> str:
     )
     if t := res.get("false_alarms_team"):
         L.append(
-            "The team monitor's rows count its verdict \"spoofed\" on the same flights (its alarm where it gates GPS, "
+            "The team monitor's rows count its gate, the verdict \"spoofed\" or \"ambiguous\", on the same flights (its alarm where it gates GPS, "
             f"`gps_monitor=\"team\"`): {t['passes_with_false_alarm_inside']} of the {t['zone_passes']} passes raise one "
             "inside the zone.\n"
         )
@@ -117,7 +117,7 @@ def markdown(res: dict) -> str:
     )
     L.append(
         "| bias (m) | ramp (s) | passes | AUC CUSUM | AUC chi-square | detected, CUSUM at its threshold "
-        "| detected, chi-square at the same false-alarm rate | AUC team CUSUM | detected, team verdict |"
+        "| detected, chi-square at the same false-alarm rate | AUC team CUSUM | detected, team gate |"
     )
     L.append("|---|---|---|---|---|---|---|---|---|")
     by = {(c["bias_m"], c["ramp_s"], c["detector"]): c for c in rc["curves"]}
@@ -135,7 +135,7 @@ def markdown(res: dict) -> str:
         f"(chi2_2 at alpha = {rc['chi2_matched_alpha']:.2e}; the nominal chi2_2(alpha) at alpha = {m['alpha']:g} is {rc['chi2_nominal_threshold']:.3f})."
         + (
             f" The team monitor's columns: its CUSUM (the UAV's joint statistic over its links) on the live flights, and "
-            f"detection by its verdict \"spoofed\", which is up on {rc['team_operating_rate']:.2e} of attack-free steps."
+            f"detection by its gate (verdict \"spoofed\" or \"ambiguous\"), which is up on {rc['team_operating_rate']:.2e} of attack-free steps."
             if "team_operating_rate" in rc
             else ""
         )
@@ -429,7 +429,7 @@ def stealthy_markdown(res: dict) -> list[str]:
         "At the exit the reading returns to the truth, so the innovation is the whole error; whether that alarm reveals "
         "anything is another matter: it comes outside the zone, where a detection reveals nothing. The error is that of "
         "the estimate the paper's monitor gates (the flights fuse GPS by its alarm); the last column counts the stays "
-        "in which the team monitor's verdict found the UAV spoofed.\n"
+        "in which the team monitor's gate (verdict spoofed or ambiguous) rose.\n"
     )
     return L
 
