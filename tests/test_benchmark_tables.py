@@ -21,6 +21,7 @@ INCLUDE = re.compile(r"^```\{include\}\s+(\S+)\s*$", re.M)
 PAGES = {
     "performance.md": (
         "throughput",
+        "roofline",
         "kernel_profile",
         "threads",
         "team_size",
