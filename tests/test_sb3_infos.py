@@ -70,7 +70,7 @@ def test_sb3_wrappers_read_and_write_the_infos():
     ``terminal_observation`` in place."""
     env = VecNormalize(VecMonitor(UAVSpoofVecEnv(n_worlds=1, seed=0, max_steps=4)), norm_reward=False)
     env.reset()
-    for k in range(4):
+    for _ in range(4):
         env.step_async(np.zeros((3, 3), dtype=np.float32))
         _, _, dones, infos = env.step_wait()
     assert dones.all()

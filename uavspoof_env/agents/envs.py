@@ -123,30 +123,17 @@ def make_training_env(
     ``coordination="env"`` leaves ``z`` to the paper's law Eq. (5) (end to end only)."""
     from uavspoof_env.agents.residual import BASED, SHIELD, STRUCTURED, BaselinePool, check_setup
 
+    common: dict[str, Any] = {
+        "n_worlds": n_worlds,
+        "scenario": "random",
+        "scenario_sampler": training_sampler(num_agents),
+        "seed": seed,
+        "decision_interval": decision_interval,
+        "reward": reward,
+        "scenario_seed": seed,
+        "num_agents": num_agents,
+        "coordination": coordination,
+    }
     if check_setup(setup) in STRUCTURED:
-        return EscapeVecEnv(
-            n_worlds=n_worlds,
-            scenario="random",
-            scenario_sampler=training_sampler(num_agents),
-            seed=seed,
-            decision_interval=decision_interval,
-            reward=reward,
-            structure=structure,
-            scenario_seed=seed,
-            num_agents=num_agents,
-            coordination=coordination,
-        )
-    base = BaselinePool if setup in BASED else None
-    return LearningVecEnv(
-        n_worlds=n_worlds,
-        scenario="random",
-        scenario_sampler=training_sampler(num_agents),
-        seed=seed,
-        decision_interval=decision_interval,
-        reward=reward,
-        base=base,
-        shield=SHIELD.get(setup, False),
-        scenario_seed=seed,
-        num_agents=num_agents,
-        coordination=coordination,
-    )
+        return EscapeVecEnv(**common, structure=structure)
+    return LearningVecEnv(**common, base=BaselinePool if setup in BASED else None, shield=SHIELD.get(setup, False))

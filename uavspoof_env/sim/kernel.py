@@ -338,9 +338,7 @@ def _step_worlds(e0, e1, st, a, noise, fields, flags, counters, k, terminated, p
                     # consistent: the reading agrees with Est. 1's prediction, the GPS-only track under the IMU
                     g_x, _ = estimator.axis_predict(x_gps[0], x_gps[2], u[0], dt)
                     g_y, _ = estimator.axis_predict(x_gps[1], x_gps[3], u[1], dt)
-                    t_gps = detector.axis_chi2_statistic(
-                        y_G[0] - g_x, y_G[1] - g_y, params[REACQ_VAR], params[REACQ_VAR + 1]
-                    )
+                    t_gps = detector.axis_chi2_statistic(y_G[0] - g_x, y_G[1] - g_y, params[REACQ_VAR], params[REACQ_VAR + 1])
                     in_known = known and (
                         _in_known_zone(zones, zone_uav, e, i, kk, dt, x_hat[0], x_hat[1], Z_R_DENY, locate, True)
                         or _in_known_zone(zones, zone_uav, e, i, kk, dt, y_G[0], y_G[1], Z_R_DENY, locate, True)

@@ -38,13 +38,17 @@ class StepInfos(UserList):
 
     def __init__(self, n: Any = (), build: Callable[[], list[dict]] | None = None):
         # (no super().__init__: data is lazy) StepInfos(list) is a built one, as UserList's slices and copies make
+        self._data: list[dict] | None = None
+        self._build: Callable[[], list[dict]] | None = build
         if build is None:
-            n, build = len(list(n)), (lambda items=list(n): items)
-        self._n, self._build, self._data = n, build, None
+            self._data = list(n)
+            n = len(self._data)
+        self._n: int = n
 
     @property
-    def data(self) -> list[dict]:  # type: ignore[override]
+    def data(self) -> list[dict]:
         if self._data is None:
+            assert self._build is not None
             self._data, self._build = self._build(), None
         return self._data
 
@@ -66,7 +70,7 @@ def step_infos(columns: dict[str, np.ndarray], dones: np.ndarray, final: np.ndar
     n = len(dones)
     cols = {k: np.array(v).reshape(-1) for k, v in columns.items()}  # owned copies
     ends = np.flatnonzero(dones).tolist() if final is not None else []
-    last = list(final.reshape(len(ends), -1)) if ends else []
+    last = list(final.reshape(len(ends), -1)) if ends and final is not None else []
     trunc = np.asarray(truncated, dtype=bool)[ends].tolist() if ends else []
 
     def build() -> list[dict]:

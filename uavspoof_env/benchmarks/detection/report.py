@@ -88,8 +88,8 @@ def markdown(res: dict) -> str:
     )
     if t := res.get("false_alarms_team"):
         L.append(
-            "The team monitor's rows count its gate, the verdict \"spoofed\" or \"ambiguous\", on the same flights (its alarm where it gates GPS, "
-            f"`gps_monitor=\"team\"`): {t['passes_with_false_alarm_inside']} of the {t['zone_passes']} passes raise one "
+            'The team monitor\'s rows count its gate, the verdict "spoofed" or "ambiguous", on the same flights (its alarm where it gates GPS, '
+            f'`gps_monitor="team"`): {t["passes_with_false_alarm_inside"]} of the {t["zone_passes"]} passes raise one '
             "inside the zone.\n"
         )
     L.append(
@@ -135,7 +135,7 @@ def markdown(res: dict) -> str:
         f"(chi2_2 at alpha = {rc['chi2_matched_alpha']:.2e}; the nominal chi2_2(alpha) at alpha = {m['alpha']:g} is {rc['chi2_nominal_threshold']:.3f})."
         + (
             f" The team monitor's columns: its CUSUM (the UAV's joint statistic over its links) on the live flights, and "
-            f"detection by its gate (verdict \"spoofed\" or \"ambiguous\"), which is up on {rc['team_operating_rate']:.2e} of attack-free steps."
+            f'detection by its gate (verdict "spoofed" or "ambiguous"), which is up on {rc["team_operating_rate"]:.2e} of attack-free steps.'
             if "team_operating_rate" in rc
             else ""
         )
