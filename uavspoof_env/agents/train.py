@@ -49,18 +49,23 @@ def parse_reward(items: list[str] | None) -> dict[str, float]:
     :class:`~uavspoof_env.learning.LearningReward`, checked there."""
     from uavspoof_env.learning import LearningReward
 
-    fields = sorted(vars(LearningReward()))
-    weights: dict[str, float] = {}
+    weights = _key_values("reward", items, sorted(vars(LearningReward())))
+    LearningReward(**weights)  # names the field of a weight out of range
+    return weights
+
+
+def _key_values(option: str, items: list[str] | None, fields: list[str]) -> dict[str, float]:
+    """``["KEY=VALUE", ...]`` of a repeatable option as numbers by key, each key one of ``fields``."""
+    values: dict[str, float] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or key not in fields:
-            raise ValueError(f"reward: each item must be KEY=VALUE with KEY one of {fields}, got {item!r}")
+            raise ValueError(f"{option}: each item must be KEY=VALUE with KEY one of {fields}, got {item!r}")
         try:
-            weights[key] = float(value)
+            values[key] = float(value)
         except ValueError:
-            raise ValueError(f"reward: {key} must be a number, got {value!r}") from None
-    LearningReward(**weights)  # names the field of a weight out of range
-    return weights
+            raise ValueError(f"{option}: {key} must be a number, got {value!r}") from None
+    return values
 
 
 def parse_escape(items: list[str] | None) -> dict[str, float] | None:
@@ -70,16 +75,7 @@ def parse_escape(items: list[str] | None) -> dict[str, float] | None:
 
     if not items:
         return None
-    fields = sorted(EscapeStructure().as_dict())
-    values: dict[str, float] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or key not in fields:
-            raise ValueError(f"escape: each item must be KEY=VALUE with KEY one of {fields}, got {item!r}")
-        try:
-            values[key] = float(value)
-        except ValueError:
-            raise ValueError(f"escape: {key} must be a number, got {value!r}") from None
+    values = _key_values("escape", items, sorted(EscapeStructure().as_dict()))
     EscapeStructure(**values)  # names the field of a value out of range
     return values
 
